@@ -1,0 +1,53 @@
+# uwmr: `make demo` renders the built-in demo scene, `make test` runs the test suite.
+# Both create .venv and install everything first; on a headless Debian/Ubuntu machine they install
+# Mesa's EGL/OpenGL packages when missing (as root), or print the command to run.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
+TEST_PACKAGES := xvfb
+DEMO_OUT ?= out/uwmr-demo.mp4
+
+.PHONY: demo test system-deps clean help
+
+help:
+	@echo "make demo   - set up and render the built-in demo scene to $(DEMO_OUT)"
+	@echo "make test   - set up and run the whole test suite"
+	@echo "make clean  - remove the virtual environment and outputs"
+
+system-deps:
+	@missing=""; \
+	if command -v dpkg-query >/dev/null 2>&1; then \
+	  for p in $(EGL_PACKAGES); do \
+	    dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	  done; \
+	fi; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Mesa EGL/OpenGL:$$missing"; \
+	    DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null || exit 1; \
+	  else \
+	    echo "uwmr needs Mesa's EGL and OpenGL drivers for headless rendering; run:"; \
+	    echo "  sudo apt-get install -y$$missing"; \
+	    exit 1; \
+	  fi; \
+	fi
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+demo: system-deps $(STAMP)
+	@mkdir -p $(dir $(DEMO_OUT))
+	$(BIN)/uwmr demo -o $(DEMO_OUT)
+
+test: system-deps $(STAMP)
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) out

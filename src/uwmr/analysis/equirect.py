@@ -1,0 +1,197 @@
+"""Equirectangular geometry: per-pixel directions, solid angles and area-averaging resize.
+
+Conventions (DESIGN, "Conventions"): pixel ``(x, y)`` of a ``W x H`` frame has
+``u = (x + 0.5) / W``, ``v = (y + 0.5) / H``, longitude ``phi = 2 pi (u - 0.5)`` (positive to the
+right), latitude ``theta = pi (0.5 - v)`` (positive up) and world direction
+``d = (sin(phi) cos(theta), sin(theta), -cos(phi) cos(theta))``: the frame centre is -Z, +X is to
+its right and +Y is up.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from ..errors import InputError, ParameterError
+
+__all__ = [
+    "equirect_directions",
+    "solid_angles",
+    "direction_to_uv",
+    "uv_to_direction",
+    "downsample_area",
+]
+
+
+def _check_size(width: int, height: int) -> tuple[int, int]:
+    try:
+        w, h = int(width), int(height)
+    except (TypeError, ValueError):
+        raise ParameterError(f"equirect size must be integers, got {width!r}x{height!r}") from None
+    if w < 1 or h < 1 or w != width or h != height:
+        raise ParameterError(f"equirect size must be positive integers, got {width!r}x{height!r}")
+    return w, h
+
+
+@lru_cache(maxsize=16)
+def _directions(w: int, h: int) -> np.ndarray:
+    u = (np.arange(w, dtype=np.float64) + 0.5) / w
+    v = (np.arange(h, dtype=np.float64) + 0.5) / h
+    phi = 2.0 * np.pi * (u - 0.5)
+    theta = np.pi * (0.5 - v)
+    ct = np.cos(theta)[:, None]
+    d = np.empty((h, w, 3), dtype=np.float64)
+    d[..., 0] = np.sin(phi)[None, :] * ct
+    d[..., 1] = np.sin(theta)[:, None]
+    d[..., 2] = -np.cos(phi)[None, :] * ct
+    out = d.astype(np.float32)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=16)
+def _solid_angles(w: int, h: int) -> np.ndarray:
+    # Exact area of a pixel on the unit sphere: dphi * (sin(theta_top) - sin(theta_bottom)).
+    edges = np.pi * (0.5 - np.arange(h + 1, dtype=np.float64) / h)
+    band = np.sin(edges[:-1]) - np.sin(edges[1:])
+    out = np.broadcast_to((2.0 * np.pi / w) * band[:, None], (h, w)).astype(np.float32)
+    out.setflags(write=False)
+    return out
+
+
+def equirect_directions(width: int, height: int) -> np.ndarray:
+    """Unit world direction of every pixel centre of an equirectangular frame.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size in pixels.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(height, width, 3)`` ``float32`` unit vectors, DESIGN's mapping. The array is cached and
+        read-only; copy it before modifying.
+    """
+    return _directions(*_check_size(width, height))
+
+
+def solid_angles(width: int, height: int) -> np.ndarray:
+    """Exact solid angle (steradians) of every pixel of an equirectangular frame.
+
+    Pixel row ``y`` spans latitudes ``theta_top = pi (0.5 - y/H)`` to
+    ``theta_bottom = pi (0.5 - (y+1)/H)``, so its solid angle is
+    ``(2 pi / W) (sin theta_top - sin theta_bottom)``; the whole frame sums to ``4 pi``.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size in pixels.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(height, width)`` ``float32``, cached and read-only.
+    """
+    return _solid_angles(*_check_size(width, height))
+
+
+def direction_to_uv(d: np.ndarray) -> np.ndarray:
+    """Map world directions to equirect ``(u, v)`` in [0, 1] (inverse of :func:`uv_to_direction`).
+
+    Parameters
+    ----------
+    d : array_like
+        ``(..., 3)`` directions (need not be normalised; zero vectors map to the centre).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(..., 2)`` ``float64`` texture coordinates; ``u`` is in ``[0, 1)`` except at the seam.
+    """
+    d = np.asarray(d, dtype=np.float64)
+    if d.shape[-1:] != (3,):
+        raise InputError(f"directions must have a last axis of 3, got shape {d.shape}")
+    n = np.linalg.norm(d, axis=-1)
+    n = np.where(n > 0, n, 1.0)
+    x, y, z = d[..., 0] / n, d[..., 1] / n, d[..., 2] / n
+    phi = np.arctan2(x, -z)
+    theta = np.arcsin(np.clip(y, -1.0, 1.0))
+    return np.stack([phi / (2.0 * np.pi) + 0.5, 0.5 - theta / np.pi], axis=-1)
+
+
+def uv_to_direction(uv: np.ndarray) -> np.ndarray:
+    """Map equirect ``(u, v)`` to unit world directions (DESIGN's mapping).
+
+    Parameters
+    ----------
+    uv : array_like
+        ``(..., 2)`` texture coordinates.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(..., 3)`` ``float64`` unit vectors.
+    """
+    uv = np.asarray(uv, dtype=np.float64)
+    if uv.shape[-1:] != (2,):
+        raise InputError(f"uv must have a last axis of 2, got shape {uv.shape}")
+    phi = 2.0 * np.pi * (uv[..., 0] - 0.5)
+    theta = np.pi * (0.5 - uv[..., 1])
+    ct = np.cos(theta)
+    return np.stack([np.sin(phi) * ct, np.sin(theta), -np.cos(phi) * ct], axis=-1)
+
+
+@lru_cache(maxsize=32)
+def _box_weights(n_src: int, n_dst: int) -> np.ndarray:
+    """``(n_dst, n_src)`` matrix of overlap fractions: row j averages source cells over dst cell j."""
+    scale = n_src / n_dst
+    lo = np.arange(n_dst, dtype=np.float64)[:, None] * scale
+    hi = lo + scale
+    s0 = np.arange(n_src, dtype=np.float64)[None, :]
+    overlap = np.clip(np.minimum(hi, s0 + 1.0) - np.maximum(lo, s0), 0.0, None)
+    m = (overlap / scale).astype(np.float32)
+    m.setflags(write=False)
+    return m
+
+
+def downsample_area(img: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Resize an image by exact area averaging (a box filter), never point sampling.
+
+    When the sizes divide evenly each output pixel is the plain mean of its block; otherwise each
+    output pixel is the overlap-weighted mean of the source pixels its footprint covers (separable
+    box weights), which is still an exact area average and preserves the image mean.
+
+    Parameters
+    ----------
+    img : numpy.ndarray
+        ``(H, W)`` or ``(H, W, C)`` array; integer input is converted to float (no rescaling).
+    width, height : int
+        Output size.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(height, width[, C])`` ``float32``.
+    """
+    w, h = _check_size(width, height)
+    a = np.asarray(img)
+    if a.ndim not in (2, 3):
+        raise InputError(f"image must be (H, W) or (H, W, C), got shape {a.shape}")
+    a = a.astype(np.float32, copy=False)
+    H, W = a.shape[:2]
+    if (H, W) == (h, w):
+        return a.copy()
+    if H % h == 0 and W % w == 0:
+        fy, fx = H // h, W // w
+        rest = a.shape[2:]
+        # Sum in float64 for an exact mean (rows first: contiguous blocks, fast), store float32.
+        s = a.astype(np.float64).reshape((h, fy, W) + rest).sum(axis=1)
+        s = s.reshape((h, w, fx) + rest).sum(axis=2)
+        return (s * (1.0 / (fy * fx))).astype(np.float32)
+    wy = _box_weights(H, h)
+    wx = _box_weights(W, w)
+    tmp = np.tensordot(wy, a, axes=(1, 0))  # (h, W[, C])
+    out = np.tensordot(wx, tmp, axes=(1, 1))  # (w, h[, C])
+    return np.ascontiguousarray(np.swapaxes(out, 0, 1), dtype=np.float32)

@@ -1,0 +1,174 @@
+r"""Inverse tone mapping: LDR 360° video to HDR radiance for image-based lighting.
+
+IBL needs HDR radiance but 360° video is captured in LDR, so MR360 [29] and the underwater paper
+(§3.1) expand each frame with inverse tone mapping after Iorns & Rhee [12]. We use the inverse of
+Reinhard et al.'s global operator (Reinhard, Stark, Shirley and Ferwerda, "Photographic tone
+reproduction for digital images", SIGGRAPH 2002) as proposed by Banterle, Ledda, Debattista and
+Chalmers ("Inverse tone mapping", GRAPHITE 2006).
+
+Operator
+--------
+Reinhard's forward operator with white point :math:`L_{white}` maps world luminance
+:math:`L_w` to display luminance
+
+.. math:: L_d = \frac{L_w (1 + L_w / L_{white}^2)}{1 + L_w}.
+
+Banterle 2006 inverts it (the positive root of the quadratic):
+
+.. math:: L_w = \frac{L_{white}^2}{2}\left(L_d - 1 + \sqrt{(1 - L_d)^2 + 4 L_d / L_{white}^2}\right)
+
+with ``L_white = max_luminance``: ``L_d = 1`` maps to ``max_luminance``, the slope at 0 is 1 so
+dark values stay almost linear (``L_d / (1 - L_d)`` for a large white point, e.g. 0.05 -> 0.0526),
+and the expansion is strictly increasing. Luminance is ``Y = 0.3 R + 0.59 G + 0.11 B`` (the same
+weights as sun detection) and RGB is scaled by ``L_w / L_d`` so hue and saturation are kept.
+
+Top half only
+-------------
+The paper applies the expansion to the top half of the video only, "to reduce flickering in the
+IBL caused by caustics on the ocean floor becoming over exposed" (§3.1). To avoid a hard seam at
+the horizon the expanded and the unexpanded value are blended with
+``w = smoothstep(-blend_deg, +blend_deg, latitude)``: rows more than ``blend_deg`` below the
+horizon are returned unchanged, rows more than ``blend_deg`` above it are fully expanded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError, ParameterError
+from .color import luminance
+
+__all__ = ["inverse_tone_map", "expand_luminance", "reinhard_forward", "top_half_weights"]
+
+
+def _check_white(max_luminance: float) -> float:
+    try:
+        lw = float(max_luminance)
+    except (TypeError, ValueError):
+        raise ParameterError(f"max_luminance must be a number > 1, got {max_luminance!r}") from None
+    if not np.isfinite(lw) or lw <= 1.0:
+        raise ParameterError(f"max_luminance must be a finite number > 1, got {max_luminance!r}")
+    return lw
+
+
+def expand_luminance(ld: np.ndarray, max_luminance: float = 20.0) -> np.ndarray:
+    """Banterle 2006 inverse of Reinhard's global operator on display luminance.
+
+    Parameters
+    ----------
+    ld : array_like
+        Display luminance in [0, 1] (clipped to that range).
+    max_luminance : float
+        White point :math:`L_{white}` > 1; ``ld = 1`` maps to it.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``float32`` world luminance.
+    """
+    white = _check_white(max_luminance)
+    ld = np.clip(np.asarray(ld, dtype=np.float64), 0.0, 1.0)
+    w2 = white * white
+    lw = 0.5 * w2 * (ld - 1.0 + np.sqrt((1.0 - ld) ** 2 + 4.0 * ld / w2))
+    return lw.astype(np.float32)
+
+
+def reinhard_forward(lw: np.ndarray, max_luminance: float = 20.0) -> np.ndarray:
+    """Reinhard 2002 global operator with white point, ``L_d = L_w (1 + L_w/L_white^2) / (1 + L_w)``.
+
+    Parameters
+    ----------
+    lw : array_like
+        World luminance >= 0.
+    max_luminance : float
+        White point :math:`L_{white}` (maps to 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``float64`` display luminance.
+    """
+    white = _check_white(max_luminance)
+    lw = np.asarray(lw, dtype=np.float64)
+    return lw * (1.0 + lw / (white * white)) / (1.0 + lw)
+
+
+def top_half_weights(height: int, blend_deg: float = 5.0) -> np.ndarray:
+    """Per-row blend weight ``smoothstep(-blend_deg, blend_deg, latitude)``.
+
+    Parameters
+    ----------
+    height : int
+        Number of rows of the equirect frame.
+    blend_deg : float
+        Half-width of the blend band around the horizon in degrees; 0 gives a hard step.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(height,)`` ``float32`` in [0, 1]; 1 where the row is fully expanded.
+    """
+    lat = 180.0 * (0.5 - (np.arange(height) + 0.5) / height)  # DESIGN: theta = pi (0.5 - v)
+    if blend_deg == 0:
+        return (lat > 0).astype(np.float32)
+    t = np.clip((lat + blend_deg) / (2.0 * blend_deg), 0.0, 1.0)
+    return (t * t * (3.0 - 2.0 * t)).astype(np.float32)
+
+
+def inverse_tone_map(
+    linear_rgb: np.ndarray,
+    max_luminance: float = 20.0,
+    top_half_only: bool = True,
+    blend_deg: float = 5.0,
+) -> np.ndarray:
+    """Expand a linear-light LDR equirect frame to HDR (Banterle 2006; paper §3.1, ref [12]).
+
+    Parameters
+    ----------
+    linear_rgb : numpy.ndarray
+        ``(H, W, 3)`` (or ``(H, W, 4)``; alpha is dropped) linear-light values in [0, 1], i.e.
+        already sRGB-decoded; values are clipped to [0, 1].
+    max_luminance : float
+        Reinhard white point: display luminance 1 maps to this world luminance.
+    top_half_only : bool
+        Expand only above the horizon (paper §3.1), blending over ``±blend_deg`` of latitude.
+    blend_deg : float
+        Half-width in degrees of the smoothstep blend around the horizon (>= 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W, 3)`` ``float32`` linear HDR.
+    """
+    a = np.asarray(linear_rgb)
+    if a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise InputError(f"inverse_tone_map needs an (H, W, 3) image, got shape {a.shape}")
+    if not np.issubdtype(a.dtype, np.floating):
+        raise InputError(f"inverse_tone_map needs linear float input in [0, 1], got {a.dtype}")
+    try:
+        blend = float(blend_deg)
+    except (TypeError, ValueError):
+        raise ParameterError(f"blend_deg must be a number >= 0, got {blend_deg!r}") from None
+    if not np.isfinite(blend) or blend < 0 or blend > 90:
+        raise ParameterError(f"blend_deg must be in [0, 90], got {blend_deg!r}")
+    _check_white(max_luminance)
+    rgb = np.clip(a[..., :3].astype(np.float32), 0.0, 1.0)
+    out = rgb.copy()
+    if top_half_only:
+        wrow = top_half_weights(rgb.shape[0], blend)
+        rows = np.nonzero(wrow > 0)[0]
+        if rows.size == 0:
+            return out
+        r0, r1 = rows[0], rows[-1] + 1  # weights are monotonic: a contiguous block of rows
+    else:
+        wrow = np.ones(rgb.shape[0], dtype=np.float32)
+        r0, r1 = 0, rgb.shape[0]
+    block = rgb[r0:r1]
+    ld = luminance(block)
+    lw = expand_luminance(ld, max_luminance)
+    # Scale RGB by Lw/Ld; where Ld = 0 the pixel is black and stays black.
+    ratio = np.where(ld > 0, lw / np.where(ld > 0, ld, 1.0), 1.0).astype(np.float32)
+    w = wrow[r0:r1, None]
+    gain = (1.0 - w) + w * ratio
+    out[r0:r1] = block * gain[..., None]
+    return out

@@ -1,0 +1,495 @@
+r"""Detection of the one dominant light (the sun) in an equirect HDR frame, and its smoothing.
+
+The underwater paper (§3.1) adapts MR360 [29]: "instead of detecting many high frequency lights,
+assuming the main light source underwater is the sun and only detecting one light source". Per
+DESIGN ("Per-frame pipeline", item 2):
+
+1. The frame is brought to linear HDR: 8-bit sRGB input is decoded with the exact sRGB curve,
+   area-averaged to at most ``work_width x work_width/2`` and inverse-tone-mapped on the top half
+   (Banterle 2006 after Iorns & Rhee [12], see :mod:`uwmr.analysis.itm`); float input is linear
+   HDR already and is only area-averaged.
+2. Luminance ``Y = 0.3 R + 0.59 G + 0.11 B``; its solid-angle weighted mean ``mu`` and standard
+   deviation ``sigma`` over the sphere give the threshold ``mu + sigma_k sigma``.
+3. Pixels above the threshold form regions (8-connectivity, ``scipy.ndimage.label``); regions that
+   touch across the left/right seam (longitude wraps) or meet at a pole are merged.
+4. The region with most energy ``sum Y dOmega`` is the sun: its direction is the normalised
+   ``sum Y dOmega d``, its colour ``sum RGB dOmega / sum Y dOmega`` (luminance 1) and its
+   intensity (irradiance at normal incidence) ``sum Y dOmega``.
+
+No-sun criterion
+----------------
+A frame has "no sun" (``found=False``) when nothing stands out, i.e. when any of these holds:
+
+* ``sigma <= 1e-4 mu`` (a flat image) or no pixel is above the threshold;
+* the winning region's mean luminance ``sum Y dOmega / sum dOmega`` is less than ``min_contrast``
+  times the median luminance of the sphere (solid-angle weighted, robust to the sun itself);
+  a sun is a light *source*, far brighter than the typical background;
+* the winning region covers more than ``max_area`` of the sphere (default 10 %): a bright half of
+  the sky is ambient light for the IBL, not a directional light;
+* the region does not stand out from its own surroundings: its mean luminance is less than
+  ``min_local_contrast`` (default 2) times the mean luminance of the ring within ``ring_deg``
+  (default 10 deg) around it. This is what rejects a smooth sky gradient whose bright top was
+  expanded by the inverse tone mapping: its threshold region is a cap whose luminance continues
+  smoothly into the band just below it (ratio 1.0-1.35 measured on synthetic gradients, against
+  2.8-1200 for suns, the quarry HDRI sun and the coral cave opening).
+
+The default thresholds were tuned on synthetic panoramas (Gaussian suns of 1.5-4 deg on noisy
+gradients, smooth gradients with up to 5 % noise, uniform images) and on the project's test data
+(``quarry_01_1k.hdr`` and its 8-bit copies, ``coral.jpg``); see ``tests/test_analysis.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import InputError, ParameterError
+from .color import luminance, srgb_to_linear
+from .equirect import downsample_area, equirect_directions, solid_angles
+from .itm import inverse_tone_map
+
+__all__ = ["SunEstimate", "SunTracker", "detect_sun", "prepare_hdr"]
+
+_STRUCT8 = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class SunEstimate:
+    """One detected (or absent) sun.
+
+    Attributes
+    ----------
+    found : bool
+        Whether a distinct light was found.
+    direction : tuple of float
+        Unit vector towards the light in DESIGN's world axes; ``(0, 1, 0)`` when not found.
+    elevation_deg, azimuth_deg : float
+        Latitude and longitude of ``direction`` in degrees (DESIGN's equirect mapping).
+    color : tuple of float
+        Linear RGB normalised to luminance 1; ``(1, 1, 1)`` when not found.
+    intensity : float
+        Irradiance of the region, ``sum Y dOmega`` (0 when not found).
+    solid_angle : float
+        Steradians covered by the region (0 when not found).
+    """
+
+    found: bool
+    direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    elevation_deg: float = 90.0
+    azimuth_deg: float = 0.0
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    intensity: float = 0.0
+    solid_angle: float = 0.0
+
+    @classmethod
+    def none(cls) -> "SunEstimate":
+        """The "no sun" estimate."""
+        return cls(found=False)
+
+    @classmethod
+    def from_direction(
+        cls,
+        direction,
+        color=(1.0, 1.0, 1.0),
+        intensity: float = 0.0,
+        solid_angle: float = 0.0,
+        found: bool = True,
+    ) -> "SunEstimate":
+        """Build an estimate from a direction, filling elevation and azimuth.
+
+        Parameters
+        ----------
+        direction : array_like
+            Vector towards the light (normalised here).
+        color : array_like
+            Linear RGB (normalised here to luminance 1).
+        intensity, solid_angle : float
+            As the attributes.
+        found : bool
+            As the attribute.
+
+        Returns
+        -------
+        SunEstimate
+        """
+        d = np.asarray(direction, dtype=np.float64)
+        n = float(np.linalg.norm(d))
+        d = d / n if n > 0 else np.array([0.0, 1.0, 0.0])
+        c = np.asarray(color, dtype=np.float64)
+        y = float(luminance(c))
+        c = c / y if y > 0 else np.ones(3)
+        elev = math.degrees(math.asin(float(np.clip(d[1], -1.0, 1.0))))
+        azim = math.degrees(math.atan2(d[0], -d[2]))
+        return cls(
+            found=bool(found),
+            direction=tuple(float(v) for v in d),
+            elevation_deg=float(elev),
+            azimuth_deg=float(azim),
+            color=tuple(float(v) for v in c),
+            intensity=float(intensity),
+            solid_angle=float(solid_angle),
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (lists instead of tuples).
+
+        Returns
+        -------
+        dict
+        """
+        d = asdict(self)
+        d["direction"] = list(self.direction)
+        d["color"] = list(self.color)
+        return d
+
+
+def _check_float(name: str, value, lo: float | None = None, hi: float | None = None) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise ParameterError(f"{name} must be in [{lo}, {hi}], got {value!r}")
+    return v
+
+
+def prepare_hdr(
+    image: np.ndarray, *, itm: bool = True, max_luminance: float = 20.0, work_width: int = 512
+) -> np.ndarray:
+    """Bring an equirect frame to linear HDR at the analysis resolution.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        ``(H, W, 3|4)`` equirect frame, ``W = 2 H``: ``uint8`` sRGB (decoded, area-averaged, then
+        inverse-tone-mapped on the top half when ``itm``) or ``float16/32/64`` linear HDR (only
+        area-averaged; never expanded). Alpha is ignored. NaN/Inf become 0 with a warning,
+        negative values are clipped to 0.
+    itm : bool
+        Apply inverse tone mapping to 8-bit input (paper §3.1).
+    max_luminance : float
+        White point of the inverse tone mapping.
+    work_width : int
+        Largest analysis width; larger frames are area-averaged to ``work_width x work_width/2``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(h, 2h, 3)`` ``float32`` linear HDR.
+    """
+    a = np.asarray(image)
+    if a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise InputError(f"equirect frame must be (H, W, 3) or (H, W, 4), got shape {a.shape}")
+    h, w = a.shape[:2]
+    if h < 2 or w != 2 * h:
+        raise InputError(f"equirect frame must be 2:1 (width = 2 x height), got {w}x{h}")
+    ww = int(work_width) if isinstance(work_width, (int, np.integer)) else -1
+    if ww < 4 or ww % 2:
+        raise ParameterError(f"work_width must be an even integer >= 4, got {work_width!r}")
+    rgb = a[..., :3]
+    if rgb.dtype == np.uint8:
+        lin = srgb_to_linear(rgb)
+        is_ldr = True
+    elif np.issubdtype(rgb.dtype, np.floating):
+        lin = rgb.astype(np.float32)  # copy: we may modify it
+        bad = ~np.isfinite(lin)
+        if bad.any():
+            warnings.warn(
+                f"equirect frame has {int(bad.sum())} NaN/Inf values; treating them as 0",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            lin[bad] = 0.0
+        np.maximum(lin, 0.0, out=lin)
+        is_ldr = False
+    else:
+        raise InputError(
+            f"equirect frame must be uint8 sRGB or float linear HDR, got dtype {rgb.dtype}"
+        )
+    if w > ww:
+        lin = downsample_area(lin, ww, ww // 2)
+    if is_ldr and itm:
+        # Paper §3.1: inverse tone mapping on the top half of the video only.
+        lin = inverse_tone_map(lin, max_luminance=max_luminance, top_half_only=True)
+    return lin
+
+
+def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
+    order = np.argsort(values, axis=None)
+    v = values.ravel()[order]
+    cw = np.cumsum(weights.ravel()[order], dtype=np.float64)
+    i = int(np.searchsorted(cw, 0.5 * cw[-1]))
+    return float(v[min(i, v.size - 1)])
+
+
+def _label_sphere(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """Label 8-connected regions of an equirect mask, merged across the seam and the poles."""
+    lab, n = ndimage.label(mask, structure=_STRUCT8)
+    if n <= 1:
+        return lab, n
+    left, right = lab[:, 0], lab[:, -1]
+    pairs = [np.stack([left, right], 1)]
+    pairs.append(np.stack([left[1:], right[:-1]], 1))  # diagonal neighbours across the seam
+    pairs.append(np.stack([left[:-1], right[1:]], 1))
+    # Every pixel of the top (bottom) row lies within one row-height of the pole, so regions
+    # touching it meet there.
+    for row in (lab[0], lab[-1]):
+        ids = np.unique(row[row > 0])
+        if ids.size > 1:
+            pairs.append(np.stack([np.full(ids.size - 1, ids[0]), ids[1:]], 1))
+    p = np.concatenate(pairs)
+    p = p[(p[:, 0] > 0) & (p[:, 1] > 0) & (p[:, 0] != p[:, 1])]
+    if p.size == 0:
+        return lab, n
+    graph = coo_matrix((np.ones(len(p)), (p[:, 0], p[:, 1])), shape=(n + 1, n + 1))
+    ncomp, comp = connected_components(graph, directed=False)
+    # Cyclic shift of the component ids so the background (label 0) stays 0; the merged
+    # regions are then numbered 1..ncomp-1.
+    remap = ((comp - comp[0]) % ncomp).astype(lab.dtype)
+    return remap[lab], int(ncomp - 1)
+
+
+def _ring_contrast(
+    y: np.ndarray, dw: np.ndarray, region: np.ndarray, region_mean: float, ring_deg: float
+) -> float:
+    """Region mean luminance over the mean of the ring of width ``ring_deg`` around it."""
+    h, w = region.shape
+    r = max(1, int(round(ring_deg * h / 180.0)))
+    # Work on the rows the dilated region can reach; longitude wraps, latitude does not.
+    rows = np.nonzero(region.any(axis=1))[0]
+    r0, r1 = max(rows[0] - r, 0), min(rows[-1] + r + 1, h)
+    sub = region[r0:r1]
+    dil = ndimage.maximum_filter(sub, size=(2 * r + 1, 2 * r + 1), mode=("nearest", "wrap"))
+    ring = dil & ~sub
+    wr = dw[r0:r1][ring]
+    if wr.size == 0:
+        return math.inf
+    ring_mean = float((y[r0:r1][ring] * wr).sum(dtype=np.float64) / wr.sum(dtype=np.float64))
+    return region_mean / max(ring_mean, 1e-12)
+
+
+@dataclass(frozen=True)
+class _Detection:
+    estimate: SunEstimate
+    mask: np.ndarray  # bool (h, w) of the winning region (all False when not found)
+    threshold: float
+    hdr: np.ndarray  # (h, w, 3) the analysed HDR image
+    reason: str
+
+
+def _detect_hdr(
+    hdr: np.ndarray,
+    *,
+    sigma_k: float = 2.0,
+    min_contrast: float = 4.0,
+    min_local_contrast: float = 2.0,
+    max_area: float = 0.1,
+    ring_deg: float = 10.0,
+) -> _Detection:
+    h, w = hdr.shape[:2]
+    y = luminance(hdr)
+    dw = solid_angles(w, h)
+    total = 4.0 * math.pi
+    yd = y * dw
+    mu = float(yd.sum(dtype=np.float64)) / total
+    var = float(((y - mu) ** 2 * dw).sum(dtype=np.float64)) / total
+    sigma = math.sqrt(max(var, 0.0))
+    thr = mu + sigma_k * sigma
+    empty = np.zeros((h, w), dtype=bool)
+
+    def none(reason: str) -> _Detection:
+        return _Detection(SunEstimate.none(), empty, thr, hdr, reason)
+
+    if not (sigma > 1e-4 * mu) or mu <= 0:
+        return none("flat image")
+    mask = y > thr
+    if not mask.any():
+        return none("no pixel above threshold")
+    lab, n = _label_sphere(mask)
+    energy = np.bincount(lab.ravel(), weights=yd.ravel(), minlength=n + 1)
+    energy[0] = -1.0
+    best = int(np.argmax(energy))
+    region = lab == best
+    omega = float(dw[region].sum(dtype=np.float64))
+    e = float(energy[best])
+    # Background level: solid-angle weighted median, on a coarse map to keep it cheap.
+    if w > 64:
+        yc, dc = downsample_area(y, 64, 32), solid_angles(64, 32)
+    else:
+        yc, dc = y, dw
+    median = _weighted_median(yc, dc)
+    if omega > max_area * total:
+        return none(f"brightest region too large ({omega / total:.1%} of the sphere)")
+    contrast = (e / omega) / max(median, 1e-12)
+    if contrast < min_contrast:
+        return none(f"brightest region only {contrast:.2f}x the median luminance")
+    local = _ring_contrast(y, dw, region, e / omega, ring_deg)
+    if local < min_local_contrast:
+        return none(f"brightest region only {local:.2f}x its surroundings")
+    dirs = equirect_directions(w, h)
+    wgt = yd[region].astype(np.float64)
+    dsum = (dirs[region].astype(np.float64) * wgt[:, None]).sum(axis=0)
+    rgb = (hdr[region].astype(np.float64) * dw[region, None]).sum(axis=0)
+    est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
+    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}")
+
+
+def _detect(
+    image,
+    *,
+    itm: bool = True,
+    max_luminance: float = 20.0,
+    work_width: int = 512,
+    sigma_k: float = 2.0,
+    min_contrast: float = 4.0,
+    min_local_contrast: float = 2.0,
+    max_area: float = 0.1,
+) -> _Detection:
+    sigma_k = _check_float("sigma_k", sigma_k, 0.0, 100.0)
+    min_contrast = _check_float("min_contrast", min_contrast, 0.0, 1e9)
+    min_local_contrast = _check_float("min_local_contrast", min_local_contrast, 0.0, 1e9)
+    max_area = _check_float("max_area", max_area, 0.0, 1.0)
+    hdr = prepare_hdr(image, itm=itm, max_luminance=max_luminance, work_width=work_width)
+    return _detect_hdr(
+        hdr,
+        sigma_k=sigma_k,
+        min_contrast=min_contrast,
+        min_local_contrast=min_local_contrast,
+        max_area=max_area,
+    )
+
+
+def detect_sun(
+    image: np.ndarray,
+    *,
+    itm: bool = True,
+    max_luminance: float = 20.0,
+    work_width: int = 512,
+    sigma_k: float = 2.0,
+    min_contrast: float = 4.0,
+    min_local_contrast: float = 2.0,
+    max_area: float = 0.1,
+) -> SunEstimate:
+    """Detect the sun (the single dominant light) in an equirect frame (paper §3.1, MR360 [29]).
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        ``(H, W, 3|4)`` equirect frame with ``W = 2 H``: ``uint8`` sRGB or float linear HDR
+        (see :func:`prepare_hdr`).
+    itm : bool
+        Inverse-tone-map 8-bit input on the top half (never applied to float input).
+    max_luminance : float
+        White point of the inverse tone mapping.
+    work_width : int
+        Analysis width; larger frames are area-averaged down first.
+    sigma_k : float
+        Threshold ``mu + sigma_k sigma`` on luminance (DESIGN: 2).
+    min_contrast : float
+        The sun region's mean luminance must be at least this many times the sphere's median
+        luminance (see the module docstring, "No-sun criterion").
+    min_local_contrast : float
+        The sun region's mean luminance must be at least this many times the mean of the 10 deg
+        ring around it.
+    max_area : float
+        Largest fraction of the sphere the sun region may cover.
+
+    Returns
+    -------
+    SunEstimate
+    """
+    return _detect(
+        image,
+        itm=itm,
+        max_luminance=max_luminance,
+        work_width=work_width,
+        sigma_k=sigma_k,
+        min_contrast=min_contrast,
+        min_local_contrast=min_local_contrast,
+        max_area=max_area,
+    ).estimate
+
+
+class SunTracker:
+    """Temporal smoothing of per-frame sun estimates so the light does not jitter.
+
+    Direction is smoothed by normalised lerp (an exponential moving average on the sphere),
+    colour, intensity and solid angle by an exponential moving average:
+    ``state = smoothing * state + (1 - smoothing) * new``. A found sun after a not-found one,
+    or a jump larger than ``snap_deg`` (a cut in the video), is adopted at once. After a miss the
+    last sun is kept for ``hold_frames`` frames, then "not found" is reported.
+
+    Parameters
+    ----------
+    smoothing : float
+        Weight of the previous state, in [0, 1); 0 disables smoothing.
+    hold_frames : int
+        Number of consecutive misses that still report the last sun.
+    snap_deg : float
+        Jumps of more than this many degrees are adopted without smoothing.
+    """
+
+    def __init__(self, smoothing: float = 0.8, hold_frames: int = 5, snap_deg: float = 45.0):
+        self.smoothing = _check_float("smoothing", smoothing, 0.0, 0.999999)
+        if not isinstance(hold_frames, (int, np.integer)) or hold_frames < 0:
+            raise ParameterError(f"hold_frames must be an integer >= 0, got {hold_frames!r}")
+        self.hold_frames = int(hold_frames)
+        self.snap_deg = _check_float("snap_deg", snap_deg, 0.0, 180.0)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history."""
+        self._state: SunEstimate | None = None
+        self._misses = 0
+
+    @property
+    def current(self) -> SunEstimate:
+        """The last reported estimate (not found before any sun was seen)."""
+        return self._state if self._state is not None else SunEstimate.none()
+
+    def update(self, estimate: SunEstimate) -> SunEstimate:
+        """Feed one frame's estimate and get the smoothed one.
+
+        Parameters
+        ----------
+        estimate : SunEstimate
+            This frame's detection.
+
+        Returns
+        -------
+        SunEstimate
+            The smoothed estimate.
+        """
+        if not isinstance(estimate, SunEstimate):
+            raise ParameterError(f"SunTracker.update needs a SunEstimate, got {type(estimate).__name__}")
+        if not estimate.found:
+            self._misses += 1
+            if self._state is not None and self._misses <= self.hold_frames:
+                return self._state
+            self._state = None
+            return SunEstimate.none()
+        self._misses = 0
+        prev = self._state
+        new_d = np.asarray(estimate.direction, dtype=np.float64)
+        if prev is None:
+            self._state = SunEstimate.from_direction(
+                new_d, estimate.color, estimate.intensity, estimate.solid_angle
+            )
+            return self._state
+        old_d = np.asarray(prev.direction, dtype=np.float64)
+        angle = math.degrees(math.acos(float(np.clip(np.dot(old_d, new_d), -1.0, 1.0))))
+        s = 0.0 if angle > self.snap_deg else self.smoothing
+        d = s * old_d + (1.0 - s) * new_d
+        if np.linalg.norm(d) < 1e-9:  # opposite directions: take the new one
+            d = new_d
+        col = s * np.asarray(prev.color) + (1.0 - s) * np.asarray(estimate.color)
+        inten = s * prev.intensity + (1.0 - s) * estimate.intensity
+        omega = s * prev.solid_angle + (1.0 - s) * estimate.solid_angle
+        self._state = SunEstimate.from_direction(d, col, inten, omega)
+        return self._state

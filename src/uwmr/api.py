@@ -1,0 +1,176 @@
+"""The scripting API: build a scene, render a still or a video. The CLI is a thin layer over this.
+
+Example
+-------
+>>> from uwmr import api
+>>> scene = api.demo_scene()
+>>> api.render_still(scene, "still.png", t=1.0)          # doctest: +SKIP
+>>> api.render_video(scene, "out.mp4", duration=5.0)      # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, ParameterError
+from .scene import ObjectParams, Scene, apply_override, load_scene
+
+ASSETS = Path(str(resources.files("uwmr").joinpath("assets")))
+DEMO_SCENE = ASSETS / "demo.toml"
+DEFAULT_STILL_DURATION = 5.0
+
+
+def demo_scene() -> Scene:
+    """The built-in demo scene (coral reef photo, four swimming fish)."""
+    return load_scene(DEMO_SCENE)
+
+
+def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=None, size=None,
+                mode=None, fps=None) -> Scene:
+    """A scene from a file (or the demo), then ``--video``, ``--model``, ``--set`` and flags on top.
+
+    With no scene file and no video, the built-in demo scene. With a video and no scene file, the
+    demo's fish swim in that video unless models are given.
+    """
+    if scene_path is not None:
+        scene = load_scene(scene_path)
+    else:
+        scene = demo_scene()
+        if video is not None:
+            scene.base_dir = Path.cwd()
+            scene.objects = [] if models else [_demo_object(o) for o in scene.objects]
+    if video is not None:
+        scene.video.path = str(Path(video).resolve())
+        scene.video.layout = "mono"
+    if models:
+        scene.objects = [o for o in scene.objects if scene_path is not None] + [
+            ObjectParams(model=str(Path(m).resolve()), position=[0.8 * (i - (len(models) - 1) / 2), 0.0, -2.5])
+            for i, m in enumerate(models)]
+    for text in overrides:
+        apply_override(scene, text)
+    if camera:
+        for key, value in camera.items():
+            if value is not None:
+                apply_override(scene, f"camera.{key}={value!r}")
+    if mode is not None:
+        apply_override(scene, f'lighting.mode="{mode}"')
+    if size is not None:
+        w, h = parse_size(size)
+        apply_override(scene, f"output.width={w}")
+        apply_override(scene, f"output.height={h}")
+    if fps is not None:
+        apply_override(scene, f"output.fps={float(fps)!r}")
+    return scene
+
+
+def _demo_object(obj: ObjectParams) -> ObjectParams:
+    obj.model = str((ASSETS / obj.model).resolve())
+    return obj
+
+
+def parse_size(text: str) -> tuple:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ParameterError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720") from None
+    return w, h
+
+
+def open_video(scene: Scene):
+    """The scene's video as a :class:`uwmr.video.VideoSource` (checked now, before any output)."""
+    from .video import VideoSource
+    if not scene.video.path:
+        raise ParameterError("video.path: the scene has no video; pass --video or set video.path")
+    return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout, eye=scene.video.eye,
+                       loop=scene.video.loop)
+
+
+def _context():
+    from .render.context import create_context
+    return create_context()
+
+
+def check_output(path, suffixes) -> Path:
+    """Check an output path before any work: known suffix, existing writable folder, not a folder."""
+    path = Path(path)
+    if path.suffix.lower() not in suffixes:
+        raise InputError(f"{path}: output must end in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected an output file name")
+    folder = path.resolve().parent
+    if not folder.is_dir():
+        raise InputError(f"{path}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"{path}: the folder {folder} is not writable")
+    return path
+
+
+def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
+    """Output frame times: ``frames`` or ``duration`` at ``output.fps``, else the video's length."""
+    fps = scene.output.fps
+    if frames is None:
+        if duration is None:
+            duration = DEFAULT_STILL_DURATION if source.is_still else source.duration - scene.video.start
+        frames = max(1, int(round(duration * fps)))
+    if frames < 1:
+        raise ParameterError(f"--frames {frames}: expected at least 1")
+    return [scene.video.start + i / fps for i in range(frames)]
+
+
+def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
+    """Render one frame at time ``t`` to a PNG (written atomically); returns the RGBA array."""
+    from PIL import Image
+
+    from .render.pipeline import Renderer
+    out = check_output(out, (".png",)) if out is not None else None
+    with open_video(scene) as source:
+        ctx = ctx or _context()
+        renderer = Renderer(ctx, scene)
+        try:
+            image = renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
+        finally:
+            renderer.release()
+    if out is not None:
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part.png", dir=out.resolve().parent)
+        os.close(fd)
+        try:
+            Image.fromarray(image[..., :3]).save(tmp, format="PNG")
+            os.replace(tmp, out)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return image
+
+
+def render_video(scene: Scene, out, frames=None, duration=None, progress=None, ctx=None) -> Path:
+    """Render the scene to an H.264 MP4 (temporary file renamed into place when complete).
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each frame.
+    """
+    from .render.pipeline import Renderer
+    from .video import FramePrefetcher, VideoWriter
+
+    out = check_output(out, (".mp4",))
+    with open_video(scene) as source:
+        times = frame_times(scene, source, frames, duration)
+        ctx = ctx or _context()
+        renderer = Renderer(ctx, scene)
+        prefetch = FramePrefetcher(source, times)
+        try:
+            with VideoWriter(out, scene.output.width, scene.output.height, scene.output.fps) as writer:
+                for i, (t, image) in enumerate(prefetch):
+                    writer.write(renderer.render(image, t, i))
+                    if progress:
+                        progress(i + 1, len(times))
+        finally:
+            prefetch.close()
+            renderer.release()
+    return out

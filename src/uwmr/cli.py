@@ -1,0 +1,205 @@
+"""The ``uwmr`` command line: one thin function per subcommand over :mod:`uwmr.api`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import UwmrError
+
+EXIT_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+DESCRIPTION = """\
+uwmr blends virtual 3D objects into underwater 360° video: it lights them from the video (image-based
+lighting and a detected sun), shadows them onto a ground plane by differential rendering, and adds
+the light of the water. With no scene file and no --video, every command uses the built-in demo.
+"""
+
+SCENE_HELP = """\
+Scene options: a TOML scene file (see README "Scene files"), then --video/--model, then --set
+section.key=value overrides (values are TOML: numbers, true/false, "strings", [lists]); e.g.
+  --set lighting.ambient_intensity=1.5 --set "lighting.sun_direction=[0,1,0]" --set lighting.detect_sun=false
+"""
+
+
+def _scene_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", nargs="?", type=Path, help="TOML scene file (default: the built-in demo)")
+    p.add_argument("--video", type=Path, help="360° video or image to use instead of the scene's")
+    p.add_argument("--model", action="append", default=[], type=Path, metavar="PATH",
+                   help="add a glTF/GLB/OBJ model in front of the camera (repeatable)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="override a scene parameter, e.g. --set fog.end=20 (repeatable)")
+    p.add_argument("--mode", choices=("naive", "mr360", "underwater"), help="lighting mode")
+    p.add_argument("--yaw", type=float, help="view yaw in degrees (0 = frame centre, + right)")
+    p.add_argument("--pitch", type=float, help="view pitch in degrees (+ up)")
+    p.add_argument("--fov", type=float, help="vertical field of view in degrees")
+    p.add_argument("--size", metavar="WxH", help="output size, e.g. 1280x720")
+
+
+def _scene(args):
+    from .api import build_scene
+    return build_scene(args.scene, args.video, args.model, args.overrides,
+                       camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov), size=args.size,
+                       mode=args.mode, fps=getattr(args, "fps", None))
+
+
+def cmd_render(args) -> int:
+    from tqdm import tqdm
+
+    from .api import render_video
+    scene = _scene(args)
+    bar = tqdm(total=None, unit="frame", desc="render", disable=args.quiet, file=sys.stderr)
+
+    def progress(done, total):
+        bar.total = total
+        bar.update(1)
+
+    try:
+        out = render_video(scene, args.output, frames=args.frames, duration=args.duration, progress=progress)
+    finally:
+        bar.close()
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_still(args) -> int:
+    from .api import render_still
+    scene = _scene(args)
+    render_still(scene, args.output, t=args.time)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from tqdm import tqdm
+
+    from .api import demo_scene, render_video
+    scene = demo_scene()
+    bar = tqdm(total=None, unit="frame", desc="demo", disable=args.quiet, file=sys.stderr)
+
+    def progress(done, total):
+        bar.total = total
+        bar.update(1)
+
+    try:
+        out = render_video(scene, args.output, duration=args.duration, progress=progress)
+    finally:
+        bar.close()
+    print(f"wrote {Path(out).resolve()}")
+    return 0
+
+
+def cmd_detect_sun(args) -> int:
+    from .analysis import detect_sun
+    from .video import VideoSource
+    with VideoSource(args.input, layout=args.layout) as source:
+        image = source.frame_at(args.time)[..., :3]
+    sun = detect_sun(image, itm=not args.no_itm)
+    if args.json:
+        print(json.dumps(sun.to_dict(), indent=2))
+    elif sun.found:
+        print(f"sun: elevation {sun.elevation_deg:+.1f}°, azimuth {sun.azimuth_deg:+.1f}°, "
+              f"direction ({sun.direction[0]:+.3f}, {sun.direction[1]:+.3f}, {sun.direction[2]:+.3f}), "
+              f"colour ({sun.color[0]:.2f}, {sun.color[1]:.2f}, {sun.color[2]:.2f}), "
+              f"intensity {sun.intensity:.3g}")
+    else:
+        print("no sun: nothing in the frame stands out as a light source")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_bench
+    result = run_bench(size=args.size, frames=args.frames)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"renderer: {result['renderer']}")
+        print(f"scene: {result['scene']}, output {result['width']}x{result['height']}, "
+              f"{result['frames']} frames")
+        for name, ms in result["passes_ms"].items():
+            print(f"  {name:<12} {ms:8.2f} ms")
+        print(f"  {'frame':<12} {result['frame_ms']:8.2f} ms  ({result['fps']:.1f} fps, unprofiled)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="uwmr", description=DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"uwmr {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    fmt = argparse.RawDescriptionHelpFormatter
+    p = sub.add_parser("render", help="render the scene to an H.264 MP4 video", epilog=SCENE_HELP,
+                       formatter_class=fmt,
+                       description="Render the composited view to an MP4 (H.264, yuv420p), with a progress "
+                                   "bar. The file appears at OUT only when it is complete.")
+    _scene_args(p)
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.mp4", help="output video")
+    length = p.add_mutually_exclusive_group()
+    length.add_argument("--frames", type=int, help="number of frames to render")
+    length.add_argument("--duration", type=float, help="seconds to render (default: the video's length, "
+                                                        "5 s for a still image)")
+    p.add_argument("--fps", type=float, help="output frame rate (default: output.fps)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("still", help="render one frame to a PNG", epilog=SCENE_HELP, formatter_class=fmt,
+                       description="Render one composited frame at --time to a PNG.")
+    _scene_args(p)
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.png", help="output image")
+    p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
+    p.set_defaults(func=cmd_still)
+
+    p = sub.add_parser("detect-sun", help="detect the sun in a 360° image or video frame",
+                       description="Find the main light in an equirectangular image: the brightest distinct "
+                                   "region (threshold mu + 2 sigma of luminance), its direction, colour and "
+                                   "intensity; 'no sun' when nothing stands out.")
+    p.add_argument("input", type=Path, metavar="IMAGE_OR_VIDEO")
+    p.add_argument("--time", type=float, default=0.0, help="frame time for a video, seconds")
+    p.add_argument("--layout", default="mono", choices=("mono", "top-bottom", "left-right"),
+                   help="stereo packing (the left/top eye is used)")
+    p.add_argument("--no-itm", action="store_true", help="skip inverse tone mapping of 8-bit input")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_detect_sun)
+
+    p = sub.add_parser("demo", help="render the built-in demo scene to a video",
+                       description="Render the built-in demo (a real underwater 360° photo of a reef cave, "
+                                   "four red-finned fish) to an MP4 and print where it is.")
+    p.add_argument("-o", "--output", type=Path, default=Path("uwmr-demo.mp4"), metavar="OUT.mp4",
+                   help="output video (default: uwmr-demo.mp4)")
+    p.add_argument("--duration", type=float, default=6.0, help="seconds (default 6)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("bench", help="time each pass of the pipeline on the demo scene",
+                       description="Per-pass milliseconds (GPU finished after each pass) and the "
+                                   "unprofiled frames per second of the demo scene.")
+    p.add_argument("--size", default="1280x720", metavar="WxH", help="output size (default 1280x720)")
+    p.add_argument("--frames", type=int, default=30, help="frames to time (default 30)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_ERROR
+    try:
+        return args.func(args)
+    except UwmrError as exc:
+        print(f"uwmr: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("uwmr: interrupted; no output was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,22 @@
+"""User-facing errors.
+
+Every mistake a user can make (a missing file, a bad parameter, an unreadable video) is raised as
+:class:`UwmrError` with a one-line message that names the file or parameter and what was expected.
+The CLI prints the message and exits non-zero, never with a traceback.
+"""
+
+
+class UwmrError(Exception):
+    """A user mistake or an unusable input, reported as one line."""
+
+
+class InputError(UwmrError):
+    """A file that cannot be read or is not what was expected."""
+
+
+class ParameterError(UwmrError):
+    """A scene parameter with a wrong name, type or value."""
+
+
+class GLUnavailableError(UwmrError):
+    """No OpenGL 4.3 context could be created."""

@@ -1,0 +1,208 @@
+"""The render passes. Each owns its GL objects: ``setup`` in the constructor, ``resize``,
+``render(frame)`` and ``release`` (DESIGN "Style we follow")."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import shaders
+from .gl_utils import set_uniform
+
+LINEAR_MIPMAP_LINEAR, LINEAR = 0x2703, 0x2601
+
+
+def bind_lighting(prog, frame) -> None:
+    """Uniforms of ``lib/lighting.glsl`` from the frame's lighting."""
+    set_uniform(prog, "u_sh", frame.sh9)
+    set_uniform(prog, "u_sun_dir", frame.sun_dir)
+    set_uniform(prog, "u_sun_irradiance", frame.sun_irradiance)
+    set_uniform(prog, "u_ambient", frame.ambient)
+    set_uniform(prog, "u_light_vp", frame.light_vp)
+    set_uniform(prog, "u_shadows", int(frame.shadows))
+
+
+class AnalysisPass:
+    """Downsamples the video texture to a small linear equirect image for the CPU analysis."""
+
+    def __init__(self, ctx, width=256, height=128):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "fullscreen.vert", "downsample.frag")
+        self.vao = ctx.vertex_array(self.prog, [])
+        self.tex = ctx.texture((width, height), 4, dtype="f4")
+        self.fbo = ctx.framebuffer([self.tex])
+        self.size = (width, height)
+
+    def render(self, video_tex) -> np.ndarray:
+        """The frame as an (h, w, 3) float32 linear image, area-averaged."""
+        w = video_tex.width
+        lod = max(0.0, math.log2(w / self.size[0]) - 1.0)  # 2x2 taps at this level cover the footprint
+        self.fbo.use()
+        self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
+        video_tex.use(0)
+        set_uniform(self.prog, "u_video", 0)
+        set_uniform(self.prog, "u_lod", lod)
+        self.vao.render(vertices=3)
+        data = np.frombuffer(self.fbo.read(components=4, dtype="f4"), np.float32)
+        return data.reshape(self.size[1], self.size[0], 4)[..., :3].copy()
+
+    def release(self):
+        for o in (self.vao, self.prog, self.fbo, self.tex):
+            o.release()
+
+
+class ShadowPass:
+    """Depth of the objects seen from the sun, orthographic, fitted to the objects and their shadow."""
+
+    def __init__(self, ctx, size: int):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "shadow.vert", "shadow.frag")
+        self.resize(size)
+
+    def resize(self, size: int):
+        if getattr(self, "depth", None) is not None:
+            self.fbo.release()
+            self.depth.release()
+        self.size = size
+        self.depth = self.ctx.depth_texture((size, size))
+        self.depth.compare_func = "<="
+        self.depth.filter = (LINEAR, LINEAR)
+        self.fbo = self.ctx.framebuffer(depth_attachment=self.depth)
+
+    @staticmethod
+    def light_matrix(sun_dir, center, radius) -> np.ndarray:
+        """World -> light clip space: an orthographic box of ``radius`` around ``center``."""
+        from .camera import look_at
+        d = np.asarray(sun_dir, float)
+        eye = np.asarray(center, float) + d * radius * 2.0
+        view = look_at(eye, center, [0, 1, 0] if abs(d[1]) < 0.99 else [0, 0, 1])
+        r, near, far = radius, radius * 0.5, radius * 3.5
+        proj = np.diag([1 / r, 1 / r, -2 / (far - near), 1.0])
+        proj[2, 3] = -(far + near) / (far - near)
+        return proj @ view
+
+    def render(self, frame, draws) -> None:
+        self.fbo.use()
+        self.fbo.clear(depth=1.0)
+        if not frame.shadows or not draws:
+            return
+        ctx = self.ctx
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.disable(ctx.CULL_FACE | ctx.BLEND)
+        set_uniform(self.prog, "u_light_vp", frame.light_vp)
+        for draw in draws:
+            draw.bind_object(self.prog)
+            for prim in draw.gpu.primitives:
+                m = prim.material
+                mask = m.alpha_mode == "MASK" and prim.base_tex is not None
+                set_uniform(self.prog, "u_alpha_mask", int(mask))
+                set_uniform(self.prog, "u_alpha_cutoff", m.alpha_cutoff)
+                set_uniform(self.prog, "u_base_alpha", m.base_color[3])
+                if mask:
+                    prim.base_tex.use(0)
+                    set_uniform(self.prog, "u_base_tex", 0)
+                prim.vao(ctx, self.prog).render()
+
+    def release(self):
+        for o in (self.fbo, self.depth, self.prog):
+            o.release()
+
+
+class BackgroundPass:
+    """The perspective view into the video frame, with the objects' shadows on the ground plane."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "fullscreen.vert", "background.frag")
+        self.vao = ctx.vertex_array(self.prog, [])
+
+    def render(self, frame, shadow_depth) -> None:
+        ctx, p, cam = self.ctx, self.prog, frame.camera
+        ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
+        frame.video_tex.use(0)
+        shadow_depth.use(1)
+        set_uniform(p, "u_video", 0)
+        set_uniform(p, "u_shadow_map", 1)
+        set_uniform(p, "u_cam_right", cam.right)
+        set_uniform(p, "u_cam_up", cam.up)
+        set_uniform(p, "u_cam_fwd", cam.forward)
+        set_uniform(p, "u_tan_half", cam.tan_half())
+        set_uniform(p, "u_ground_height", frame.scene.lighting.ground_height)
+        set_uniform(p, "u_shadow_strength", frame.scene.lighting.shadow_strength)
+        bind_lighting(p, frame)
+        self.vao.render(vertices=3)
+
+    def release(self):
+        self.vao.release()
+        self.prog.release()
+
+
+class ObjectPass:
+    """The virtual objects, PBR-lit by the frame's IBL and sun (or the naive constant ambient)."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "object.vert", "object.frag")
+
+    def render(self, frame, draws, shadow_depth, specular_tex) -> None:
+        ctx, p = self.ctx, self.prog
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.disable(ctx.BLEND)
+        shadow_depth.use(1)
+        specular_tex.use(2)
+        set_uniform(p, "u_shadow_map", 1)
+        set_uniform(p, "u_specular", 2)
+        set_uniform(p, "u_specular_lods", frame.specular_lods)
+        set_uniform(p, "u_view_proj", frame.camera.view_proj())
+        set_uniform(p, "u_cam_pos", (0.0, 0.0, 0.0))
+        set_uniform(p, "u_naive", int(frame.scene.lighting.mode == "naive"))
+        set_uniform(p, "u_naive_ambient", frame.scene.lighting.naive_ambient)
+        bind_lighting(p, frame)
+        for draw in draws:
+            draw.bind_object(p)
+            for prim in draw.gpu.primitives:
+                m = prim.material
+                set_uniform(p, "u_base_color", m.base_color)
+                set_uniform(p, "u_metallic", m.metallic)
+                set_uniform(p, "u_roughness", m.roughness)
+                set_uniform(p, "u_alpha_mask", int(m.alpha_mode == "MASK"))
+                set_uniform(p, "u_alpha_cutoff", m.alpha_cutoff)
+                for unit, name, tex in ((3, "base", prim.base_tex), (4, "mr", prim.mr_tex),
+                                        (5, "normal", prim.normal_tex)):
+                    set_uniform(p, f"u_has_{name}_tex", int(tex is not None))
+                    if tex is not None:
+                        tex.use(unit)
+                        set_uniform(p, f"u_{name}_tex", unit)
+                if m.double_sided:
+                    ctx.disable(ctx.CULL_FACE)
+                else:
+                    ctx.enable(ctx.CULL_FACE)
+                prim.vao(ctx, p).render()
+        ctx.disable(ctx.CULL_FACE)
+
+    def release(self):
+        self.prog.release()
+
+
+class OutputPass:
+    """Exposure, tone curve and sRGB encoding of the linear image into the 8-bit output."""
+
+    TONEMAPS = {"none": 0, "reinhard": 1, "aces": 2}
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "fullscreen.vert", "output.frag")
+        self.vao = ctx.vertex_array(self.prog, [])
+
+    def render(self, frame, hdr_tex) -> None:
+        self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
+        hdr_tex.use(0)
+        set_uniform(self.prog, "u_hdr", 0)
+        set_uniform(self.prog, "u_exposure", frame.scene.output.exposure)
+        set_uniform(self.prog, "u_tonemap", self.TONEMAPS[frame.scene.output.tonemap])
+        self.vao.render(vertices=3)
+
+    def release(self):
+        self.vao.release()
+        self.prog.release()

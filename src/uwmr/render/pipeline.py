@@ -1,0 +1,278 @@
+"""The per-frame pipeline (DESIGN "Per-frame pipeline"): one video frame in, one image out.
+
+frame upload -> analysis (ITM, IBL, sun) -> shadow map -> background with ground shadows ->
+objects -> output encoding. :class:`Renderer` owns every pass and the GPU copies of the models.
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..analysis import SunTracker, analyse_frame, inverse_tone_map
+from ..animation import ObjectPose, object_pose
+from ..scene import Scene
+from .camera import Camera
+from .gl_utils import GL_SRGB8_ALPHA8, set_uniform
+from .meshes import GpuModel
+from .model import load_model
+from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
+
+LINEAR_MIPMAP_LINEAR, LINEAR = 0x2703, 0x2601
+
+
+@dataclass
+class Draw:
+    """One object to draw this frame: its GPU model, pose and swim settings."""
+
+    gpu: GpuModel
+    pose: ObjectPose
+    params: object
+
+    def bind_object(self, prog) -> None:
+        m = self.pose.model_matrix
+        set_uniform(prog, "u_model", m)
+        set_uniform(prog, "u_normal_matrix", np.linalg.inv(m[:3, :3]).T)
+        swim = self.params.animation == "swim"
+        set_uniform(prog, "u_swim", int(swim))
+        if swim:
+            from ..animation import euler_xyz
+            rot = euler_xyz(self.params.rotation)
+            fwd, side = rot.T @ [1.0, 0, 0], rot.T @ [0, 0, 1.0]
+            b = self.gpu.model.bounds
+            corners = np.array([[x, y, z] for x in b[:, 0] for y in b[:, 1] for z in b[:, 2]])
+            along = corners @ fwd
+            set_uniform(prog, "u_swim_fwd", fwd)
+            set_uniform(prog, "u_swim_side", side)
+            set_uniform(prog, "u_swim_body", (float(along.max()), float(max(np.ptp(along), 1e-6))))
+            set_uniform(prog, "u_swim_phase", self.pose.swim_phase)
+            set_uniform(prog, "u_swim_amp", self.params.undulation)
+
+
+@dataclass
+class Frame:
+    """Everything the passes read for one output frame."""
+
+    scene: Scene
+    t: float
+    index: int
+    camera: Camera
+    video_tex: object
+    sh9: np.ndarray
+    sun_dir: np.ndarray
+    sun_irradiance: np.ndarray
+    ambient: float
+    shadows: bool
+    light_vp: np.ndarray
+    specular_lods: float
+    lighting: object = None
+    sun: object = None
+
+
+@dataclass
+class PassTimes:
+    """Wall milliseconds per pass (GPU work finished inside each, when profiling)."""
+
+    ms: dict = field(default_factory=dict)
+
+    def add(self, name: str, dt: float) -> None:
+        self.ms[name] = self.ms.get(name, 0.0) + dt * 1000.0
+
+
+class Renderer:
+    """Renders a :class:`Scene` over video frames into 8-bit RGBA images.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        A GL 4.3 context (``uwmr.render.context.create_context``).
+    scene : Scene
+        The scene; its objects' models are loaded here (raising ``InputError`` for a bad file).
+    profile : bool
+        Finish the GPU after each pass and record wall times in ``self.times``.
+    """
+
+    def __init__(self, ctx, scene: Scene, profile: bool = False):
+        self.ctx = ctx
+        self.scene = scene
+        self.profile = profile
+        self.times = PassTimes()
+        self.models: dict = {}
+        for obj in scene.objects:
+            self._gpu_model(obj.model)
+        self.analysis = AnalysisPass(ctx)
+        self.shadow = ShadowPass(ctx, scene.lighting.shadow_map_size)
+        self.background = BackgroundPass(ctx)
+        self.objects = ObjectPass(ctx)
+        self.output = OutputPass(ctx)
+        self.tracker = SunTracker(smoothing=scene.lighting.sun_smoothing)
+        self.video_tex = None
+        self.specular_tex = None
+        self._size = None
+        self._last_t = None
+        self.resize(scene.output.width, scene.output.height)
+
+    # -- resources ---------------------------------------------------------------------------
+    def _gpu_model(self, path: str) -> GpuModel:
+        full = self.scene.resolve(path)
+        key = str(full.resolve()) if full.exists() else str(full)
+        if key not in self.models:
+            self.models[key] = GpuModel(self.ctx, load_model(full))
+        return self.models[key]
+
+    def resize(self, width: int, height: int) -> None:
+        if self._size == (width, height):
+            return
+        if self._size is not None:
+            for o in (self.hdr_fbo, self.hdr_tex, self.hdr_depth, self.out_fbo, self.out_tex):
+                o.release()
+        self._size = (width, height)
+        self.hdr_tex = self.ctx.texture((width, height), 4, dtype="f2")
+        self.hdr_depth = self.ctx.depth_renderbuffer((width, height))
+        self.hdr_fbo = self.ctx.framebuffer([self.hdr_tex], self.hdr_depth)
+        self.out_tex = self.ctx.texture((width, height), 4)
+        self.out_fbo = self.ctx.framebuffer([self.out_tex])
+
+    def upload(self, image: np.ndarray) -> None:
+        """Upload a video frame: (h, w, 4) uint8 sRGB, or float linear HDR."""
+        h, w = image.shape[:2]
+        linear = image.dtype != np.uint8
+        key = (w, h, linear)
+        if self.video_tex is None or self._video_key != key:
+            if self.video_tex is not None:
+                self.video_tex.release()
+            if linear:
+                self.video_tex = self.ctx.texture((w, h), 4, dtype="f2")
+            else:
+                self.video_tex = self.ctx.texture((w, h), 4, internal_format=GL_SRGB8_ALPHA8)
+            self.video_tex.repeat_x, self.video_tex.repeat_y = True, False
+            self.video_tex.anisotropy = 8.0
+            self._video_key = key
+        data = image.astype(np.float16) if linear else image
+        self.video_tex.write(np.ascontiguousarray(data).tobytes())
+        self.video_tex.build_mipmaps()
+        self.video_tex.filter = (LINEAR_MIPMAP_LINEAR, LINEAR)
+        self.video_linear = linear
+
+    def _specular(self, hdr: np.ndarray):
+        h, w = hdr.shape[:2]
+        rgba = np.concatenate([hdr, np.ones((h, w, 1), np.float32)], axis=2).astype(np.float16)
+        if self.specular_tex is None:
+            self.specular_tex = self.ctx.texture((w, h), 4, dtype="f2")
+            self.specular_tex.repeat_y = False
+        self.specular_tex.write(rgba.tobytes())
+        self.specular_tex.build_mipmaps()
+        self.specular_tex.filter = (LINEAR_MIPMAP_LINEAR, LINEAR)
+        return float(np.log2(max(w, h)))
+
+    @contextmanager
+    def _timed(self, name: str):
+        start = time.perf_counter()
+        yield
+        if self.profile:
+            self.ctx.finish()
+            self.times.add(name, time.perf_counter() - start)
+
+    # -- per frame ---------------------------------------------------------------------------
+    def draws(self, t: float) -> list:
+        """The objects to draw at time ``t`` with their poses."""
+        seed = self.scene.output.seed
+        return [Draw(self._gpu_model(o.model), object_pose(o, t, seed), o)
+                for o in self.scene.objects if o.visible]
+
+    def _shadow_bounds(self, draws) -> tuple:
+        """Centre and radius that hold every object over its whole swim (a fixed fit, no shimmer)."""
+        spheres = []
+        for d in draws:
+            b = d.gpu.model.bounds
+            r_body = 0.5 * float(np.linalg.norm(b[1] - b[0])) * d.params.scale
+            if d.params.animation == "swim":
+                c = np.asarray(d.params.position, float)
+                r = r_body + float(np.linalg.norm(d.params.swim_extent))
+            else:
+                c = d.pose.model_matrix[:3, :3] @ ((b[0] + b[1]) / 2) + d.pose.model_matrix[:3, 3]
+                r = r_body
+            spheres.append((c, r))
+        lo = np.min([c - r for c, r in spheres], axis=0)
+        hi = np.max([c + r for c, r in spheres], axis=0)
+        return (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 0.1)
+
+    def lighting_for(self, hdr_small: np.ndarray, t: float):
+        """IBL and sun for this frame from the small linear analysis image."""
+        L = self.scene.lighting
+        if self._last_t is None or t < self._last_t:
+            self.tracker.reset()
+        self._last_t = t
+        self.tracker.smoothing = L.sun_smoothing
+        return analyse_frame(hdr_small, tracker=self.tracker if L.detect_sun else None,
+                             sigma_k=L.sun_threshold_sigma)
+
+    def render(self, image: np.ndarray, t: float, index: int = 0) -> np.ndarray:
+        """Render one output frame over video frame ``image`` at time ``t``; (h, w, 4) uint8 RGBA."""
+        scene, L = self.scene, self.scene.lighting
+        self.resize(scene.output.width, scene.output.height)
+        self.times = PassTimes() if self.profile else self.times
+        with self._timed("upload"):
+            self.upload(image)
+        with self._timed("ibl"):
+            small = self.analysis.render(self.video_tex)
+            if not self.video_linear and L.itm:
+                small = inverse_tone_map(small, max_luminance=L.itm_max_luminance, top_half_only=True)
+            lighting = self.lighting_for(small, t)
+            specular_lods = self._specular(small)
+
+        naive = L.mode == "naive"
+        sun = lighting.sun
+        if L.detect_sun:
+            sun_dir = np.asarray(sun.direction, float)
+            irr = np.asarray(sun.color) * sun.intensity if sun.found else np.zeros(3)
+        else:
+            sun_dir = np.asarray(L.sun_direction, float)
+            n = np.linalg.norm(sun_dir)
+            sun_dir = sun_dir / n if n > 1e-9 else np.array([0.0, 1.0, 0.0])
+            irr = np.full(3, L.manual_sun_irradiance)
+        irr = irr * np.asarray(L.sun_color) * L.sun_intensity * (not naive)
+
+        draws = self.draws(t)
+        shadows = bool(L.shadows and not naive and draws and float(np.max(irr)) > 0)
+        light_vp = np.eye(4)
+        if shadows:
+            center, radius = self._shadow_bounds(draws)
+            light_vp = self.shadow.light_matrix(sun_dir, center, radius)
+        cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov,
+                     scene.output.width / scene.output.height)
+        frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
+                      L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun)
+
+        with self._timed("shadow"):
+            if self.shadow.size != L.shadow_map_size:
+                self.shadow.resize(L.shadow_map_size)
+            self.shadow.render(frame, draws if shadows else [])
+        with self._timed("background"):
+            self.hdr_fbo.use()
+            self.hdr_fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+            self.background.render(frame, self.shadow.depth)
+        with self._timed("objects"):
+            self.objects.render(frame, draws, self.shadow.depth, self.specular_tex)
+        with self._timed("output"):
+            self.out_fbo.use()
+            self.output.render(frame, self.hdr_tex)
+        with self._timed("readback"):
+            data = self.out_fbo.read(components=4)
+        self.last_frame = frame
+        w, h = self._size
+        return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
+
+    def release(self) -> None:
+        for p in (self.analysis, self.shadow, self.background, self.objects, self.output):
+            p.release()
+        for m in self.models.values():
+            m.release()
+        for o in (self.video_tex, self.specular_tex, self.hdr_fbo, self.hdr_tex, self.hdr_depth,
+                  self.out_fbo, self.out_tex):
+            if o is not None:
+                o.release()
+        self.models.clear()

@@ -1,0 +1,362 @@
+"""The one parameter schema: typed sections, TOML scene files and ``--set section.key=value``.
+
+Every parameter is a dataclass field whose metadata carries a one-line doc, its unit, its range or
+choices and whether changing it rebuilds GPU resources (``rebuild=True``) or is a cheap uniform.
+The same schema drives the scene file, the command line, the toolkit panel and the tests.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_type_hints
+
+from .errors import InputError, ParameterError
+
+MODES = ("naive", "mr360", "underwater")
+
+
+def param(default, doc, *, unit="", lo=None, hi=None, choices=None, rebuild=False, length=None):
+    """A schema field: ``default`` plus its doc, unit, range (``lo``..``hi``) or ``choices``."""
+    meta = dict(doc=doc, unit=unit, lo=lo, hi=hi, choices=choices, rebuild=rebuild, length=length)
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass
+class VideoParams:
+    path: str = param("", "video file or still image (jpg/png: sRGB LDR; hdr/exr: linear HDR)", rebuild=True)
+    layout: str = param("mono", "stereo packing of the source; one eye is used",
+                        choices=("mono", "top-bottom", "left-right"), rebuild=True)
+    eye: str = param("left", "which eye of a stereo source (left = top for top-bottom)",
+                     choices=("left", "right"), rebuild=True)
+    loop: bool = param(True, "loop the video when a render is longer than it")
+    start: float = param(0.0, "time in the video where a render starts", unit="s", lo=0.0)
+
+
+@dataclass
+class CameraParams:
+    yaw: float = param(0.0, "0 looks at the frame centre (-Z), positive turns right", unit="deg",
+                       lo=-360.0, hi=360.0)
+    pitch: float = param(0.0, "positive looks up", unit="deg", lo=-90.0, hi=90.0)
+    fov: float = param(90.0, "vertical field of view", unit="deg", lo=10.0, hi=150.0)
+    projection: str = param("perspective", "output projection (equirect arrives with 360° export)",
+                            choices=("perspective",))
+
+
+@dataclass
+class LightingParams:
+    mode: str = param("underwater", "naive: constant ambient; mr360: IBL + sun + shadows; "
+                      "underwater: mr360 plus the underwater effects", choices=MODES)
+    ambient_intensity: float = param(1.0, "scale of the image-based (IBL) ambient light", lo=0.0, hi=10.0)
+    detect_sun: bool = param(True, "detect the sun in every frame; false uses sun_direction")
+    sun_intensity: float = param(1.0, "scale of the sun's direct light", lo=0.0, hi=20.0)
+    sun_color: list = param([1.0, 1.0, 1.0], "tint of the sun's light (linear RGB)", lo=0.0, hi=10.0,
+                            length=3)
+    sun_direction: list = param([0.0, 1.0, 0.0], "used when detect_sun = false (points towards the light)",
+                                lo=-1.0, hi=1.0, length=3)
+    manual_sun_irradiance: float = param(3.0, "sun irradiance when detect_sun = false", lo=0.0, hi=100.0)
+    sun_threshold_sigma: float = param(2.0, "sun detection threshold k in mu + k*sigma", lo=0.5, hi=6.0)
+    sun_smoothing: float = param(0.8, "temporal smoothing of the detected sun (0 = none)", lo=0.0, hi=0.99)
+    shadows: bool = param(True, "cast shadows from the sun onto the ground plane and the objects")
+    shadow_strength: float = param(1.0, "how dark the shadows on the ground plane are (1 = physical)",
+                                   lo=0.0, hi=1.0)
+    shadow_map_size: int = param(2048, "shadow map resolution", unit="px", lo=256, hi=8192, rebuild=True)
+    ground_height: float = param(-1.5, "the shadow-catcher plane y", unit="m", lo=-100.0, hi=0.0)
+    itm: bool = param(True, "inverse tone mapping; never applied to linear HDR input")
+    itm_max_luminance: float = param(20.0, "inverse tone mapping: luminance an LDR white maps to",
+                                     lo=1.0, hi=1000.0)
+    naive_ambient: float = param(0.8, "constant ambient light of the naive mode", lo=0.0, hi=10.0)
+
+
+@dataclass
+class FogParams:
+    enabled: bool = param(True, "image-based fog (underwater mode)")
+    start: float = param(2.0, "distance where fog starts", unit="m", lo=0.0, hi=1000.0)
+    end: float = param(12.0, "distance where objects are fully fog-coloured", unit="m", lo=0.01, hi=1000.0)
+    darken: float = param(1.7, "s in fogcolor = tanh(rgb)/s (paper eq. 2)", lo=0.1, hi=10.0)
+    overexposure: float = param(0.5, "fog texels above this are filled from their neighbours", lo=0.0, hi=1.0)
+
+
+@dataclass
+class WaterParams:
+    depth: float = param(5.0, "camera depth below the water surface", unit="m", lo=0.1, hi=1000.0)
+    amplitude: float = param(1.0, "global wave amplitude multiplier", lo=0.0, hi=10.0)
+    wavelength: float = param(1.0, "global wavelength multiplier", lo=0.01, hi=10.0)
+    steepness: float = param(1.0, "global steepness (Q) multiplier", lo=0.0, hi=2.0)
+    speed: float = param(1.0, "global wave speed multiplier", lo=0.0, hi=10.0)
+    direction: float = param(0.0, "global wave direction", unit="deg", lo=-360.0, hi=360.0)
+    alignment: float = param(0.3, "how aligned the waves are (0 = all offsets, 1 = none)", lo=0.0, hi=1.0)
+    detail_strength: float = param(0.3, "strength of the two scrolling detail normal maps", lo=0.0, hi=1.0)
+    detail_scale: float = param(1.0, "scale of the detail normal maps", lo=0.01, hi=10.0)
+    tile_size: float = param(8.0, "world size of one water/caustic tile", unit="m", lo=0.1, hi=1000.0)
+    seed: int = param(1, "seed of the wave set", lo=0, hi=2**31 - 1, rebuild=True)
+
+
+@dataclass
+class CausticsParams:
+    enabled: bool = param(True, "caustics on the objects (underwater mode)")
+    intensity: float = param(1.0, "caustic strength", lo=0.0, hi=10.0)
+    resolution: int = param(512, "caustic map size", unit="px", lo=64, hi=4096, rebuild=True)
+    grid: int = param(256, "ray grid size of the caustic mesh", lo=16, hi=1024, rebuild=True)
+
+
+@dataclass
+class GodraysParams:
+    enabled: bool = param(True, "god rays (underwater mode)")
+    intensity: float = param(1.0, "god-ray strength", lo=0.0, hi=10.0)
+    phase_g: float = param(0.6, "Henyey-Greenstein g: how close to the light the rays scatter",
+                           lo=-0.99, hi=0.99)
+    steps: int = param(32, "ray-march steps", lo=1, hi=256)
+    distance: float = param(10.0, "ray-march distance from the camera", unit="m", lo=0.1, hi=1000.0)
+    scale: float = param(0.25, "god-ray buffer size relative to the output", lo=0.05, hi=1.0, rebuild=True)
+
+
+@dataclass
+class ParticlesParams:
+    enabled: bool = param(True, "floating particles (underwater mode)")
+    count: int = param(300, "number of particles", lo=0, hi=100000, rebuild=True)
+    size: float = param(0.02, "particle size", unit="m", lo=0.0001, hi=1.0)
+    speed: float = param(0.05, "drift speed", unit="m/s", lo=0.0, hi=10.0)
+    lifetime: float = param(6.0, "seconds from fade-in to fade-out", unit="s", lo=0.1, hi=600.0)
+
+
+@dataclass
+class OutputParams:
+    width: int = param(1280, "output width", unit="px", lo=16, hi=8192)
+    height: int = param(720, "output height", unit="px", lo=16, hi=8192)
+    fps: float = param(30.0, "frames per second of a render", lo=1.0, hi=240.0)
+    exposure: float = param(1.0, "linear scale before encoding", lo=0.0, hi=100.0)
+    tonemap: str = param("none", "none clips; aces and reinhard are filmic curves for HDR sources",
+                         choices=("none", "reinhard", "aces"))
+    seed: int = param(0, "seed of everything random in a render (swim paths, particles)", lo=0,
+                      hi=2**31 - 1)
+
+
+@dataclass
+class ObjectParams:
+    model: str = param("", "glTF/GLB/OBJ file", rebuild=True)
+    position: list = param([0.0, 0.0, -2.0], "position (swim: centre of the swim volume)", unit="m",
+                           lo=-1000.0, hi=1000.0, length=3)
+    rotation: list = param([0.0, 0.0, 0.0], "XYZ Euler rotation", unit="deg", lo=-360.0, hi=360.0,
+                           length=3)
+    scale: float = param(1.0, "uniform scale", lo=0.0001, hi=1000.0)
+    animation: str = param("none", "none | swim (a smooth seeded path with body undulation)",
+                           choices=("none", "swim"))
+    swim_extent: list = param([1.0, 0.4, 0.6], "half-size of the swim volume around position", unit="m",
+                              lo=0.0, hi=100.0, length=3)
+    swim_speed: float = param(0.3, "typical swim speed", unit="m/s", lo=0.0, hi=10.0)
+    undulation: float = param(0.06, "body undulation amplitude relative to body length", lo=0.0, hi=0.5)
+    seed: int = param(0, "seed of this object's swim path", lo=0, hi=2**31 - 1)
+    visible: bool = param(True, "draw this object")
+
+
+SECTIONS = {
+    "video": VideoParams,
+    "camera": CameraParams,
+    "lighting": LightingParams,
+    "fog": FogParams,
+    "water": WaterParams,
+    "caustics": CausticsParams,
+    "godrays": GodraysParams,
+    "particles": ParticlesParams,
+    "output": OutputParams,
+}
+
+
+@dataclass
+class Scene:
+    """A whole scene: one instance of every section plus the list of objects."""
+
+    video: VideoParams = field(default_factory=VideoParams)
+    camera: CameraParams = field(default_factory=CameraParams)
+    lighting: LightingParams = field(default_factory=LightingParams)
+    fog: FogParams = field(default_factory=FogParams)
+    water: WaterParams = field(default_factory=WaterParams)
+    caustics: CausticsParams = field(default_factory=CausticsParams)
+    godrays: GodraysParams = field(default_factory=GodraysParams)
+    particles: ParticlesParams = field(default_factory=ParticlesParams)
+    output: OutputParams = field(default_factory=OutputParams)
+    objects: list = field(default_factory=list)
+    base_dir: Path = field(default_factory=Path.cwd, repr=False, compare=False)
+
+    def copy(self) -> "Scene":
+        return copy.deepcopy(self)
+
+    def resolve(self, p: str) -> Path:
+        """A path from the scene, relative to the scene file's folder."""
+        path = Path(p).expanduser()
+        return path if path.is_absolute() else (self.base_dir / path)
+
+    def to_dict(self) -> dict:
+        d = {name: dataclasses.asdict(getattr(self, name)) for name in SECTIONS}
+        d["objects"] = [dataclasses.asdict(o) for o in self.objects]
+        return d
+
+
+def _type_of(cls, name):
+    return get_type_hints(cls)[name]
+
+
+def coerce(cls, name: str, value: Any, where: str):
+    """Check ``value`` against field ``name`` of section ``cls``; return it in the field's type."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    if name not in fields:
+        raise ParameterError(f"{where}: unknown parameter; known ones: {', '.join(sorted(fields))}")
+    meta = fields[name].metadata
+    typ = _type_of(cls, name)
+
+    def number(v, kind):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(f"{where}: expected a number, got {v!r}")
+        if kind is int:
+            if isinstance(v, float) and not v.is_integer():
+                raise ParameterError(f"{where}: expected an integer, got {v!r}")
+            v = int(v)
+        v = float(v) if kind is float else v
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ParameterError(f"{where}: expected a finite number, got {v!r}")
+        lo, hi = meta["lo"], meta["hi"]
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise ParameterError(f"{where}: {v!r} is out of range [{lo}, {hi}]")
+        return v
+
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(f"{where}: expected true or false, got {value!r}")
+        return value
+    if typ in (int, float):
+        return number(value, typ)
+    if typ is str:
+        if not isinstance(value, str):
+            raise ParameterError(f"{where}: expected a string, got {value!r}")
+        if meta["choices"] and value not in meta["choices"]:
+            raise ParameterError(f"{where}: {value!r} is not one of {', '.join(meta['choices'])}")
+        return value
+    if typ is list:
+        n = meta["length"]
+        if not isinstance(value, (list, tuple)) or (n and len(value) != n):
+            raise ParameterError(f"{where}: expected a list of {n} numbers, got {value!r}")
+        return [number(v, float) for v in value]
+    raise AssertionError(f"unhandled type {typ} for {where}")  # a schema bug, not a user mistake
+
+
+def _fill(cls, table: dict, where: str):
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where}: expected a table of parameters, got {table!r}")
+    obj = cls()
+    for key, value in table.items():
+        setattr(obj, key, coerce(cls, key, value, f"{where}.{key}"))
+    return obj
+
+
+def _check(scene: Scene) -> Scene:
+    """Checks across fields, which one field's range cannot express."""
+    if scene.fog.end <= scene.fog.start:
+        raise ParameterError(f"fog.end: {scene.fog.end} must be greater than fog.start ({scene.fog.start})")
+    if scene.output.width % 2 or scene.output.height % 2:
+        raise ParameterError(f"output.width/height: {scene.output.width}x{scene.output.height} must be even "
+                             "(H.264 yuv420p)")
+    return scene
+
+
+def scene_from_dict(data: dict, base_dir: Path | None = None, where: str = "scene") -> Scene:
+    """Build a checked :class:`Scene` from a TOML-like dict."""
+    scene = Scene(base_dir=Path(base_dir) if base_dir else Path.cwd())
+    for key, table in data.items():
+        if key == "objects":
+            if not isinstance(table, list):
+                raise ParameterError(f"{where}: objects must be an array of tables ([[objects]])")
+            scene.objects = [_fill(ObjectParams, t, f"objects[{i}]") for i, t in enumerate(table)]
+        elif key in SECTIONS:
+            setattr(scene, key, _fill(SECTIONS[key], table, key))
+        else:
+            raise ParameterError(f"{where}: unknown section [{key}]; known: "
+                                 f"{', '.join(list(SECTIONS) + ['objects'])}")
+    for i, obj in enumerate(scene.objects):
+        if not obj.model:
+            raise ParameterError(f"objects[{i}].model: every object needs a model file")
+    return _check(scene)
+
+
+def load_scene(path) -> Scene:
+    """Read a TOML scene file; relative paths in it are relative to its folder."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such scene file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a valid TOML scene file ({exc})") from None
+    try:
+        return scene_from_dict(data, base_dir=path.resolve().parent, where=str(path))
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def dump_scene(scene: Scene) -> str:
+    """The scene as TOML text that :func:`load_scene` reads back to an equal scene."""
+    lines = []
+    for name in SECTIONS:
+        lines.append(f"[{name}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in dataclasses.asdict(getattr(scene, name)).items()]
+        lines.append("")
+    for obj in scene.objects:
+        lines.append("[[objects]]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in dataclasses.asdict(obj).items()]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def save_scene(scene: Scene, path) -> None:
+    Path(path).write_text(dump_scene(scene), encoding="utf-8")
+
+
+def apply_override(scene: Scene, text: str) -> None:
+    """Apply one ``section.key=value`` (value parsed as TOML; ``objects.N.key`` for objects)."""
+    if "=" not in text:
+        raise ParameterError(f"--set {text!r}: expected section.key=value")
+    dotted, raw = text.split("=", 1)
+    dotted = dotted.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()  # a bare word such as mr360 is taken as a string
+    parts = dotted.split(".")
+    if len(parts) == 3 and parts[0] == "objects" and parts[1].isdigit():
+        i = int(parts[1])
+        if i >= len(scene.objects):
+            raise ParameterError(f"--set {dotted}: the scene has {len(scene.objects)} objects")
+        setattr(scene.objects[i], parts[2], coerce(ObjectParams, parts[2], value, dotted))
+    elif len(parts) == 2 and parts[0] in SECTIONS:
+        section = getattr(scene, parts[0])
+        setattr(section, parts[1], coerce(SECTIONS[parts[0]], parts[1], value, dotted))
+    else:
+        raise ParameterError(f"--set {dotted}: unknown parameter; expected section.key with section one of "
+                             f"{', '.join(SECTIONS)} (or objects.N.key)")
+    _check(scene)
+
+
+def describe() -> list[tuple[str, str, Any, dict]]:
+    """Every parameter as (section, name, default, metadata), for --help, docs and the panel."""
+    rows = []
+    for name, cls in list(SECTIONS.items()) + [("objects", ObjectParams)]:
+        for f in dataclasses.fields(cls):
+            default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+            rows.append((name, f.name, default, dict(f.metadata)))
+    return rows

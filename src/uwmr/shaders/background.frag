@@ -1,0 +1,39 @@
+// Background pass: the perspective view into the equirectangular frame, darkened where the objects'
+// shadow falls on the ground plane (differential rendering, Debevec 1998 / MR360):
+// background x (ground with objects / ground without).
+#include "lib/common.glsl"
+#include "lib/lighting.glsl"
+
+in vec2 v_ndc;
+out vec4 f_color;
+
+uniform sampler2D u_video;
+uniform vec3 u_cam_right, u_cam_up, u_cam_fwd;
+uniform vec2 u_tan_half;        // tan(fov/2) * aspect, tan(fov/2)
+uniform float u_ground_height;
+uniform float u_shadow_strength;
+
+vec3 view_dir(vec2 ndc) {
+    return normalize(u_cam_fwd + ndc.x * u_tan_half.x * u_cam_right + ndc.y * u_tan_half.y * u_cam_up);
+}
+
+void main() {
+    vec3 d = view_dir(v_ndc);
+    vec2 uv = dir_to_equirect(d);
+    // Derivatives across the longitude seam wrap, so the seam does not pick the coarsest mip.
+    vec2 dx = dFdx(uv), dy = dFdy(uv);
+    dx.x -= round(dx.x);
+    dy.x -= round(dy.x);
+    vec3 c = textureGrad(u_video, uv, dx, dy).rgb;  // sRGB video textures decode to linear here
+
+    if (u_shadows == 1 && d.y < -1e-4) {
+        vec3 ground = d * (u_ground_height / d.y);
+        float cos_sun = max(u_sun_dir.y, 0.0);
+        vec3 e_amb = max(sh_irradiance(vec3(0.0, 1.0, 0.0)) * u_ambient, vec3(1e-6));
+        vec3 e_sun = u_sun_irradiance * cos_sun;
+        float vis = sun_visibility(ground, 0.002);
+        vec3 ratio = (e_amb + e_sun * vis) / (e_amb + e_sun);
+        c *= mix(vec3(1.0), ratio, u_shadow_strength);
+    }
+    f_color = vec4(c, 1.0);
+}

@@ -1,0 +1,21 @@
+// Analysis input: the video frame as a small linear-light equirectangular image (area-averaged
+// through the mip chain), from which the IBL and the sun are computed on the CPU.
+#include "lib/common.glsl"
+
+in vec2 v_ndc;
+out vec4 f_color;
+uniform sampler2D u_video;
+uniform float u_lod;
+
+void main() {
+    vec2 uv = v_ndc * 0.5 + 0.5;
+    // No flip: the target's first row read back (ndc y = -1) is the image's top row (v = 0).
+    // Four taps at half a texel of the chosen level average across its 2x2 footprint.
+    vec2 off = 0.25 / vec2(textureSize(u_video, int(u_lod)));
+    vec3 c = vec3(0.0);
+    for (int i = 0; i < 4; ++i) {
+        vec2 o = vec2((i & 1) == 0 ? -off.x : off.x, (i & 2) == 0 ? -off.y : off.y);
+        c += textureLod(u_video, uv + o, u_lod).rgb;  // an sRGB texture samples as linear
+    }
+    f_color = vec4(c * 0.25, 1.0);
+}

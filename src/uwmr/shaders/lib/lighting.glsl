@@ -1,0 +1,32 @@
+// Image-based and sun lighting shared by the object and ground passes (MR360, paper §3.1).
+uniform vec3 u_sh[9];          // SH9 irradiance constants (uwmr.analysis.ibl.sh9_shader_constants)
+uniform vec3 u_sun_dir;        // unit vector towards the sun
+uniform vec3 u_sun_irradiance; // sun colour x irradiance x lighting.sun_intensity (0 when no sun)
+uniform float u_ambient;       // lighting.ambient_intensity
+uniform mat4 u_light_vp;       // world -> shadow clip space
+uniform sampler2DShadow u_shadow_map;
+uniform int u_shadows;
+
+// Irradiance E(n) from nine SH coefficients, basis order [1, y, z, x, xy, yz, 3z^2-1, xz, x^2-y^2].
+vec3 sh_irradiance(vec3 n) {
+    return u_sh[0]
+         + u_sh[1] * n.y + u_sh[2] * n.z + u_sh[3] * n.x
+         + u_sh[4] * (n.x * n.y) + u_sh[5] * (n.y * n.z) + u_sh[6] * (3.0 * n.z * n.z - 1.0)
+         + u_sh[7] * (n.x * n.z) + u_sh[8] * (n.x * n.x - n.y * n.y);
+}
+
+// Sun visibility in [0, 1] with a 3x3 PCF; 1 outside the map's footprint. Points beyond its far
+// plane lie behind every caster, so their depth is clamped rather than treated as outside.
+float sun_visibility(vec3 world_pos, float bias) {
+    if (u_shadows == 0) return 1.0;
+    vec4 p = u_light_vp * vec4(world_pos, 1.0);
+    vec3 s = p.xyz / p.w * 0.5 + 0.5;
+    if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return 1.0;
+    s.z = min(s.z, 1.0);
+    vec2 texel = 1.0 / vec2(textureSize(u_shadow_map, 0));
+    float vis = 0.0;
+    for (int y = -1; y <= 1; ++y)
+        for (int x = -1; x <= 1; ++x)
+            vis += texture(u_shadow_map, vec3(s.xy + vec2(x, y) * texel, s.z - bias));
+    return vis / 9.0;
+}
