@@ -41,9 +41,10 @@ class SwimPath:
         rng = np.random.default_rng(self.seed)
         amps = rng.uniform(0.5, 1.0, (3, _OCTAVES)) / np.arange(1, _OCTAVES + 1)
         amps /= amps.sum(axis=1, keepdims=True)          # each axis stays within [-1, 1]
-        # Base angular frequency so that the typical speed is `speed` for the box's size.
+        # Base angular frequency so that the typical speed is `speed` for the box's size (an
+        # axis term a*sin(w t) has mean speed ~ 0.64 a w; the amplitudes of an axis sum to 1).
         size = max(float(np.linalg.norm(self.extent)), 1e-6)
-        base = self.speed / size
+        base = self.speed / (0.64 * size)
         freqs = base * rng.uniform(0.7, 1.3, (3, 1)) * np.array([1.0, 1.618, 2.718])[None, :] ** 0.5
         phases = rng.uniform(0, 2 * np.pi, (3, _OCTAVES))
         return amps, freqs, phases

@@ -30,5 +30,6 @@ def rgba8_texture(ctx, image: np.ndarray, srgb: bool, mipmaps: bool = True, flip
     if mipmaps:
         tex.build_mipmaps()
         tex.filter = (0x2703, 0x2601)  # LINEAR_MIPMAP_LINEAR, LINEAR
-    tex.anisotropy = 8.0
+    # No anisotropic filtering: on llvmpipe (Mesa 22.3) it made some frames of the object pass take
+    # 0.5-130 s instead of 5-8 ms (measured on the demo), and it breaks textureGrad.
     return tex

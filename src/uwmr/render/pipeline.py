@@ -149,7 +149,8 @@ class Renderer:
             else:
                 self.video_tex = self.ctx.texture((w, h), 4, internal_format=GL_SRGB8_ALPHA8)
             self.video_tex.repeat_x, self.video_tex.repeat_y = True, False
-            self.video_tex.anisotropy = 8.0
+            # No anisotropic filtering: llvmpipe then ignores textureGrad's explicit derivatives and
+            # the longitude seam samples the coarsest mip (a grey column in the background).
             self._video_key = key
         data = image.astype(np.float16) if linear else image
         self.video_tex.write(np.ascontiguousarray(data).tobytes())

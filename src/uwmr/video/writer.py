@@ -1,0 +1,300 @@
+"""Writing H.264 MP4 files atomically, encoding on a background thread, with optional source audio."""
+
+from __future__ import annotations
+
+import math
+import numbers
+import os
+import queue
+import secrets
+import threading
+from fractions import Fraction
+from pathlib import Path
+
+import av
+import numpy as np
+from av.video.reformatter import VideoReformatter
+
+from uwmr.errors import InputError
+from uwmr.video.reader import _reason
+
+# Audio codecs that MP4 players accept; anything else (Vorbis, PCM, ...) is transcoded to AAC.
+_MP4_AUDIO_CODECS = {"aac", "mp3", "opus", "alac", "flac", "ac3", "eac3"}
+# AVCOL_PRI_BT709, AVCOL_TRC_BT709 and AVCOL_SPC_BT709 are all 1; AVCOL_RANGE_MPEG (limited) is 1.
+_BT709 = 1
+_RANGE_MPEG = 1
+
+
+class _AudioTrack:
+    """The audio of a source file, copied (or transcoded to AAC) into an output container up to a time."""
+
+    def __init__(self, source: av.container.InputContainer, container: av.container.OutputContainer):
+        self._input = source
+        self._source = source.streams.audio[0]
+        self._container = container
+        self._copy = self._source.codec_context.name in _MP4_AUDIO_CODECS
+        if self._copy:
+            self._output = container.add_stream_from_template(self._source)
+        else:
+            self._rate = self._source.codec_context.sample_rate
+            self._output = container.add_stream("aac", rate=self._rate)
+            self._output.layout = self._source.codec_context.layout
+            self._samples = 0
+        self._start = self._source.start_time or 0
+        self._packets = self._timed_packets()
+        self._pending = None
+
+    @classmethod
+    def open(cls, path, container) -> _AudioTrack | None:
+        """An audio track for the first audio stream of `path`, or None if it has none."""
+        try:
+            source = av.open(str(path))
+        except (av.FFmpegError, OSError, ValueError) as exc:
+            raise InputError(f"{path}: cannot be read for its audio: {_reason(exc)}") from None
+        if not source.streams.audio:
+            source.close()
+            return None
+        return cls(source, container)
+
+    def _timed_packets(self):
+        """Yield (time in seconds from the stream start, packet); a damaged tail ends the audio."""
+        packets = self._input.demux(self._source)
+        while True:
+            try:
+                packet = next(packets)
+            except (StopIteration, av.FFmpegError):
+                return
+            if packet.pts is not None:  # the flush packets at the end carry no data
+                yield float((packet.pts - self._start) * packet.time_base), packet
+
+    def write_until(self, t_end: float) -> None:
+        """Mux the source audio that starts before `t_end` seconds."""
+        while True:
+            if self._pending is None:
+                self._pending = next(self._packets, None)
+                if self._pending is None:
+                    return
+            t, packet = self._pending
+            if t >= t_end:
+                return
+            self._pending = None
+            if self._copy:
+                packet.pts -= self._start
+                if packet.dts is not None:
+                    packet.dts -= self._start
+                packet.stream = self._output
+                self._container.mux(packet)
+            else:
+                try:
+                    frames = packet.decode()
+                except av.FFmpegError:  # drop a damaged packet rather than fail the export
+                    continue
+                for frame in frames:
+                    # Number the samples from 0 so the audio starts with the video.
+                    frame.pts, frame.time_base = self._samples, Fraction(1, self._rate)
+                    self._samples += frame.samples
+                    self._container.mux(self._output.encode(frame))
+
+    def finish(self, t_end: float) -> None:
+        """Mux the audio up to `t_end`, flush a transcoder, close the source."""
+        self.write_until(t_end)
+        if not self._copy:
+            self._container.mux(self._output.encode(None))
+        self.close()
+
+    def close(self) -> None:
+        self._input.close()
+
+
+class VideoWriter:
+    """H.264 yuv420p MP4 writer that writes to a temporary file beside the output and renames it into place on success.
+
+    Frames are converted to BT.709 limited-range yuv420p and encoded on a background thread, so
+    encoding overlaps rendering. Nothing appears at `path` until `close` succeeds.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The output file; its folder must exist and be writable.
+    width, height : int
+        Frame size in pixels; both even (yuv420p subsamples chroma by 2).
+    fps : float or fractions.Fraction
+        Frame rate; a float is turned into the nearest fraction with denominator <= 1001, so 29.97
+        and 30000/1001 both stay exact.
+    codec : str
+        FFmpeg encoder name; ``crf`` and ``preset`` apply to libx264 and libx265 only.
+    crf : int
+        Constant rate factor (lower is better quality).
+    preset : str
+        x264/x265 speed preset.
+    audio_from : str or pathlib.Path, optional
+        A file whose first audio stream is added, cut at the video's duration: packets are copied
+        when MP4 accepts the codec, else the audio is transcoded to AAC.
+
+    Raises
+    ------
+    uwmr.errors.InputError
+        For a missing or read-only output folder, a bad size or frame rate, an unknown codec or an
+        unreadable `audio_from` file; raised before any file is created.
+
+    Examples
+    --------
+    >>> with VideoWriter("out.mp4", 1280, 720, 30) as writer:  # doctest: +SKIP
+    ...     for frame in frames:
+    ...         writer.write(frame)
+    """
+
+    def __init__(self, path, width, height, fps, codec="libx264", crf=18, preset="veryfast", audio_from=None):
+        self.path = Path(path)
+        self.width, self.height = width, height
+        folder = self.path.parent
+        if not folder.is_dir():
+            raise InputError(f"{self.path}: output folder {folder} does not exist")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise InputError(f"{self.path}: output folder {folder} is not writable")
+        if self.path.is_dir():
+            raise InputError(f"{self.path}: is a folder, expected an output file name")
+        for name, size in (("width", width), ("height", height)):
+            if not isinstance(size, (int, np.integer)) or size <= 0 or size % 2:
+                raise InputError(f"{self.path}: {name} {size} must be a positive even number of pixels (H.264 yuv420p)")
+        if isinstance(fps, Fraction):
+            self.rate = fps
+        elif isinstance(fps, numbers.Real) and math.isfinite(fps) and fps > 0:
+            self.rate = Fraction(fps).limit_denominator(1001)
+        else:
+            self.rate = Fraction(0)
+        if self.rate <= 0:
+            raise InputError(f"{self.path}: frame rate {fps} must be a positive number")
+        try:
+            av.codec.Codec(codec, "w")
+        except (av.FFmpegError, ValueError):
+            raise InputError(f"{self.path}: video encoder {codec!r} is not available in this FFmpeg build") from None
+
+        self._tmp = folder / f".{self.path.name}.{secrets.token_hex(4)}.part.mp4"
+        self._container = av.open(str(self._tmp), "w", format="mp4", options={"movflags": "+faststart"})
+        try:
+            options = {"crf": str(crf), "preset": preset} if codec in ("libx264", "libx265") else {}
+            self._stream = self._container.add_stream(codec, rate=self.rate, options=options)
+            ctx = self._stream.codec_context
+            ctx.width, ctx.height, ctx.pix_fmt = width, height, "yuv420p"
+            ctx.color_primaries = ctx.color_trc = ctx.colorspace = _BT709
+            ctx.color_range = _RANGE_MPEG
+            self._audio = _AudioTrack.open(audio_from, self._container) if audio_from is not None else None
+        except BaseException:
+            self._container.close()
+            self._tmp.unlink(missing_ok=True)
+            raise
+
+        self.frames_written = 0
+        self._reformatter = VideoReformatter()
+        self._error: BaseException | None = None
+        self._state = "open"  # -> "closed" or "aborted"
+        self._queue: queue.Queue = queue.Queue(maxsize=4)
+        self._thread = threading.Thread(target=self._run, name="uwmr-video-encode", daemon=True)
+        self._thread.start()
+
+    # ----------------------------------------------------------------------------------- thread
+    def _run(self) -> None:
+        while (frame := self._queue.get()) is not None:
+            # After an error or abort keep taking frames, so that write() never blocks on a full queue.
+            if self._error is not None or self._state == "aborted":
+                continue
+            try:
+                self._encode(frame)
+            except BaseException as exc:  # re-raised in the caller by write() or close()
+                self._error = exc
+
+    def _encode(self, frame: av.VideoFrame) -> None:
+        yuv = self._reformatter.reformat(frame, format="yuv420p", dst_colorspace="ITU709", dst_color_range="MPEG")
+        yuv.pts = self.frames_written
+        self._container.mux(self._stream.encode(yuv))
+        self.frames_written += 1
+        if self._audio is not None:
+            self._audio.write_until(self.frames_written / self.rate)
+
+    def _raise_if_failed(self) -> None:
+        if self._error is not None:
+            error, self._error = self._error, None
+            self.abort()
+            raise error
+
+    # ----------------------------------------------------------------------------------- public
+    def write(self, rgba: np.ndarray) -> None:
+        """Queue one frame for encoding.
+
+        Parameters
+        ----------
+        rgba : numpy.ndarray
+            A (height, width, 4) RGBA or (height, width, 3) RGB uint8 sRGB frame; it is copied, so
+            the caller may reuse the buffer at once.
+
+        Raises
+        ------
+        ValueError
+            If the frame's shape or dtype is wrong.
+        Exception
+            Any error the encoding thread hit since the last call (the writer is then aborted).
+        """
+        if self._state != "open":
+            raise RuntimeError(f"{self.path}: write() after the VideoWriter was {self._state}")
+        self._raise_if_failed()
+        rgba = np.asarray(rgba)
+        if rgba.dtype != np.uint8 or rgba.shape not in ((self.height, self.width, 4), (self.height, self.width, 3)):
+            raise ValueError(
+                f"{self.path}: frame must be ({self.height}, {self.width}, 4) uint8, got {rgba.shape} {rgba.dtype}"
+            )
+        # from_ndarray copies the pixels, so the queue never holds the caller's buffer.
+        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgba), format="rgba" if rgba.shape[2] == 4 else "rgb24")
+        self._queue.put(frame)
+
+    def close(self) -> Path:
+        """Finish encoding, add the audio, and move the file into place.
+
+        Returns
+        -------
+        pathlib.Path
+            The output path.
+        """
+        if self._state == "closed":
+            return self.path
+        if self._state == "aborted":
+            raise RuntimeError(f"{self.path}: close() on an aborted VideoWriter")
+        self._queue.put(None)
+        self._thread.join()
+        self._raise_if_failed()
+        try:
+            self._container.mux(self._stream.encode(None))
+            if self._audio is not None:
+                self._audio.finish(self.frames_written / self.rate)
+            self._container.close()
+            os.replace(self._tmp, self.path)
+        except BaseException:
+            self.abort()
+            raise
+        self._state = "closed"
+        return self.path
+
+    def abort(self) -> None:
+        """Stop encoding and delete the temporary file; the output path is left untouched."""
+        if self._state != "open":
+            return
+        self._state = "aborted"
+        self._queue.put(None)
+        self._thread.join()
+        try:
+            if self._audio is not None:
+                self._audio.close()
+            self._container.close()
+        except av.FFmpegError:
+            pass  # the file is being thrown away; a half-written trailer does not matter
+        finally:
+            self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
