@@ -138,6 +138,9 @@ def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
     if out is not None:
         fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part.png", dir=out.resolve().parent)
         os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; the result is an ordinary file
         try:
             Image.fromarray(image[..., :3]).save(tmp, format="PNG")
             os.replace(tmp, out)

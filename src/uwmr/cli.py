@@ -47,21 +47,36 @@ def _scene(args):
                        mode=args.mode, fps=getattr(args, "fps", None))
 
 
-def cmd_render(args) -> int:
-    from tqdm import tqdm
+class _Progress:
+    """A tqdm bar on stderr, opened at the first frame so that an error before it prints alone."""
 
+    def __init__(self, desc: str, quiet: bool):
+        self.desc, self.quiet, self.bar = desc, quiet, None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.quiet:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, unit="frame", desc=self.desc, file=sys.stderr)
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _render(scene, output, quiet, desc, frames=None, duration=None) -> Path:
     from .api import render_video
-    scene = _scene(args)
-    bar = tqdm(total=None, unit="frame", desc="render", disable=args.quiet, file=sys.stderr)
-
-    def progress(done, total):
-        bar.total = total
-        bar.update(1)
-
+    progress = _Progress(desc, quiet)
     try:
-        out = render_video(scene, args.output, frames=args.frames, duration=args.duration, progress=progress)
+        return render_video(scene, output, frames=frames, duration=duration, progress=progress)
     finally:
-        bar.close()
+        progress.close()
+
+
+def cmd_render(args) -> int:
+    out = _render(_scene(args), args.output, args.quiet, "render", args.frames, args.duration)
     print(f"wrote {out}")
     return 0
 
@@ -75,20 +90,8 @@ def cmd_still(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from tqdm import tqdm
-
-    from .api import demo_scene, render_video
-    scene = demo_scene()
-    bar = tqdm(total=None, unit="frame", desc="demo", disable=args.quiet, file=sys.stderr)
-
-    def progress(done, total):
-        bar.total = total
-        bar.update(1)
-
-    try:
-        out = render_video(scene, args.output, duration=args.duration, progress=progress)
-    finally:
-        bar.close()
+    from .api import demo_scene
+    out = _render(demo_scene(), args.output, args.quiet, "demo", duration=args.duration)
     print(f"wrote {Path(out).resolve()}")
     return 0
 

@@ -15,7 +15,9 @@ vec3 sh_irradiance(vec3 n) {
          + u_sh[7] * (n.x * n.z) + u_sh[8] * (n.x * n.x - n.y * n.y);
 }
 
-// Sun visibility in [0, 1] with a 3x3 PCF; 1 outside the map's footprint. Points beyond its far
+// Sun visibility in [0, 1]: four bilinear depth-compare taps half a texel apart (a 3x3-texel PCF
+// footprint for the price of 4 lookups: 9 taps cost 30 ms per 720p frame on llvmpipe); 1 outside
+// the map's footprint. Points beyond its far
 // plane lie behind every caster, so their depth is clamped rather than treated as outside.
 float sun_visibility(vec3 world_pos, float bias) {
     if (u_shadows == 0) return 1.0;
@@ -25,8 +27,9 @@ float sun_visibility(vec3 world_pos, float bias) {
     s.z = min(s.z, 1.0);
     vec2 texel = 1.0 / vec2(textureSize(u_shadow_map, 0));
     float vis = 0.0;
-    for (int y = -1; y <= 1; ++y)
-        for (int x = -1; x <= 1; ++x)
-            vis += texture(u_shadow_map, vec3(s.xy + vec2(x, y) * texel, s.z - bias));
-    return vis / 9.0;
+    for (int i = 0; i < 4; ++i) {
+        vec2 o = vec2((i & 1) == 0 ? -0.5 : 0.5, (i & 2) == 0 ? -0.5 : 0.5);
+        vis += texture(u_shadow_map, vec3(s.xy + o * texel, s.z - bias));
+    }
+    return vis * 0.25;
 }
