@@ -41,16 +41,18 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
         scene = load_scene(scene_path)
     else:
         scene = demo_scene()
-        if video is not None:
-            scene.base_dir = Path.cwd()
-            scene.objects = [] if models else [_demo_object(o) for o in scene.objects]
+        if video is not None or models:
+            # The user's video and/or models replace the demo's; its fish stay only in a user's
+            # video given without models.
+            keep_fish = video is not None and not models
+            scene.objects = [_demo_object(o) for o in scene.objects] if keep_fish else []
+            scene.base_dir = Path.cwd() if video is not None else scene.base_dir
     if video is not None:
         scene.video.path = str(Path(video).resolve())
         scene.video.layout = "mono"
-    if models:
-        scene.objects = [o for o in scene.objects if scene_path is not None] + [
-            ObjectParams(model=str(Path(m).resolve()), position=[0.8 * (i - (len(models) - 1) / 2), 0.0, -2.5])
-            for i, m in enumerate(models)]
+    for i, m in enumerate(models):
+        scene.objects.append(ObjectParams(model=str(Path(m).resolve()),
+                                          position=[0.8 * (i - (len(models) - 1) / 2), 0.0, -2.5]))
     for text in overrides:
         apply_override(scene, text)
     if camera:

@@ -28,7 +28,8 @@ section.key=value overrides (values are TOML: numbers, true/false, "strings", [l
 
 def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", nargs="?", type=Path, help="TOML scene file (default: the built-in demo)")
-    p.add_argument("--video", type=Path, help="360° video or image to use instead of the scene's")
+    p.add_argument("--video", type=Path, help="360° video or image to use instead of the scene's "
+                   "(taken as mono; --set video.layout=top-bottom for a stereo one)")
     p.add_argument("--model", action="append", default=[], type=Path, metavar="PATH",
                    help="add a glTF/GLB/OBJ model in front of the camera (repeatable)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from . import shaders
+from .camera import look_at
 from .gl_utils import set_uniform
 
 LINEAR_MIPMAP_LINEAR, LINEAR = 0x2703, 0x2601
@@ -73,7 +74,6 @@ class ShadowPass:
     @staticmethod
     def light_matrix(sun_dir, center, radius) -> np.ndarray:
         """World -> light clip space: an orthographic box of ``radius`` around ``center``."""
-        from .camera import look_at
         d = np.asarray(sun_dir, float)
         eye = np.asarray(center, float) + d * radius * 2.0
         view = look_at(eye, center, [0, 1, 0] if abs(d[1]) < 0.99 else [0, 0, 1])

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis import SunTracker, analyse_frame, inverse_tone_map
-from ..animation import ObjectPose, object_pose
+from ..animation import ObjectPose, euler_xyz, object_pose
 from ..scene import Scene
 from .camera import Camera
 from .gl_utils import GL_SRGB8_ALPHA8, set_uniform
@@ -39,7 +39,6 @@ class Draw:
         swim = self.params.animation == "swim"
         set_uniform(prog, "u_swim", int(swim))
         if swim:
-            from ..animation import euler_xyz
             rot = euler_xyz(self.params.rotation)
             fwd, side = rot.T @ [1.0, 0, 0], rot.T @ [0, 0, 1.0]
             b = self.gpu.model.bounds
