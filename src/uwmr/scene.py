@@ -91,7 +91,8 @@ class WaterParams:
     steepness: float = param(1.0, "global steepness (Q) multiplier", lo=0.0, hi=2.0)
     speed: float = param(1.0, "global wave speed multiplier", lo=0.0, hi=10.0)
     direction: float = param(0.0, "global wave direction", unit="deg", lo=-360.0, hi=360.0)
-    alignment: float = param(0.3, "how aligned the waves are (0 = all offsets, 1 = none)", lo=0.0, hi=1.0)
+    alignment: float = param(0.3, "spread of the wave directions: angle = offset x alignment + direction "
+                             "(0 = all along direction, 1 = fully random)", lo=0.0, hi=1.0)
     detail_strength: float = param(0.3, "strength of the two scrolling detail normal maps", lo=0.0, hi=1.0)
     detail_scale: float = param(1.0, "scale of the detail normal maps", lo=0.01, hi=10.0)
     tile_size: float = param(8.0, "world size of one water/caustic tile", unit="m", lo=0.1, hi=1000.0)
