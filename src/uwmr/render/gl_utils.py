@@ -5,6 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 GL_SRGB8_ALPHA8 = 0x8C43
+LINEAR_MIPMAP_LINEAR, LINEAR = 0x2703, 0x2601
+
+
+def build_mipmaps(tex) -> None:
+    """Rebuild ``tex``'s mip chain and sample it trilinearly."""
+    tex.build_mipmaps()
+    tex.filter = (LINEAR_MIPMAP_LINEAR, LINEAR)
 
 
 def set_uniform(prog, name: str, value) -> None:
@@ -28,8 +35,7 @@ def rgba8_texture(ctx, image: np.ndarray, srgb: bool, mipmaps: bool = True, flip
     h, w = img.shape[:2]
     tex = ctx.texture((w, h), 4, img.tobytes(), internal_format=GL_SRGB8_ALPHA8 if srgb else None)
     if mipmaps:
-        tex.build_mipmaps()
-        tex.filter = (0x2703, 0x2601)  # LINEAR_MIPMAP_LINEAR, LINEAR
+        build_mipmaps(tex)
     # No anisotropic filtering: on llvmpipe (Mesa 22.3) it made some frames of the object pass take
     # 0.5-130 s instead of 5-8 ms (measured on the demo), and it breaks textureGrad.
     return tex

@@ -9,9 +9,7 @@ import numpy as np
 
 from . import shaders
 from .camera import look_at
-from .gl_utils import set_uniform
-
-LINEAR_MIPMAP_LINEAR, LINEAR = 0x2703, 0x2601
+from .gl_utils import LINEAR, set_uniform
 
 
 def bind_lighting(prog, frame) -> None:

@@ -16,12 +16,10 @@ from ..analysis import SunTracker, analyse_frame, inverse_tone_map
 from ..animation import ObjectPose, euler_xyz, object_pose
 from ..scene import Scene
 from .camera import Camera
-from .gl_utils import GL_SRGB8_ALPHA8, set_uniform
+from .gl_utils import GL_SRGB8_ALPHA8, build_mipmaps, set_uniform
 from .meshes import GpuModel
 from .model import load_model
 from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
-
-LINEAR_MIPMAP_LINEAR, LINEAR = 0x2703, 0x2601
 
 
 @dataclass
@@ -116,11 +114,10 @@ class Renderer:
 
     # -- resources ---------------------------------------------------------------------------
     def _gpu_model(self, path: str) -> GpuModel:
-        full = self.scene.resolve(path)
-        key = str(full.resolve()) if full.exists() else str(full)
-        if key not in self.models:
-            self.models[key] = GpuModel(self.ctx, load_model(full))
-        return self.models[key]
+        """The GPU copy of model ``path`` (as written in the scene), loaded once and shared."""
+        if path not in self.models:
+            self.models[path] = GpuModel(self.ctx, load_model(self.scene.resolve(path)))
+        return self.models[path]
 
     def resize(self, width: int, height: int) -> None:
         if self._size == (width, height):
@@ -153,8 +150,7 @@ class Renderer:
             self._video_key = key
         data = image.astype(np.float16) if linear else image
         self.video_tex.write(np.ascontiguousarray(data).tobytes())
-        self.video_tex.build_mipmaps()
-        self.video_tex.filter = (LINEAR_MIPMAP_LINEAR, LINEAR)
+        build_mipmaps(self.video_tex)
         self.video_linear = linear
 
     def _specular(self, hdr: np.ndarray):
@@ -164,8 +160,7 @@ class Renderer:
             self.specular_tex = self.ctx.texture((w, h), 4, dtype="f2")
             self.specular_tex.repeat_y = False
         self.specular_tex.write(rgba.tobytes())
-        self.specular_tex.build_mipmaps()
-        self.specular_tex.filter = (LINEAR_MIPMAP_LINEAR, LINEAR)
+        build_mipmaps(self.specular_tex)
         return float(np.log2(max(w, h)))
 
     @contextmanager
