@@ -32,8 +32,10 @@ def env_png(path, rgb_fn, w=256, h=128):
 
 
 def make_scene(tmp_path, env, objects=(), **sets):
-    scene = scene_from_dict({"video": {"path": str(env)}, "output": {"width": W, "height": H}},
-                            base_dir=tmp_path)
+    """A scene over ``env`` in the MR360 mode (these tests check the paper's §3.1 pipeline; the
+    underwater effects are tested in test_effects.py), with ``section__key=value`` overrides."""
+    scene = scene_from_dict({"video": {"path": str(env)}, "output": {"width": W, "height": H},
+                             "lighting": {"mode": "mr360"}}, base_dir=tmp_path)
     scene.objects = list(objects)
     for k, v in sets.items():
         apply_override(scene, f"{k.replace('__', '.')}={v}")

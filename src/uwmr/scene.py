@@ -96,6 +96,8 @@ class WaterParams:
     detail_strength: float = param(0.3, "strength of the two scrolling detail normal maps", lo=0.0, hi=1.0)
     detail_scale: float = param(1.0, "scale of the detail normal maps", lo=0.01, hi=10.0)
     tile_size: float = param(8.0, "world size of one water/caustic tile", unit="m", lo=0.1, hi=1000.0)
+    resolution: int = param(256, "size of the water height/normal texture", unit="px", lo=16, hi=4096,
+                            rebuild=True)
     seed: int = param(1, "seed of the wave set", lo=0, hi=2**31 - 1, rebuild=True)
 
 
@@ -105,6 +107,8 @@ class CausticsParams:
     intensity: float = param(1.0, "caustic strength", lo=0.0, hi=10.0)
     resolution: int = param(512, "caustic map size", unit="px", lo=64, hi=4096, rebuild=True)
     grid: int = param(256, "ray grid size of the caustic mesh", lo=16, hi=1024, rebuild=True)
+    focus_depth: float = param(6.0, "depth below the water surface of the plane the caustic map is "
+                               "projected to (where the pattern is sharpest)", unit="m", lo=0.1, hi=1000.0)
 
 
 @dataclass

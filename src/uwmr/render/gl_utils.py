@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 GL_SRGB8_ALPHA8 = 0x8C43
-LINEAR_MIPMAP_LINEAR, LINEAR = 0x2703, 0x2601
+LINEAR_MIPMAP_LINEAR, LINEAR, NEAREST = 0x2703, 0x2601, 0x2600
 
 
 def build_mipmaps(tex) -> None:

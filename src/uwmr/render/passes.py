@@ -22,6 +22,34 @@ def bind_lighting(prog, frame) -> None:
     set_uniform(prog, "u_shadows", int(frame.shadows))
 
 
+def bind_view(prog, camera) -> None:
+    """Uniforms of ``lib/depth.glsl`` for ``camera``."""
+    set_uniform(prog, "u_cam_right", camera.right)
+    set_uniform(prog, "u_cam_up", camera.up)
+    set_uniform(prog, "u_cam_fwd", camera.forward)
+    set_uniform(prog, "u_tan_half", camera.tan_half())
+    set_uniform(prog, "u_near_far", (camera.near, camera.far))
+
+
+def bind_caustics(prog, frame, unit: int) -> None:
+    """Uniforms of ``lib/caustics.glsl`` from the frame (its caustic map on texture ``unit``)."""
+    frame.caustic_tex.use(unit)
+    set_uniform(prog, "u_caustics", unit)
+    set_uniform(prog, "u_caustic_light", frame.caustic_light)
+    set_uniform(prog, "u_water_depth", frame.scene.water.depth)
+    set_uniform(prog, "u_tile_size", frame.scene.water.tile_size)
+
+
+def bind_fog(prog, frame, unit: int) -> None:
+    """Fog uniforms of the object and background shaders (fog texture on ``unit``)."""
+    set_uniform(prog, "u_fog_on", int(frame.effects.fog))
+    fog = frame.scene.fog
+    set_uniform(prog, "u_fog_range", (fog.start, fog.end))
+    if frame.effects.fog:
+        frame.fog_tex.use(unit)
+        set_uniform(prog, "u_fog", unit)
+
+
 class AnalysisPass:
     """Downsamples the video texture to a small linear equirect image for the CPU analysis."""
 
@@ -122,10 +150,8 @@ class BackgroundPass:
         shadow_depth.use(1)
         set_uniform(p, "u_video", 0)
         set_uniform(p, "u_shadow_map", 1)
-        set_uniform(p, "u_cam_right", cam.right)
-        set_uniform(p, "u_cam_up", cam.up)
-        set_uniform(p, "u_cam_fwd", cam.forward)
-        set_uniform(p, "u_tan_half", cam.tan_half())
+        bind_view(p, cam)
+        bind_fog(p, frame, 2)
         set_uniform(p, "u_ground_height", frame.scene.lighting.ground_height)
         set_uniform(p, "u_shadow_strength", frame.scene.lighting.shadow_strength)
         bind_lighting(p, frame)
@@ -157,6 +183,11 @@ class ObjectPass:
         set_uniform(p, "u_naive", int(frame.scene.lighting.mode == "naive"))
         set_uniform(p, "u_naive_ambient", frame.scene.lighting.naive_ambient)
         bind_lighting(p, frame)
+        bind_fog(p, frame, 6)
+        set_uniform(p, "u_caustics_on", int(frame.effects.caustics))
+        if frame.effects.caustics:
+            bind_caustics(p, frame, 7)
+            set_uniform(p, "u_caustic_intensity", frame.scene.caustics.intensity)
         for draw in draws:
             draw.bind_object(p)
             for prim in draw.gpu.primitives:
@@ -193,10 +224,18 @@ class OutputPass:
         self.prog = shaders.program(ctx, "fullscreen.vert", "output.frag")
         self.vao = ctx.vertex_array(self.prog, [])
 
-    def render(self, frame, hdr_tex) -> None:
+    def render(self, frame, hdr_tex, depth_tex=None, godray_tex=None) -> None:
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         hdr_tex.use(0)
         set_uniform(self.prog, "u_hdr", 0)
+        set_uniform(self.prog, "u_godrays_on", int(godray_tex is not None))
+        if godray_tex is not None:
+            godray_tex.use(1)
+            depth_tex.use(2)
+            set_uniform(self.prog, "u_godrays", 1)
+            set_uniform(self.prog, "u_depth", 2)
+            set_uniform(self.prog, "u_godray_distance", frame.scene.godrays.distance)
+            bind_view(self.prog, frame.camera)
         set_uniform(self.prog, "u_exposure", frame.scene.output.exposure)
         set_uniform(self.prog, "u_tonemap", self.TONEMAPS[frame.scene.output.tonemap])
         self.vao.render(vertices=3)

@@ -1,7 +1,8 @@
 """The per-frame pipeline (DESIGN "Per-frame pipeline"): one video frame in, one image out.
 
-frame upload -> analysis (ITM, IBL, sun) -> shadow map -> background with ground shadows ->
-objects -> output encoding. :class:`Renderer` owns every pass and the GPU copies of the models.
+frame upload -> analysis (ITM, IBL, sun, fog texture) -> water surface -> caustic map -> shadow map
+-> background with ground shadows -> objects (caustics, fog) -> particles -> god rays -> output.
+:class:`Renderer` owns every pass and the GPU copies of the models.
 """
 
 from __future__ import annotations
@@ -13,10 +14,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis import SunTracker, analyse_frame, inverse_tone_map
+from ..analysis.fog import fog_texture
 from ..animation import ObjectPose, euler_xyz, object_pose
 from ..scene import Scene
+from ..water.caustics import CausticPass
+from ..water.surface import WaterPass
 from .camera import Camera
-from .gl_utils import GL_SRGB8_ALPHA8, build_mipmaps, set_uniform
+from .godrays import GodrayPass
+from .particles import ParticlePass
+from .gl_utils import GL_SRGB8_ALPHA8, NEAREST, build_mipmaps, set_uniform
 from .meshes import GpuModel
 from .model import load_model
 from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
@@ -49,6 +55,32 @@ class Draw:
             set_uniform(prog, "u_swim_amp", self.params.undulation)
 
 
+@dataclass(frozen=True)
+class Effects:
+    """Which underwater effects (paper §3.2) this frame draws: only in the ``underwater`` mode,
+    each switched off by its own ``enabled`` flag (or an intensity or count of 0)."""
+
+    caustics: bool = False
+    godrays: bool = False
+    fog: bool = False
+    particles: bool = False
+
+    @classmethod
+    def of(cls, scene: Scene, sun_found: bool) -> "Effects":
+        if scene.lighting.mode != "underwater":
+            return cls()
+        c, g, p = scene.caustics, scene.godrays, scene.particles
+        return cls(caustics=c.enabled and c.intensity > 0 and sun_found,
+                   godrays=g.enabled and g.intensity > 0 and sun_found,
+                   fog=scene.fog.enabled,
+                   particles=p.enabled and p.count > 0)
+
+    @property
+    def water(self) -> bool:
+        """The water surface and caustic map are needed (for the caustics or the god rays)."""
+        return self.caustics or self.godrays
+
+
 @dataclass
 class Frame:
     """Everything the passes read for one output frame."""
@@ -67,6 +99,10 @@ class Frame:
     specular_lods: float
     lighting: object = None
     sun: object = None
+    effects: Effects = field(default_factory=Effects)
+    fog_tex: object = None
+    caustic_tex: object = None
+    caustic_light: np.ndarray = None
 
 
 @dataclass
@@ -105,6 +141,13 @@ class Renderer:
         self.background = BackgroundPass(ctx)
         self.objects = ObjectPass(ctx)
         self.output = OutputPass(ctx)
+        self.water = WaterPass(ctx, scene.water.resolution)
+        self.caustics = CausticPass(ctx, scene.caustics.resolution, scene.caustics.grid)
+        self.godrays = GodrayPass(ctx)
+        self.particles = ParticlePass(ctx)
+        self.fog_tex = ctx.texture((16, 8), 3, dtype="f4")
+        self.fog_tex.repeat_x, self.fog_tex.repeat_y = True, False
+        self.fog = None
         self.tracker = SunTracker(smoothing=scene.lighting.sun_smoothing)
         self.video_tex = None
         self.specular_tex = None
@@ -127,7 +170,9 @@ class Renderer:
                 o.release()
         self._size = (width, height)
         self.hdr_tex = self.ctx.texture((width, height), 4, dtype="f2")
-        self.hdr_depth = self.ctx.depth_renderbuffer((width, height))
+        self.hdr_depth = self.ctx.depth_texture((width, height))
+        self.hdr_depth.compare_func = ""  # read as distances by the god rays
+        self.hdr_depth.filter = (NEAREST, NEAREST)
         self.hdr_fbo = self.ctx.framebuffer([self.hdr_tex], self.hdr_depth)
         self.out_tex = self.ctx.texture((width, height), 4)
         self.out_fbo = self.ctx.framebuffer([self.out_tex])
@@ -213,7 +258,8 @@ class Renderer:
         with self._timed("upload"):
             self.upload(image)
         with self._timed("ibl"):
-            small = self.analysis.render(self.video_tex)
+            linear_small = self.analysis.render(self.video_tex)
+            small = linear_small
             if not self.video_linear and L.itm:
                 small = inverse_tone_map(small, max_luminance=L.itm_max_luminance, top_half_only=True)
             lighting = self.lighting_for(small, t)
@@ -239,8 +285,24 @@ class Renderer:
             light_vp = self.shadow.light_matrix(sun_dir, center, radius)
         cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov,
                      scene.output.width / scene.output.height)
+        effects = Effects.of(scene, float(np.max(irr)) > 0)
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
-                      L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun)
+                      L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,
+                      effects=effects, fog_tex=self.fog_tex, caustic_tex=self.caustics.tex)
+
+        with self._timed("fog"):
+            # The fog colour comes from the frame as filmed (before inverse tone mapping): §3.2 eq. 2
+            # with its over-exposure threshold reads display-referred [0, 1] values.
+            self.fog = fog_texture(linear_small, scene.fog.darken, scene.fog.overexposure)
+            if effects.fog:
+                self.fog_tex.write(np.ascontiguousarray(self.fog).tobytes())
+        with self._timed("water"):
+            if effects.water:
+                self.water.render(scene.water, t)
+        with self._timed("caustics"):
+            if effects.water:
+                self.caustics.render(self.water.tex, scene.water, scene.caustics, sun_dir)
+                frame.caustic_light = self.caustics.light
 
         with self._timed("shadow"):
             if self.shadow.size != L.shadow_map_size:
@@ -252,9 +314,16 @@ class Renderer:
             self.background.render(frame, self.shadow.depth)
         with self._timed("objects"):
             self.objects.render(frame, draws, self.shadow.depth, self.specular_tex)
+        with self._timed("particles"):
+            if effects.particles:
+                self.particles.render(frame)
+        godray_tex = None
+        with self._timed("godrays"):
+            if effects.godrays:
+                godray_tex = self.godrays.render(frame, self.hdr_depth, self._size)
         with self._timed("output"):
             self.out_fbo.use()
-            self.output.render(frame, self.hdr_tex)
+            self.output.render(frame, self.hdr_tex, self.hdr_depth, godray_tex)
         with self._timed("readback"):
             data = self.out_fbo.read(components=4)
         self.last_frame = frame
@@ -262,8 +331,10 @@ class Renderer:
         return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
 
     def release(self) -> None:
-        for p in (self.analysis, self.shadow, self.background, self.objects, self.output):
+        for p in (self.analysis, self.shadow, self.background, self.objects, self.output, self.water,
+                  self.caustics, self.godrays, self.particles):
             p.release()
+        self.fog_tex.release()
         for m in self.models.values():
             m.release()
         for o in (self.video_tex, self.specular_tex, self.hdr_fbo, self.hdr_tex, self.hdr_depth,

@@ -3,19 +3,16 @@
 // background x (ground with objects / ground without).
 #include "lib/common.glsl"
 #include "lib/lighting.glsl"
+#include "lib/depth.glsl"
 
 in vec2 v_ndc;
 out vec4 f_color;
 
 uniform sampler2D u_video;
-uniform vec3 u_cam_right, u_cam_up, u_cam_fwd;
-uniform vec2 u_tan_half;        // tan(fov/2) * aspect, tan(fov/2)
 uniform float u_ground_height;
 uniform float u_shadow_strength;
-
-vec3 view_dir(vec2 ndc) {
-    return normalize(u_cam_fwd + ndc.x * u_tan_half.x * u_cam_right + ndc.y * u_tan_half.y * u_cam_up);
-}
+uniform int u_fog_on;
+uniform vec2 u_fog_range;       // fog.start, fog.end (m)
 
 void main() {
     vec3 d = view_dir(v_ndc);
@@ -33,7 +30,11 @@ void main() {
         vec3 e_sun = u_sun_irradiance * cos_sun;
         float vis = sun_visibility(ground, 0.002);
         vec3 ratio = (e_amb + e_sun * vis) / (e_amb + e_sun);
-        c *= mix(vec3(1.0), ratio, u_shadow_strength);
+        float strength = u_shadow_strength;
+        // A shadow far away is inside the same fog as the object that casts it.
+        if (u_fog_on == 1)
+            strength *= 1.0 - clamp((length(ground) - u_fog_range.x) / (u_fog_range.y - u_fog_range.x), 0.0, 1.0);
+        c *= mix(vec3(1.0), ratio, strength);
     }
     f_color = vec4(c, 1.0);
 }

@@ -2,6 +2,7 @@
 // (MR360, paper §3.1), or by a constant ambient in the naive mode (the paper's study baseline).
 #include "lib/common.glsl"
 #include "lib/lighting.glsl"
+#include "lib/caustics.glsl"
 
 in vec3 v_world;
 in vec3 v_normal;
@@ -20,6 +21,11 @@ uniform int u_naive;
 uniform float u_naive_ambient;
 uniform sampler2D u_specular;   // radiance of the frame (linear, with mips) for glossy reflections
 uniform float u_specular_lods;
+uniform int u_caustics_on;
+uniform float u_caustic_intensity;  // caustics.intensity: 0 none, 1 the map as rendered
+uniform int u_fog_on;
+uniform sampler2D u_fog;             // 16x8 equirect fog colours (linear), paper eq. 2
+uniform vec2 u_fog_range;            // fog.start, fog.end (m)
 
 float ggx_d(float ndh, float a) {
     float a2 = a * a;
@@ -88,7 +94,19 @@ void main() {
         vec3 fs = f0 + (1.0 - f0) * pow(1.0 - max(dot(h, v), 0.0), 5.0);
         vec3 spec = ggx_d(max(dot(n, h), 0.0), a) * smith_g(ndv, ndl, a) * fs / (4.0 * ndv * ndl);
         vec3 brdf = (1.0 - fs) * (1.0 - metal) * base.rgb / PI + spec;
-        color += brdf * u_sun_irradiance * ndl * vis;
+        // Caustics modulate the sun's direct light only (§3.2), so faces turned away from the light
+        // (ndl <= 0) and shadowed parts get none.
+        float caustic = 1.0;
+        if (u_caustics_on == 1) caustic = max(1.0 + u_caustic_intensity * (caustic_at(v_world) - 1.0), 0.0);
+        color += brdf * u_sun_irradiance * ndl * vis * caustic;
+    }
+    if (u_fog_on == 1) {
+        // Linear fog towards the video's colour in this view direction (§3.2, Fig. 5): far objects
+        // become silhouettes of the water behind them (uwmr.analysis.fog.apply_fog).
+        vec3 to_obj = v_world - u_cam_pos;
+        float f = clamp((length(to_obj) - u_fog_range.x) / (u_fog_range.y - u_fog_range.x), 0.0, 1.0);
+        vec3 fog = texture(u_fog, dir_to_equirect(normalize(to_obj))).rgb;
+        color = (1.0 - f) * color + f * fog;
     }
     f_color = vec4(color, 1.0);
 }

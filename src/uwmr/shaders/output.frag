@@ -1,14 +1,42 @@
-// Output pass: exposure, optional tone curve, sRGB encoding.
+// Output pass: god rays upsampled (depth-aware) and added, exposure, optional tone curve, sRGB.
 #include "lib/common.glsl"
+#include "lib/depth.glsl"
 
 in vec2 v_ndc;
 out vec4 f_color;
 uniform sampler2D u_hdr;
 uniform float u_exposure;
 uniform int u_tonemap;  // 0 none (clip), 1 reinhard, 2 aces (Narkowicz fit)
+uniform int u_godrays_on;
+uniform sampler2D u_godrays;   // rgb light, a: marched length (m)
+uniform sampler2D u_depth;     // full-resolution depth of the objects
+uniform float u_godray_distance;
+
+// Joint-bilateral upsampling: the four nearest low-resolution samples, weighted bilinearly and by
+// how well their marched length matches this pixel's, so rays end sharply at an object's outline.
+vec3 godrays(vec2 uv) {
+    float len = min(u_godray_distance, ray_distance(texture(u_depth, uv).r, view_dir(v_ndc)));
+    ivec2 size = textureSize(u_godrays, 0);
+    vec2 f = uv * vec2(size) - 0.5;
+    vec2 i0 = floor(f), t = f - i0;
+    vec3 acc = vec3(0.0);
+    float wsum = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        ivec2 o = ivec2(k & 1, k >> 1);
+        vec4 s = texelFetch(u_godrays, clamp(ivec2(i0) + o, ivec2(0), size - 1), 0);
+        float wb = (o.x == 1 ? t.x : 1.0 - t.x) * (o.y == 1 ? t.y : 1.0 - t.y);
+        float wd = 1.0 / (0.02 + abs(s.a - len) / max(len, 1e-3));
+        acc += s.rgb * (wb * wd);
+        wsum += wb * wd;
+    }
+    return acc / max(wsum, 1e-8);
+}
 
 void main() {
-    vec3 c = texture(u_hdr, v_ndc * 0.5 + 0.5).rgb * u_exposure;
+    vec2 uv = v_ndc * 0.5 + 0.5;
+    vec3 c = texture(u_hdr, uv).rgb;
+    if (u_godrays_on == 1) c += godrays(uv);
+    c *= u_exposure;
     if (u_tonemap == 1) c = c / (1.0 + c);
     else if (u_tonemap == 2) c = clamp((c * (2.51 * c + 0.03)) / (c * (2.43 * c + 0.59) + 0.14), 0.0, 1.0);
     f_color = vec4(linear_to_srgb(c), 1.0);

@@ -1,0 +1,274 @@
+"""Floating particulates: a few slowly drifting specks that fade in and out (paper §3.2).
+
+The paper (Thompson et al., §3.2 "Particulates") adds "a few slowly moving particles" that "fade in
+and out over time", "rendered using additive blending and are lit using IBL"; DESIGN pipeline
+item 8 adds that they are depth-tested, so they pass in front of and behind the objects.
+
+Model
+-----
+Particle ``i`` lives through endless cycles of ``lifetime`` seconds, shifted by a per-particle phase
+offset so that they do not all blink together::
+
+    s     = t / lifetime + offset_i          offset_i = U(seed, i, 0, KEY_PHASE) in [0, 1)
+    cycle = floor(s),  age = s - cycle       (age in [0, 1): 0 at birth, 1 at death)
+    spawn = camera + R * (2 U(seed, i, cycle, KEY_X..Z) - 1)     uniform in a box of half-size R
+    v     = speed * normalize(cos a, VERTICAL_DRIFT * (2 U_rise - 1), sin a),  a = 2 pi U_heading
+    pos   = spawn + v * age * lifetime
+    alpha = sin(pi age)^2                    (0 at birth and death, 1 at mid-life, C1-smooth)
+
+``U`` is an integer hash of ``(seed, i, cycle, key)`` mapped to ``[0, 1)``; a particle is reborn at
+a fresh random place each cycle, at alpha 0, so the jump is invisible. Everything is a function of
+``(seed, i, t)`` only (DESIGN: time is injected), and the hash (``lowbias32``, Chris Wellons'
+"hash prospector") is written identically here in ``np.uint32`` arithmetic (which wraps) and in
+``shaders/particles.vert`` in GLSL ``uint``, so the GPU reproduces :func:`particle_state`.
+
+Every particle drifts at exactly ``speed``; it stays within ``R + speed * lifetime`` of the camera
+on each axis. The camera sits at the world origin and only turns (DESIGN), so the box is fixed in
+the world and the particles do not swim along with a turning head.
+
+Lighting
+--------
+A particle is a tiny isotropic scatterer: its colour is the SH9 L0 term ``u_sh[0]`` (the
+irradiance averaged over all orientations, so the mean light of the whole water column) times
+``ALBEDO / pi`` times ``lighting.ambient_intensity``. L0 rather than ``sh_irradiance(n)`` with ``n``
+towards the camera: a speck has no facing, and the L1/L2 terms would make particles change colour
+as the viewer turns. The sun is not added (the paper lights them by IBL only).
+"""
+
+from __future__ import annotations
+
+import math
+
+import moderngl
+import numpy as np
+
+from . import shaders
+from .gl_utils import set_uniform
+
+#: Half-size R of the box around the camera that particles are spawned in, in metres. 4 m keeps
+#: them within the few metres where specks are visible in murky water; the far ones are sub-pixel.
+BOX_HALF_SIZE = 4.0
+#: Diffuse albedo of a particle (pale sediment / plankton).
+ALBEDO = 0.6
+#: Largest vertical velocity component relative to the horizontal one: drift is mostly sideways.
+VERTICAL_DRIFT = 0.3
+#: Sprite size limits in pixels. Below MIN the sprite is drawn at MIN with its brightness scaled by
+#: the covered area: a 1-px sprite samples its soft falloff at one arbitrary sub-pixel offset, so a
+#: drifting speck would twinkle. MAX bounds the fill cost of a speck right in front of the lens.
+MIN_SPRITE_PX = 2.0
+MAX_SPRITE_PX = 64.0
+
+#: Hash keys: which random number of a particle (the same values are in particles.vert).
+KEY_PHASE, KEY_X, KEY_Y, KEY_Z, KEY_HEADING, KEY_RISE = range(6)
+
+_U32 = np.uint32
+
+
+def lowbias32(x) -> np.ndarray:
+    """The ``lowbias32`` integer hash on ``uint32`` (wraps mod 2**32 like GLSL ``uint``).
+
+    Parameters
+    ----------
+    x : array_like
+        Values, converted to ``numpy.uint32`` (negative integers wrap).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``uint32`` hashes, the shape of ``x``.
+    """
+    x = np.atleast_1d(np.asarray(x)).astype(_U32)
+    x = x ^ (x >> _U32(16))
+    x = x * _U32(0x7FEB352D)
+    x = x ^ (x >> _U32(15))
+    x = x * _U32(0x846CA68B)
+    return x ^ (x >> _U32(16))
+
+
+def particle_hash(seed: int, index, cycle, key: int) -> np.ndarray:
+    """The hash of one random number of particle ``index`` in its life ``cycle``.
+
+    ``h = lowbias32(lowbias32(lowbias32(lowbias32(seed) + index) + cycle) + key)``, all ``uint32``.
+    """
+    h = lowbias32(_U32(seed & 0xFFFFFFFF))
+    h = lowbias32(h + np.asarray(index).astype(_U32))
+    h = lowbias32(h + np.asarray(cycle).astype(np.int64).astype(_U32))  # negative cycles wrap
+    return lowbias32(h + _U32(key))
+
+
+def hash_to_unit(h) -> np.ndarray:
+    """A hash's top 24 bits as a float in ``[0, 1)``: exact in float32 and float64 alike."""
+    return (np.asarray(h, _U32) >> _U32(8)).astype(np.float64) * (1.0 / 16777216.0)
+
+
+def particle_clock(t: float, lifetime: float) -> tuple:
+    """``(whole cycles, fraction)`` of ``t / lifetime``, split in double precision.
+
+    The shader gets the two parts separately so that a long render keeps full float32 precision
+    in the particles' age instead of losing it in a large ``t``.
+    """
+    s = float(t) / float(lifetime)
+    base = math.floor(s)
+    return int(base), s - base
+
+
+def particle_state(params, seed: int, t: float, camera_pos=(0.0, 0.0, 0.0)) -> tuple:
+    """Positions and fade of every particle at time ``t`` (the reference for particles.vert).
+
+    Parameters
+    ----------
+    params : uwmr.scene.ParticlesParams
+        ``count``, ``speed`` (m/s) and ``lifetime`` (s) are used; ``enabled`` and ``size`` are not.
+    seed : int
+        The render's seed (``output.seed``).
+    t : float
+        Time in seconds.
+    camera_pos : array_like
+        Centre of the spawn box (the camera, the origin in the pipeline).
+
+    Returns
+    -------
+    positions : numpy.ndarray
+        ``(count, 3)`` ``float64`` world positions, metres.
+    alpha : numpy.ndarray
+        ``(count,)`` ``float64`` fade in ``[0, 1]``: 0 at birth and death.
+    """
+    n = int(params.count)
+    index = np.arange(n, dtype=np.int64)
+    base, phase = particle_clock(t, params.lifetime)
+    s = phase + hash_to_unit(particle_hash(seed, index, 0, KEY_PHASE))
+    whole = np.floor(s)
+    age = s - whole
+    cycle = base + whole.astype(np.int64)
+
+    def u(key):
+        return hash_to_unit(particle_hash(seed, index, cycle, key))
+
+    spawn = BOX_HALF_SIZE * (2.0 * np.stack([u(KEY_X), u(KEY_Y), u(KEY_Z)], axis=-1) - 1.0)
+    heading = 2.0 * np.pi * u(KEY_HEADING)
+    direction = np.stack([np.cos(heading), VERTICAL_DRIFT * (2.0 * u(KEY_RISE) - 1.0),
+                          np.sin(heading)], axis=-1)
+    direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
+    velocity = params.speed * direction
+    positions = np.asarray(camera_pos, float) + spawn + velocity * (age * params.lifetime)[:, None]
+    alpha = np.sin(np.pi * age) ** 2
+    return positions, alpha
+
+
+def sprite_pixels(size: float, depth, tan_half_y: float, height: int) -> tuple:
+    """Drawn sprite size in pixels and its brightness factor (the reference for particles.vert).
+
+    Parameters
+    ----------
+    size : float
+        Particle diameter, metres.
+    depth : array_like
+        Distance along the view axis (clip ``w``), metres.
+    tan_half_y : float
+        Tangent of half the vertical field of view.
+    height : int
+        Viewport height, pixels.
+
+    Returns
+    -------
+    drawn : numpy.ndarray
+        Side of the drawn square in pixels, in ``[MIN_SPRITE_PX, MAX_SPRITE_PX]``.
+    coverage : numpy.ndarray
+        ``(projected / drawn)**2`` for sprites smaller than ``MIN_SPRITE_PX`` (their light spread
+        over the bigger square), else 1.
+    """
+    px = size * height / (2.0 * tan_half_y * np.asarray(depth, float))
+    drawn = np.clip(px, MIN_SPRITE_PX, MAX_SPRITE_PX)
+    return drawn, np.minimum(1.0, (px / drawn) ** 2)
+
+
+def sprite_falloff(r2) -> np.ndarray:
+    """Soft round profile ``(1 - r^2)^2`` of a sprite, ``r`` from its centre (1 at the edge)."""
+    r2 = np.asarray(r2, float)
+    return np.where(r2 < 1.0, (1.0 - np.minimum(r2, 1.0)) ** 2, 0.0)
+
+
+class ParticlePass:
+    """Additive, IBL-lit, depth-tested particle sprites over the objects (paper §3.2).
+
+    Each particle is a camera-facing square of two triangles built from ``gl_VertexID`` alone (no
+    vertex buffer); its position, fade and colour are computed in ``particles.vert`` from the same
+    hash as :func:`particle_state`. Quads, not point sprites: llvmpipe (like the GL spec) clips a
+    point by its centre, so a large sprite vanished whole at the screen edge, and drivers cap point
+    sizes differently. Points were faster on llvmpipe (3000 at 1280x720: 0.8 ms against 1.5 ms),
+    which is negligible at these counts.
+    """
+
+    #: Uniforms the program must keep; a missing one is a shader bug, not a silent no-op.
+    UNIFORMS = ("u_view_proj", "u_cam_pos", "u_seed", "u_cycle_base", "u_phase", "u_lifetime",
+                "u_speed", "u_size", "u_box", "u_vertical", "u_tan_half_y", "u_viewport",
+                "u_sprite_px", "u_albedo", "u_sh", "u_ambient")
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "particles.vert", "particles.frag")
+        missing = [u for u in self.UNIFORMS if u not in self.prog]
+        if missing:
+            raise RuntimeError(f"particles shader lost uniforms {missing} (unused or misspelt)")
+        self.vao = ctx.vertex_array(self.prog, [])
+
+    def _bind(self, frame) -> None:
+        p, prog = frame.scene.particles, self.prog
+        cycle_base, phase = particle_clock(frame.t, p.lifetime)
+        width, height = self.ctx.viewport[2:]
+        set_uniform(prog, "u_view_proj", frame.camera.view_proj())
+        set_uniform(prog, "u_cam_pos", (0.0, 0.0, 0.0))  # the camera is at the origin (DESIGN)
+        prog["u_seed"].value = int(frame.scene.output.seed) & 0xFFFFFFFF
+        prog["u_cycle_base"].value = cycle_base
+        set_uniform(prog, "u_phase", float(phase))
+        set_uniform(prog, "u_lifetime", float(p.lifetime))
+        set_uniform(prog, "u_speed", float(p.speed))
+        set_uniform(prog, "u_size", float(p.size))
+        set_uniform(prog, "u_box", BOX_HALF_SIZE)
+        set_uniform(prog, "u_vertical", VERTICAL_DRIFT)
+        set_uniform(prog, "u_tan_half_y", float(frame.camera.tan_half()[1]))
+        set_uniform(prog, "u_viewport", (float(width), float(height)))
+        set_uniform(prog, "u_sprite_px", (MIN_SPRITE_PX, MAX_SPRITE_PX))
+        set_uniform(prog, "u_albedo", ALBEDO)
+        set_uniform(prog, "u_ambient", float(frame.ambient))
+        # Only u_sh[0] is read, so the linker may shrink the array: write as many rows as it kept.
+        sh = prog["u_sh"]
+        rows = np.asarray(frame.sh9, np.float32).reshape(9, 3)[: sh.array_length]
+        sh.write(np.ascontiguousarray(rows).tobytes())
+
+    def render(self, frame, count: int | None = None, *, first: int = 0) -> None:
+        """Add the particles to the bound framebuffer (colour + the objects' depth).
+
+        Parameters
+        ----------
+        frame : Frame
+            Reads ``t``, ``camera`` (``view_proj()``, ``tan_half()``), ``sh9``, ``ambient``,
+            ``scene.particles`` and ``scene.output.seed``; the sprite scale uses the current
+            viewport.
+        count : int, optional
+            Particles to draw; default ``scene.particles.count``, or none when
+            ``scene.particles.enabled`` is off. Which lighting modes show particles is the caller's
+            choice.
+        first : int
+            Index of the first particle drawn (tests draw them one at a time).
+        """
+        p = frame.scene.particles
+        n = (p.count if p.enabled else 0) if count is None else int(count)
+        if n <= 0:
+            return
+        ctx, fbo = self.ctx, self.ctx.fbo
+        self._bind(frame)
+        ctx.enable(ctx.DEPTH_TEST | ctx.BLEND)
+        ctx.depth_func = "<"
+        ctx.blend_func = moderngl.ONE, moderngl.ONE
+        fbo.depth_mask = False  # test against the objects, but a speck hides nothing behind it
+        try:
+            self.vao.render(moderngl.TRIANGLES, vertices=6 * n, first=6 * int(first))
+        finally:
+            fbo.depth_mask = True
+            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+            ctx.disable(ctx.BLEND)
+
+    def release(self) -> None:
+        self.vao.release()
+        self.prog.release()
