@@ -152,6 +152,72 @@ def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
     return image
 
 
+def _preview(name: str, a: np.ndarray) -> np.ndarray:
+    """An 8-bit preview of texture ``name`` (linear colours tone-mapped, maps normalised)."""
+    from .analysis.color import linear_to_srgb
+    if name in ("ibl_radiance", "fog"):
+        rgb = linear_to_srgb(np.clip(a / (1.0 + a) if name == "ibl_radiance" else a, 0.0, 1.0))
+        return (np.clip(rgb, 0, 1) * 255 + 0.5).astype(np.uint8)
+    if name == "water_height":
+        span = float(np.ptp(a)) or 1.0
+        return ((a - a.min()) / span * 255 + 0.5).astype(np.uint8)
+    if name == "water_normal":
+        return ((a * 0.5 + 0.5).clip(0, 1) * 255 + 0.5).astype(np.uint8)
+    return (np.sqrt(np.clip(a / 4.0, 0, 1)) * 255 + 0.5).astype(np.uint8)  # caustics: 4 = white
+
+
+def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
+    """Write the textures generated for the frame at ``t`` to ``out_dir`` (created if missing).
+
+    Each texture ``NAME`` becomes ``NAME.npy`` (float32) and ``NAME.png`` (a preview); the sun is
+    ``sun.json``. Files are written under temporary names and renamed, so none is ever half-written.
+    Returns ``{file name: path}``.
+    """
+    import json
+
+    from PIL import Image
+
+    from .render.pipeline import Renderer
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"{out_dir}: exists and is not a folder")
+    if not out_dir.resolve().parent.is_dir():
+        raise InputError(f"{out_dir}: the folder {out_dir.resolve().parent} does not exist")
+    with open_video(scene) as source:
+        ctx = ctx or _context()
+        renderer = Renderer(ctx, scene)
+        try:
+            renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
+            textures = renderer.textures()
+        finally:
+            renderer.release()
+    out_dir.mkdir(exist_ok=True)
+    if not os.access(out_dir, os.W_OK):
+        raise InputError(f"{out_dir}: the folder is not writable")
+    written = {}
+
+    def put(path: Path, write) -> None:
+        tmp = path.with_name(f".{path.name}.part")
+        try:
+            write(tmp)
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+        written[path.name] = path
+
+    for name, a in textures.items():
+        if name == "sun":
+            put(out_dir / "sun.json", lambda p, a=a: p.write_text(json.dumps(a, indent=2) + "\n"))
+            continue
+        def save_npy(p, a=a):
+            with open(p, "wb") as f:
+                np.save(f, a)
+        put(out_dir / f"{name}.npy", save_npy)
+        put(out_dir / f"{name}.png", lambda p, n=name, a=a: Image.fromarray(_preview(n, a)).save(p, format="PNG"))
+    return written
+
+
 def render_video(scene: Scene, out, frames=None, duration=None, progress=None, ctx=None) -> Path:
     """Render the scene to an H.264 MP4 (temporary file renamed into place when complete).
 

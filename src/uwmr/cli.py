@@ -90,6 +90,14 @@ def cmd_still(args) -> int:
     return 0
 
 
+def cmd_textures(args) -> int:
+    from .api import write_textures
+    written = write_textures(_scene(args), args.output, t=args.time)
+    print(f"wrote {len(written)} files to {args.output}: "
+          + ", ".join(sorted(written)))
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .api import demo_scene
     out = _render(demo_scene(), args.output, args.quiet, "demo", duration=args.duration)
@@ -157,6 +165,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.png", help="output image")
     p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
     p.set_defaults(func=cmd_still)
+
+    p = sub.add_parser("textures", help="write the textures generated for one frame (.npy + PNG)",
+                       epilog=SCENE_HELP, formatter_class=fmt,
+                       description="Write the per-frame textures at --time as float32 .npy with PNG "
+                                   "previews: ibl_radiance (32x64x3, the IBL that lights the objects, sun "
+                                   "removed), fog (8x16x3, paper eq. 2), water_height and water_normal "
+                                   "(water.resolution²), caustics (caustics.resolution², 1 = flat water), "
+                                   "and sun.json (the detected sun and the light used).")
+    _scene_args(p)
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR", help="output folder")
+    p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
+    p.set_defaults(func=cmd_textures)
 
     p = sub.add_parser("detect-sun", help="detect the sun in a 360° image or video frame",
                        description="Find the main light in an equirectangular image: the brightest distinct "

@@ -6,7 +6,8 @@ grid's cells become triangles whose vertices carry the intensity *area before / 
 (per vertex, from the neighbouring rays, as Ernst et al., so the map is smooth rather than
 blocky per triangle); drawn with additive blending into a repeating map, they give the light
 gathered at each point relative to flat water: flat water gives 1 everywhere and the mean stays
-≈ 1 (light is moved, not created).
+≈ 1 (light is moved, not created; the map is divided by its mean, as per-vertex intensities
+conserve the light only to 1-3 %).
 
 **One mapping from world to caustic uv**, shared by the map, the objects and the god rays
 (DESIGN items 4, 6, 9): the map's coordinate of a point is where the *unrefracted* ray through it
@@ -98,20 +99,39 @@ def caustic_offsets(normals, heights, light, air, focus_depth: float, max_offset
     return np.clip(off, -max_offset, max_offset)
 
 
-def vertex_intensity(offsets, spacing: float) -> np.ndarray:
-    """Per-vertex intensity area-before / area-after of a periodic ``(G, G, 2)`` offset grid.
+def _tri_area(a, b, c):
+    u, v = b - a, c - a
+    return 0.5 * np.abs(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0])
 
-    Rows follow z, columns x. The area after is the parallelogram of the central differences
-    ``P(i+1) - P(i-1)`` along x and z; before, ``(2 spacing)²``. Capped at :data:`MAX_INTENSITY`.
+
+def vertex_intensity(offsets, spacing: float) -> np.ndarray:
+    """Per-vertex intensity *area before / area after* of a periodic ``(G, G, 2)`` offset grid.
+
+    Rows follow z, columns x; vertex ``[j, i]`` lands at ``(i, j) spacing + offset``. The area
+    after is the sum of the *unsigned* areas of the eight mesh triangles in the four cells around
+    the vertex (unsigned per triangle, so cells folded past a focus add up instead of cancelling);
+    before, ``(2 spacing)²``. Capped at :data:`MAX_INTENSITY`. The caustic mesh shader computes
+    the same.
     """
     o = np.asarray(offsets, np.float64)
-    dx = np.roll(o, -1, axis=1) - np.roll(o, 1, axis=1)
-    dz = np.roll(o, -1, axis=0) - np.roll(o, 1, axis=0)
-    dx[..., 0] += 2 * spacing
-    dz[..., 1] += 2 * spacing
-    after = np.abs(dx[..., 0] * dz[..., 1] - dx[..., 1] * dz[..., 0])
-    before = (2 * spacing) ** 2
-    return np.minimum(before / np.maximum(after, before / MAX_INTENSITY), MAX_INTENSITY)
+    g = o.shape[0]
+    jj, ii = np.meshgrid(np.arange(g), np.arange(g), indexing="ij")
+
+    def pos(di, dj):
+        q = np.roll(np.roll(o, -dj, axis=0), -di, axis=1).copy()
+        q[..., 0] += (ii + di) * spacing
+        q[..., 1] += (jj + dj) * spacing
+        return q
+
+    p = {(di, dj): pos(di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1)}
+    after = np.zeros(o.shape[:2])
+    for cj in (-1, 0):
+        for ci in (-1, 0):
+            a, b = p[(ci, cj)], p[(ci + 1, cj)]
+            c, d = p[(ci + 1, cj + 1)], p[(ci, cj + 1)]
+            after += _tri_area(a, b, c) + _tri_area(a, c, d)
+    before = 4.0 * spacing * spacing
+    return before / np.maximum(after, before / MAX_INTENSITY)
 
 
 class CausticPass:
@@ -124,6 +144,8 @@ class CausticPass:
         self.mesh_prog = shaders.program(ctx, "water/caustic_mesh.vert", "water/caustic_mesh.frag")
         self.fold_prog = shaders.program(ctx, "fullscreen.vert", "water/caustic_fold.frag")
         self.fold_vao = ctx.vertex_array(self.fold_prog, [])
+        self.norm_prog = shaders.program(ctx, "fullscreen.vert", "water/caustic_normalize.frag")
+        self.norm_vao = ctx.vertex_array(self.norm_prog, [])
         self.resolution = self.grid = 0
         self.resize(resolution, grid)
 
@@ -146,19 +168,25 @@ class CausticPass:
             self.offset_fbo = ctx.framebuffer([self.offset_tex])
         if resolution != self.resolution:
             if self.resolution:
-                for o in (self.big_fbo, self.big_tex, self.fbo, self.tex):
+                for o in (self.big_fbo, self.big_tex, self.fold_fbo, self.fold_tex, self.fbo, self.tex):
                     o.release()
             self.resolution = resolution
             self.margin = int(math.ceil(resolution * MARGIN))
             big = resolution + 2 * self.margin
             self.big_tex = ctx.texture((big, big), 1, dtype="f4")
             self.big_fbo = ctx.framebuffer([self.big_tex])
+            self.fold_tex = ctx.texture((resolution, resolution), 1, dtype="f4")
+            self.fold_fbo = ctx.framebuffer([self.fold_tex])
             self.tex = ctx.texture((resolution, resolution), 1, dtype="f4")
             self.tex.repeat_x = self.tex.repeat_y = True
             self.fbo = ctx.framebuffer([self.tex])
 
-    def render(self, water_tex, water, caustics, sun_dir):
-        """Render the map for the water texture, ``water``/``caustics`` params and the sun; -> tex."""
+    def render(self, water_tex, water, caustics, sun_dir, normalize: bool = True):
+        """Render the map for the water texture, ``water``/``caustics`` params and the sun; -> tex.
+
+        ``normalize=False`` leaves the raw sum of the caustic triangles (to measure how well the
+        per-vertex intensities conserve the light).
+        """
         ctx = self.ctx
         self.resize(caustics.resolution, caustics.grid)
         light, air = caustic_light(sun_dir)
@@ -198,8 +226,16 @@ class CausticPass:
         set_uniform(p, "u_big", 0)
         set_uniform(p, "u_res", R)
         set_uniform(p, "u_margin", M)
-        self.fbo.use()
+        self.fold_fbo.use() if normalize else self.fbo.use()
         self.fold_vao.render(vertices=3)
+        if normalize:
+            self.fold_tex.build_mipmaps()
+            p = self.norm_prog
+            self.fold_tex.use(0)
+            set_uniform(p, "u_folded", 0)
+            set_uniform(p, "u_top_lod", float(math.floor(math.log2(R))))
+            self.fbo.use()
+            self.norm_vao.render(vertices=3)
         self.tex.build_mipmaps()
         self.tex.filter = (LINEAR_MIPMAP_LINEAR, LINEAR)
         self.light = light
@@ -217,5 +253,6 @@ class CausticPass:
     def release(self) -> None:
         for o in (self.offset_vao, self.offset_prog, self.offset_fbo, self.offset_tex, self.mesh_vao,
                   self.cells, self.indices, self.mesh_prog, self.fold_vao, self.fold_prog,
-                  self.big_fbo, self.big_tex, self.fbo, self.tex):
+                  self.norm_vao, self.norm_prog, self.big_fbo, self.big_tex, self.fold_fbo,
+                  self.fold_tex, self.fbo, self.tex):
             o.release()
