@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .errors import UwmrError
+from .errors import ParameterError, UwmrError
 
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
@@ -125,16 +125,32 @@ def cmd_detect_sun(args) -> int:
 
 def cmd_bench(args) -> int:
     from .bench import run_bench
-    result = run_bench(size=args.size, frames=args.frames)
+    grids = []
+    for g in args.grids.split(","):
+        try:
+            grids.append(int(g))
+        except ValueError:
+            raise ParameterError(f"--grids {args.grids!r}: expected comma-separated integers, e.g. 256,128") from None
+    if args.frames < 1:
+        raise ParameterError(f"--frames {args.frames}: expected at least 1")
+    result = run_bench(size=args.size, frames=args.frames, grids=grids)
     if args.json:
         print(json.dumps(result, indent=2))
-    else:
-        print(f"renderer: {result['renderer']}")
-        print(f"scene: {result['scene']}, output {result['width']}x{result['height']}, "
-              f"{result['frames']} frames")
-        for name, ms in result["passes_ms"].items():
-            print(f"  {name:<12} {ms:8.2f} ms")
-        print(f"  {'frame':<12} {result['frame_ms']:8.2f} ms  ({result['fps']:.1f} fps, unprofiled)")
+        return 0
+    print(f"renderer: {result['renderer']}")
+    print(f"scene: {result['scene']}, video {result['video']}, output {result['width']}x{result['height']}, "
+          f"{result['objects']} objects ({result['triangles']} triangles), {result['frames']} frames")
+    names = list(result["runs"][0]["passes_ms"])
+    head = "".join(f"  grid {r['caustic_grid']:>4}" for r in result["runs"])
+    print(f"  {'pass (ms)':<14}{head}")
+    for name in names:
+        print(f"  {name:<14}" + "".join(f"{r['passes_ms'].get(name, 0.0):11.2f}" for r in result["runs"]))
+    print(f"  {'Table 1 (ms)':<14}{head}    paper (GTX 1070)")
+    for row, paper in result["paper_table1_ms"].items():
+        print(f"  {row:<14}" + "".join(f"{r['table1_ms'][row]:11.2f}" for r in result["runs"])
+              + f"{paper:14.3f}")
+    print(f"  {'frame':<14}" + "".join(f"{r['frame_ms']:11.2f}" for r in result["runs"]) + "    (unprofiled)")
+    print(f"  {'fps':<14}" + "".join(f"{r['fps']:11.1f}" for r in result["runs"]))
     return 0
 
 
@@ -200,10 +216,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("bench", help="time each pass of the pipeline on the demo scene",
-                       description="Per-pass milliseconds (GPU finished after each pass) and the "
-                                   "unprofiled frames per second of the demo scene.")
+                       description="Per-pass milliseconds (GPU finished after each pass), the paper's "
+                                   "Table 1 rows (IBL textures, caustic map = water + caustics, god rays, "
+                                   "fog texture, total) beside its GTX 1070 figures, and the unprofiled "
+                                   "frames per second of the demo scene, once per caustic grid.")
     p.add_argument("--size", default="1280x720", metavar="WxH", help="output size (default 1280x720)")
     p.add_argument("--frames", type=int, default=30, help="frames to time (default 30)")
+    p.add_argument("--grids", default="256,128", metavar="G[,G...]",
+                   help="caustic ray grids to time, one run each (default 256,128)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_bench)
     return parser

@@ -1,0 +1,71 @@
+"""Regenerate docs/effects.png: one frame of the demo with no underwater effects (MR360), each effect
+alone, and all together (the paper's Figure 1), plus the caustics under a sun behind the camera.
+
+Run from the repository root: ``.venv/bin/python scripts/make_effects_figure.py [--time T] [--size WxH]``.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw
+
+from uwmr import api
+from uwmr.render.context import create_context
+from uwmr.render.pipeline import Renderer
+from uwmr.scene import apply_override
+
+ROOT = Path(__file__).resolve().parents[1]
+EFFECTS = ("caustics", "godrays", "fog", "particles")
+# The detected sun of the demo is ahead of the camera, so the fish are backlit and show caustics only
+# on their backs; the last two panels light the same frame with a manual sun behind the camera.
+SUN_BEHIND = ["lighting.detect_sun=false", "lighting.sun_direction=[0.3,0.8,0.5]",
+              "lighting.manual_sun_irradiance=3.0"]
+PANELS = [("MR360 (no underwater effects)", "mr360", (), []),
+          ("caustics", "underwater", ("caustics",), []),
+          ("god rays", "underwater", ("godrays",), []),
+          ("fog", "underwater", ("fog",), []),
+          ("particles", "underwater", ("particles",), []),
+          ("all (underwater)", "underwater", EFFECTS, []),
+          ("MR360, manual sun behind the camera", "mr360", (), SUN_BEHIND),
+          ("caustics, manual sun behind the camera", "underwater", ("caustics",), SUN_BEHIND)]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--time", type=float, default=1.0, help="demo time in seconds (default 1)")
+    parser.add_argument("--size", default="480x270", help="size of each panel (default 480x270)")
+    parser.add_argument("--set", action="append", default=["camera.fov=55", "camera.yaw=12", "camera.pitch=-4"],
+                        dest="overrides", metavar="KEY=VALUE",
+                        help="scene overrides (default: a 55° view of the fish)")
+    parser.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "effects.png")
+    args = parser.parse_args()
+    ctx = create_context()
+    tiles = []
+    for label, mode, only, extra in PANELS:
+        scene = api.build_scene(size=args.size, mode=mode, overrides=args.overrides + extra)
+        for e in EFFECTS:
+            apply_override(scene, f"{e}.enabled={str(e in only).lower()}")
+        with api.open_video(scene) as src:
+            renderer = Renderer(ctx, scene)
+            try:
+                img = renderer.render(src.frame_at(args.time), args.time)[..., :3]
+            finally:
+                renderer.release()
+        tile = Image.fromarray(np.ascontiguousarray(img))
+        draw = ImageDraw.Draw(tile)
+        draw.rectangle((0, 0, 8 + 7 * len(label), 18), fill=(0, 0, 0))
+        draw.text((4, 3), label, fill=(255, 255, 255))
+        tiles.append(tile)
+    w, h = tiles[0].size
+    sheet = Image.new("RGB", (4 * w, 2 * h))
+    for i, tile in enumerate(tiles):
+        sheet.paste(tile, ((i % 4) * w, (i // 4) * h))
+    sheet.save(args.output, optimize=True)
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
