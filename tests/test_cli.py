@@ -41,7 +41,7 @@ def tiny_mp4(path, w=128, h=64, frames=10):
 def test_help_explains_every_command():
     code, out, _ = run_cli("--help")
     assert code == 0
-    for cmd in ("render", "still", "detect-sun", "demo", "bench"):
+    for cmd in ("render", "still", "textures", "detect-sun", "demo", "bench"):
         assert cmd in out
     code, out, _ = run_cli("render", "--help")
     assert code == 0 and "--set" in out and "--frames" in out and "--duration" in out
@@ -161,3 +161,25 @@ def test_output_in_a_missing_folder_is_refused_before_rendering(tmp_path):
 def test_wrong_output_suffix(tmp_path):
     code, _, err = run_cli("still", "-o", tmp_path / "x.jpg")
     assert code == 2 and "output must end in .png" in err
+
+
+def test_bench_json_reports_the_table1_rows_per_grid():
+    import json
+    code, out, err = run_cli("bench", "--json", "--frames", "1", "--size", "160x90", "--grids", "32,16")
+    assert code == 0, err
+    result = json.loads(out)
+    assert [r["caustic_grid"] for r in result["runs"]] == [32, 16]
+    for run in result["runs"]:
+        rows = run["table1_ms"]
+        assert set(rows) == {"ibl_textures", "caustic_map", "god_rays", "fog_texture", "total"}
+        assert all(v > 0 for v in rows.values())
+        assert rows["total"] == sum(v for k, v in rows.items() if k != "total")
+        assert rows["caustic_map"] == run["passes_ms"]["water"] + run["passes_ms"]["caustics"]
+        assert run["frame_ms"] > 0 and run["fps"] > 0
+    assert result["paper_table1_ms"]["total"] == 0.429
+
+
+@pytest.mark.parametrize("args, needle", [(["--grids", "a,b"], "--grids"), (["--frames", "0"], "--frames")])
+def test_bench_bad_arguments(args, needle):
+    code, _, err = run_cli("bench", *args)
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1

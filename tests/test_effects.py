@@ -184,3 +184,77 @@ def test_modes_differ(ctx):
 def test_underwater_demo_still_matches_golden(ctx, golden):
     img, _ = render(ctx, api.build_scene(size="320x180", mode="underwater"), 1.0)
     golden("demo_underwater_320x180", img)
+
+
+def plane_model(path, size=4.0):
+    """A horizontal white square, facing up, ``size`` metres a side, centred on the origin."""
+    import trimesh
+    h = size / 2
+    mesh = trimesh.Trimesh(vertices=[[-h, 0, -h], [h, 0, -h], [h, 0, h], [-h, 0, h]],
+                           faces=[[0, 2, 1], [0, 3, 2]], process=False)
+    mat = trimesh.visual.material.PBRMaterial(baseColorFactor=[255, 255, 255, 255], metallicFactor=0.0,
+                                              roughnessFactor=1.0)
+    mesh.visual = trimesh.visual.TextureVisuals(material=mat)
+    mesh.export(path)
+    return path
+
+
+def test_caustics_on_an_object_follow_the_shared_uv_mapping(ctx, tmp_path):
+    """A sunlit floor seen from above shows the caustic map where caustic_uv says it should."""
+    from scipy.ndimage import uniform_filter
+    from uwmr.water.caustics import caustic_uv
+
+    env = env_png(tmp_path / "black.png", lambda d: np.zeros(d.shape))
+    floor = [ObjectParams(model=str(plane_model(tmp_path / "floor.glb")), position=[0.0, -1.0, 0.0])]
+    sun = np.array([0.3, 0.9, 0.2])
+    sun /= np.linalg.norm(sun)
+    sets = dict(camera__pitch=-90, lighting__ambient_intensity=0, lighting__shadows="false",
+                output__width=320, output__height=180, output__exposure=0.5, **manual_sun(sun, 1.0))
+    on, r = render(ctx, underwater(tmp_path, env, floor, only=("caustics",), **sets))
+    off, _ = render(ctx, underwater(tmp_path, env, floor, only=(), **sets))
+    ratio = srgb_to_linear(on)[..., 1] / np.maximum(srgb_to_linear(off)[..., 1], 1e-6)
+
+    # The map of this frame, and the floor point under each pixel.
+    scene = underwater(tmp_path, env, floor, only=("caustics",), **sets)
+    with api.open_video(scene) as src:
+        from uwmr.render.pipeline import Renderer
+        renderer = Renderer(ctx, scene)
+        renderer.render(src.frame_at(0.0), 0.0)
+        cmap = renderer.textures()["caustics"]
+        light = renderer.last_frame.caustic_light
+        renderer.release()
+    cam = Camera(0.0, -90.0, 90.0, 320 / 180)
+    ys, xs = np.mgrid[0:180, 0:320]
+    ndc_x, ndc_y = (xs + 0.5) / 320 * 2 - 1, 1 - (ys + 0.5) / 180 * 2
+    tx, ty = cam.tan_half()
+    d = cam.forward + ndc_x[..., None] * tx * cam.right + ndc_y[..., None] * ty * cam.up
+    p = d * (-1.0 / d[..., 1:2])
+    uv = caustic_uv(p, light, scene.water.depth, scene.water.tile_size) % 1.0
+    n = cmap.shape[0]
+    want = cmap[(uv[..., 1] * n).astype(int) % n, (uv[..., 0] * n).astype(int) % n]
+    lit = srgb_to_linear(off)[..., 1] > 0.05
+    assert lit.mean() > 0.9
+    a, b = uniform_filter(ratio, 5)[lit], uniform_filter(want, 5)[lit]
+    assert np.corrcoef(a, b)[0, 1] > 0.9
+    # A floor seen from above is faced towards the light: the pattern is there.
+    assert ratio[lit].std() > 0.2
+
+
+def test_no_caustics_on_faces_turned_away_from_the_light(ctx, tmp_path):
+    env = env_png(tmp_path / "grey.png", lambda d: np.full(d.shape, 90))
+    model = sphere_model(tmp_path / "ball.glb", radius=0.5)
+    ball = [ObjectParams(model=str(model), position=[0.0, 0.0, -1.6])]
+    sets = dict(lighting__shadows="false", **manual_sun([0.0, 0.0, 1.0], 3.0))  # light from behind the camera
+    on, _ = render(ctx, underwater(tmp_path, env, ball, only=("caustics",), **sets))
+    off, _ = render(ctx, underwater(tmp_path, env, ball, only=(), **sets))
+    # The sun's direction is limited to 48° from the zenith for the caustics, but the shading uses
+    # the sun as given: from behind the camera every visible face of the ball is lit ...
+    assert (np.abs(on.astype(int) - off).max(-1) > 2).mean() > 0.01
+    # ... and lit from straight below, none is.
+    sets = dict(lighting__shadows="false", **manual_sun([0.0, -1.0, 0.0], 3.0))
+    on, _ = render(ctx, underwater(tmp_path, env, ball, only=("caustics",), **sets))
+    off, _ = render(ctx, underwater(tmp_path, env, ball, only=(), **sets))
+    mask = sphere_mask(Camera(aspect=W / H), [0, 0, -1.6], 0.5)
+    upper = mask & (np.mgrid[0:H, 0:W][0] < H / 2 - 2)
+    assert upper.sum() > 100
+    assert np.array_equal(on[upper], off[upper])
