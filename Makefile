@@ -7,10 +7,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
-TEST_PACKAGES := xvfb
+TEST_PACKAGES := xvfb libgl1 libglx-mesa0
 DEMO_OUT ?= out/uwmr-demo.mp4
 
-.PHONY: demo test system-deps clean help
+.PHONY: demo test system-deps test-deps clean help
 
 help:
 	@echo "make demo   - set up and render the built-in demo scene to $(DEMO_OUT)"
@@ -36,6 +36,26 @@ system-deps:
 	  fi; \
 	fi
 
+# The toolkit window's tests run under Xvfb; without it they skip (with the reason).
+test-deps:
+	@missing=""; \
+	if command -v dpkg-query >/dev/null 2>&1; then \
+	  for p in $(TEST_PACKAGES); do \
+	    dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	  done; \
+	fi; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing the window tests' X server:$$missing"; \
+	    DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null || \
+	      echo "could not install$$missing; the window tests will be skipped"; \
+	  else \
+	    echo "the toolkit window's tests need Xvfb; they are skipped without it. To run them:"; \
+	    echo "  sudo apt-get install -y$$missing"; \
+	  fi; \
+	fi
+
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
@@ -46,7 +66,7 @@ demo: system-deps $(STAMP)
 	@mkdir -p $(dir $(DEMO_OUT))
 	$(BIN)/uwmr demo -o $(DEMO_OUT)
 
-test: system-deps $(STAMP)
+test: system-deps test-deps $(STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:

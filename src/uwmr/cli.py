@@ -49,12 +49,17 @@ def _scene(args):
 
 
 class _Progress:
-    """A tqdm bar on stderr, opened at the first frame so that an error before it prints alone."""
+    """A tqdm bar on stderr, opened at the first frame so that an error before it prints alone.
 
-    def __init__(self, desc: str, quiet: bool):
-        self.desc, self.quiet, self.bar = desc, quiet, None
+    With ``lines``, ``progress DONE TOTAL`` lines on stdout instead (for the viewer's export)."""
+
+    def __init__(self, desc: str, quiet: bool, lines: bool = False):
+        self.desc, self.quiet, self.bar, self.lines = desc, quiet, None, lines
 
     def __call__(self, done: int, total: int) -> None:
+        if self.lines:
+            print(f"progress {done} {total}", flush=True)
+            return
         if self.quiet:
             return
         if self.bar is None:
@@ -67,9 +72,9 @@ class _Progress:
             self.bar.close()
 
 
-def _render(scene, output, quiet, desc, frames=None, duration=None) -> Path:
+def _render(scene, output, quiet, desc, frames=None, duration=None, lines=False) -> Path:
     from .api import render_video
-    progress = _Progress(desc, quiet)
+    progress = _Progress(desc, quiet, lines)
     try:
         return render_video(scene, output, frames=frames, duration=duration, progress=progress)
     finally:
@@ -77,7 +82,8 @@ def _render(scene, output, quiet, desc, frames=None, duration=None) -> Path:
 
 
 def cmd_render(args) -> int:
-    out = _render(_scene(args), args.output, args.quiet, "render", args.frames, args.duration)
+    out = _render(_scene(args), args.output, args.quiet, "render", args.frames, args.duration,
+                  args.progress_lines)
     print(f"wrote {out}")
     return 0
 
@@ -95,6 +101,29 @@ def cmd_textures(args) -> int:
     written = write_textures(_scene(args), args.output, t=args.time)
     print(f"wrote {len(written)} files to {args.output}: "
           + ", ".join(sorted(written)))
+    return 0
+
+
+def cmd_view(args) -> int:
+    from .viewer.window import run
+    if args.frames is not None and args.frames < 1:
+        raise ParameterError(f"--frames {args.frames}: expected at least 1")
+    if args.screenshot is not None:
+        from .api import check_output
+        check_output(args.screenshot, (".png",))
+    if args.preview_scale is not None and not 0.1 <= args.preview_scale <= 1.0:
+        raise ParameterError(f"--preview-scale {args.preview_scale}: expected a number in [0.1, 1]")
+    stats = run(_scene(args), args.scene, screenshot=args.screenshot, frames=args.frames,
+                drop=args.drop, export=args.export, preview_scale=args.preview_scale)
+    if args.screenshot is not None:
+        print(f"wrote {args.screenshot}")
+    if args.frames is not None:
+        print(f"{stats['frames']} frames: {stats['mean_frame_ms']:.1f} ms a frame on average "
+              f"(median {stats['median_frame_ms']:.1f}), preview render {stats['mean_render_ms']:.1f} ms")
+        if args.export is not None:
+            print(f"frames drawn during the export: {stats['export_frames']}")
+        for e in stats["errors"]:
+            print(f"shown in the window: {e}")
     return 0
 
 
@@ -173,6 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
                                                         "5 s for a still image)")
     p.add_argument("--fps", type=float, help="output frame rate (default: output.fps)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--progress-lines", action="store_true", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("still", help="render one frame to a PNG", epilog=SCENE_HELP, formatter_class=fmt,
@@ -181,6 +211,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.png", help="output image")
     p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
     p.set_defaults(func=cmd_still)
+
+    p = sub.add_parser("view", help="open the Underwater Toolkit window", epilog=SCENE_HELP,
+                       formatter_class=fmt,
+                       description="Open the toolkit window: the video plays with the composited view; "
+                                   "every parameter is tunable live (grouped as the paper's Figure 7), "
+                                   "with modes, effect toggles, debug views, objects, presets (the same "
+                                   "TOML as render/still) and export. Drop a video, image, model or "
+                                   ".toml on the window to load it; drag to look, wheel to zoom, click to "
+                                   "drop food, drag a fish to move it.")
+    _scene_args(p)
+    p.add_argument("--screenshot", type=Path, metavar="OUT.png", help="save the whole window at the end")
+    p.add_argument("--frames", type=int, help="run this many frames, then exit (and print frame times)")
+    p.add_argument("--preview-scale", type=float, metavar="S",
+                   help="preview resolution relative to output.width/height (default 1, or 0.5 on a "
+                        "software renderer)")
+    p.add_argument("--drop", action="append", default=[], type=Path, metavar="PATH",
+                   help=argparse.SUPPRESS)
+    p.add_argument("--export", type=Path, help=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("textures", help="write the textures generated for one frame (.npy + PNG)",
                        epilog=SCENE_HELP, formatter_class=fmt,

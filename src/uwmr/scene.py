@@ -328,8 +328,40 @@ def dump_scene(scene: Scene) -> str:
     return "\n".join(lines)
 
 
+def relocated(scene: Scene, folder) -> Scene:
+    """A copy of ``scene`` for a file in ``folder``: its video and model paths rewritten to be
+    relative to ``folder`` when they lie inside it, absolute otherwise (so they still resolve)."""
+    folder = Path(folder).resolve()
+    out = scene.copy()
+
+    def move(p: str) -> str:
+        if not p:
+            return p
+        full = scene.resolve(p).resolve()
+        try:
+            return str(full.relative_to(folder))
+        except ValueError:
+            return str(full)
+
+    out.video.path = move(scene.video.path)
+    for o in out.objects:
+        o.model = move(o.model)
+    out.base_dir = folder
+    return out
+
+
 def save_scene(scene: Scene, path) -> None:
-    Path(path).write_text(dump_scene(scene), encoding="utf-8")
+    """Write ``scene`` as a TOML scene file at ``path`` (written under a temporary name, then
+    renamed); its file paths are rewritten so that they resolve from the new file's folder."""
+    path = Path(path)
+    text = dump_scene(relocated(scene, path.resolve().parent))
+    tmp = path.with_name(f".{path.name}.part")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def apply_override(scene: Scene, text: str) -> None:

@@ -224,10 +224,14 @@ class OutputPass:
         self.prog = shaders.program(ctx, "fullscreen.vert", "output.frag")
         self.vao = ctx.vertex_array(self.prog, [])
 
-    def render(self, frame, hdr_tex, depth_tex=None, godray_tex=None) -> None:
+    def render(self, frame, hdr_tex, depth_tex=None, godray_tex=None, plain_tex=None, split=0.0) -> None:
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         hdr_tex.use(0)
         set_uniform(self.prog, "u_hdr", 0)
+        set_uniform(self.prog, "u_split", float(split) if plain_tex is not None else 0.0)
+        if plain_tex is not None:
+            plain_tex.use(3)
+            set_uniform(self.prog, "u_plain", 3)
         set_uniform(self.prog, "u_godrays_on", int(godray_tex is not None))
         if godray_tex is not None:
             godray_tex.use(1)

@@ -153,6 +153,17 @@ class Renderer:
         self.specular_tex = None
         self._size = None
         self._last_t = None
+        #: ``pose_hook(index, obj, pose, t) -> pose`` may change an object's pose (the viewer's
+        #: food and grab interactions); ``None`` draws the poses of the scene.
+        self.pose_hook = None
+        self.last_frame = None
+        #: Before/after split of the preview: left of this share of the width the output shows the
+        #: video alone (no objects, no effects); ``None`` for no split.
+        self.split = None
+        #: ``(width, height)`` to render at instead of ``output.width/height`` (the viewer's
+        #: preview scale); ``None`` renders the scene's output size.
+        self.size_override = None
+        self.plain_tex = None
         self.resize(scene.output.width, scene.output.height)
 
     # -- resources ---------------------------------------------------------------------------
@@ -166,7 +177,8 @@ class Renderer:
         if self._size == (width, height):
             return
         if self._size is not None:
-            for o in (self.hdr_fbo, self.hdr_tex, self.hdr_depth, self.out_fbo, self.out_tex):
+            for o in (self.hdr_fbo, self.bg_fbo, self.hdr_tex, self.plain_tex, self.hdr_depth,
+                      self.out_fbo, self.out_tex):
                 o.release()
         self._size = (width, height)
         self.hdr_tex = self.ctx.texture((width, height), 4, dtype="f2")
@@ -174,6 +186,9 @@ class Renderer:
         self.hdr_depth.compare_func = ""  # read as distances by the god rays
         self.hdr_depth.filter = (NEAREST, NEAREST)
         self.hdr_fbo = self.ctx.framebuffer([self.hdr_tex], self.hdr_depth)
+        # The background pass also writes the video alone, for the viewer's before/after split.
+        self.plain_tex = self.ctx.texture((width, height), 4, dtype="f2")
+        self.bg_fbo = self.ctx.framebuffer([self.hdr_tex, self.plain_tex], self.hdr_depth)
         self.out_tex = self.ctx.texture((width, height), 4)
         self.out_fbo = self.ctx.framebuffer([self.out_tex])
 
@@ -220,8 +235,15 @@ class Renderer:
     def draws(self, t: float) -> list:
         """The objects to draw at time ``t`` with their poses."""
         seed = self.scene.output.seed
-        return [Draw(self._gpu_model(o.model), object_pose(o, t, seed), o)
-                for o in self.scene.objects if o.visible]
+        draws = []
+        for i, o in enumerate(self.scene.objects):
+            if not o.visible:
+                continue
+            pose = object_pose(o, t, seed)
+            if self.pose_hook is not None:
+                pose = self.pose_hook(i, o, pose, t)
+            draws.append(Draw(self._gpu_model(o.model), pose, o))
+        return draws
 
     def _shadow_bounds(self, draws) -> tuple:
         """Centre and radius that hold every object over its whole swim (a fixed fit, no shimmer)."""
@@ -250,13 +272,18 @@ class Renderer:
         return analyse_frame(hdr_small, tracker=self.tracker if L.detect_sun else None,
                              sigma_k=L.sun_threshold_sigma)
 
-    def render(self, image: np.ndarray, t: float, index: int = 0) -> np.ndarray:
-        """Render one output frame over video frame ``image`` at time ``t``; (h, w, 4) uint8 RGBA."""
+    def render(self, image: np.ndarray, t: float, index: int = 0, readback: bool = True):
+        """Render one output frame over video frame ``image`` at time ``t``; (h, w, 4) uint8 RGBA.
+
+        ``readback=False`` leaves the result in :attr:`out_tex` (rows bottom-up) and returns ``None``
+        (the viewer shows the texture directly). ``image=None`` keeps the uploaded frame.
+        """
         scene, L = self.scene, self.scene.lighting
-        self.resize(scene.output.width, scene.output.height)
+        self.resize(*(self.size_override or (scene.output.width, scene.output.height)))
         self.times = PassTimes() if self.profile else self.times
         with self._timed("upload"):
-            self.upload(image)
+            if image is not None or self.video_tex is None:
+                self.upload(image)
         with self._timed("ibl"):
             linear_small = self.analysis.render(self.video_tex)
             small = linear_small
@@ -283,8 +310,7 @@ class Renderer:
         if shadows:
             center, radius = self._shadow_bounds(draws)
             light_vp = self.shadow.light_matrix(sun_dir, center, radius)
-        cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov,
-                     scene.output.width / scene.output.height)
+        cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov, self._size[0] / self._size[1])
         effects = Effects.of(scene, float(np.max(irr)) > 0)
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,
@@ -309,9 +335,11 @@ class Renderer:
                 self.shadow.resize(L.shadow_map_size)
             self.shadow.render(frame, draws if shadows else [])
         with self._timed("background"):
-            self.hdr_fbo.use()
-            self.hdr_fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+            fbo = self.bg_fbo if self.split is not None else self.hdr_fbo
+            fbo.use()
+            fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
             self.background.render(frame, self.shadow.depth)
+            self.hdr_fbo.use()
         with self._timed("objects"):
             self.objects.render(frame, draws, self.shadow.depth, self.specular_tex)
         with self._timed("particles"):
@@ -323,10 +351,13 @@ class Renderer:
                 godray_tex = self.godrays.render(frame, self.hdr_depth, self._size)
         with self._timed("output"):
             self.out_fbo.use()
-            self.output.render(frame, self.hdr_tex, self.hdr_depth, godray_tex)
+            self.output.render(frame, self.hdr_tex, self.hdr_depth, godray_tex,
+                               self.plain_tex if self.split is not None else None, self.split or 0.0)
+        self.last_frame = frame
+        if not readback:
+            return None
         with self._timed("readback"):
             data = self.out_fbo.read(components=4)
-        self.last_frame = frame
         w, h = self._size
         return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
 
@@ -364,8 +395,8 @@ class Renderer:
         self.fog_tex.release()
         for m in self.models.values():
             m.release()
-        for o in (self.video_tex, self.specular_tex, self.hdr_fbo, self.hdr_tex, self.hdr_depth,
-                  self.out_fbo, self.out_tex):
+        for o in (self.video_tex, self.specular_tex, self.hdr_fbo, self.bg_fbo, self.hdr_tex,
+                  self.plain_tex, self.hdr_depth, self.out_fbo, self.out_tex):
             if o is not None:
                 o.release()
         self.models.clear()

@@ -6,7 +6,8 @@
 #include "lib/depth.glsl"
 
 in vec2 v_ndc;
-out vec4 f_color;
+layout(location = 0) out vec4 f_color;
+layout(location = 1) out vec4 f_plain;  // the video alone (the viewer's before/after split)
 
 uniform sampler2D u_video;
 uniform float u_ground_height;
@@ -22,6 +23,7 @@ void main() {
     dx.x -= round(dx.x);
     dy.x -= round(dy.x);
     vec3 c = textureGrad(u_video, uv, dx, dy).rgb;  // sRGB video textures decode to linear here
+    f_plain = vec4(c, 1.0);
 
     if (u_shadows == 1 && d.y < -1e-4) {
         vec3 ground = d * (u_ground_height / d.y);

@@ -11,6 +11,8 @@ uniform int u_godrays_on;
 uniform sampler2D u_godrays;   // rgb light, a: marched length (m)
 uniform sampler2D u_depth;     // full-resolution depth of the objects
 uniform float u_godray_distance;
+uniform float u_split;         // the viewer's before/after split: left of it, the video alone
+uniform sampler2D u_plain;
 
 // Joint-bilateral upsampling: the four nearest low-resolution samples, weighted bilinearly and by
 // how well their marched length matches this pixel's, so rays end sharply at an object's outline.
@@ -34,8 +36,13 @@ vec3 godrays(vec2 uv) {
 
 void main() {
     vec2 uv = v_ndc * 0.5 + 0.5;
-    vec3 c = texture(u_hdr, uv).rgb;
-    if (u_godrays_on == 1) c += godrays(uv);
+    vec3 c;
+    if (uv.x < u_split) {
+        c = texture(u_plain, uv).rgb;
+    } else {
+        c = texture(u_hdr, uv).rgb;
+        if (u_godrays_on == 1) c += godrays(uv);
+    }
     c *= u_exposure;
     if (u_tonemap == 1) c = c / (1.0 + c);
     else if (u_tonemap == 2) c = clamp((c * (2.51 * c + 0.03)) / (c * (2.43 * c + 0.59) + 0.14), 0.0, 1.0);

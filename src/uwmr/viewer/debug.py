@@ -1,0 +1,60 @@
+"""Debug views of the toolkit window: the water surface, the caustic map, the IBL and fog textures,
+and the frame with the detected sun marked, as small 8-bit textures the panel shows."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis.equirect import direction_to_uv
+from ..render import shaders
+from ..render.gl_utils import LINEAR, set_uniform
+
+VIEWS = {  # name: (size, mode)
+    "water normal": ((128, 128), 0),
+    "water height": ((128, 128), 1),
+    "caustic map": ((128, 128), 2),
+    "IBL radiance": ((128, 64), 4),
+    "fog texture": ((128, 64), 3),
+    "frame and sun": ((256, 128), 5),
+}
+
+
+class DebugViews:
+    """Renders :data:`VIEWS` from a :class:`uwmr.render.pipeline.Renderer` after its frame."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "fullscreen.vert", "debug_view.frag")
+        self.vao = ctx.vertex_array(self.prog, [])
+        self.textures, self.fbos = {}, {}
+        for name, (size, _) in VIEWS.items():
+            self.textures[name] = ctx.texture(size, 4)
+            self.fbos[name] = ctx.framebuffer([self.textures[name]])
+        self.ibl = ctx.texture((64, 32), 3, dtype="f4")
+        self.fog = ctx.texture((16, 8), 3, dtype="f4")
+        for t in (self.ibl, self.fog):
+            t.filter = (LINEAR, LINEAR)
+
+    def update(self, renderer) -> None:
+        frame = renderer.last_frame
+        self.ibl.write(np.ascontiguousarray(frame.lighting.radiance, np.float32).tobytes())
+        self.fog.write(np.ascontiguousarray(renderer.fog, np.float32).tobytes())
+        sun = frame.sun
+        sun_uv = direction_to_uv(np.asarray(sun.direction)) if sun is not None and sun.found else (-1.0, -1.0)
+        sources = {"water normal": renderer.water.tex, "water height": renderer.water.tex,
+                   "caustic map": renderer.caustics.tex, "IBL radiance": self.ibl,
+                   "fog texture": self.fog, "frame and sun": renderer.video_tex}
+        self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
+        for name, (_, mode) in VIEWS.items():
+            sources[name].use(0)
+            set_uniform(self.prog, "u_src", 0)
+            set_uniform(self.prog, "u_mode", mode)
+            set_uniform(self.prog, "u_scale", 0.1)
+            set_uniform(self.prog, "u_sun_uv", tuple(float(v) for v in sun_uv))
+            self.fbos[name].use()
+            self.vao.render(vertices=3)
+
+    def release(self) -> None:
+        for o in list(self.fbos.values()) + list(self.textures.values()) + [self.ibl, self.fog, self.vao,
+                                                                            self.prog]:
+            o.release()

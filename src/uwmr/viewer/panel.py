@@ -1,0 +1,289 @@
+"""The toolkit's panel (imgui): every schema parameter, grouped as the paper's Figure 7, plus video,
+objects, debug views, presets, export and the preview with its mouse interactions. It only calls
+:class:`.state.ViewerState` actions, which the tests drive directly."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from imgui_bundle import imgui
+
+from ..scene import MODES, SECTIONS, ObjectParams
+from .debug import VIEWS
+
+PANEL_WIDTH = 430
+RED = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
+#: The paper's Figure 7 groups, then the rest of the schema.
+GROUPS = [("General lighting", "lighting"), ("Fog", "fog"), ("Water surface", "water"),
+          ("Caustics", "caustics"), ("God rays", "godrays"), ("Particles", "particles"),
+          ("Camera", "camera"), ("Output", "output"), ("Video", "video")]
+#: Schema fields shown elsewhere in the panel, not as generic widgets.
+SKIP = {"lighting.mode", "video.path"}
+
+
+def _field_widget(label: str, value, meta: dict, typ):
+    """One widget for a schema field; returns (changed, new value)."""
+    lo, hi, choices = meta.get("lo"), meta.get("hi"), meta.get("choices")
+    if typ is bool:
+        return imgui.checkbox(label, value)
+    if choices:
+        i = choices.index(value) if value in choices else 0
+        changed, i = imgui.combo(label, i, list(choices))
+        return changed, choices[i]
+    if typ is int:
+        if lo is not None and hi is not None and hi - lo <= 4096:
+            return imgui.slider_int(label, value, int(lo), int(hi))
+        changed, v = imgui.input_int(label, value)
+        return changed, v
+    if typ is float:
+        if lo is not None and hi is not None:
+            flags = imgui.SliderFlags_.logarithmic.value if lo > 0 and hi / lo >= 100 else 0
+            return imgui.slider_float(label, value, float(lo), float(hi), "%.3f", flags)
+        return imgui.input_float(label, value)
+    if typ is list:
+        if label.endswith("color"):
+            return imgui.color_edit3(label, value)
+        return imgui.drag_float3(label, value, 0.01, float(lo if lo is not None else 0.0),
+                                 float(hi if hi is not None else 0.0))
+    if typ is str:
+        return imgui.input_text(label, value)
+    imgui.text(f"{label}: {value!r}")
+    return False, value
+
+
+def _section(state, section: str) -> None:
+    cls = SECTIONS[section]
+    hints = {f.name: f.type for f in dataclasses.fields(cls)}
+    from typing import get_type_hints
+    hints = get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        key = f"{section}.{f.name}"
+        if key in SKIP:
+            continue
+        changed, v = _field_widget(f.name, state.get(key), f.metadata, hints[f.name])
+        if imgui.is_item_hovered() and f.metadata.get("doc"):
+            unit = f" ({f.metadata['unit']})" if f.metadata.get("unit") else ""
+            imgui.set_tooltip(f.metadata["doc"] + unit + ("; rebuilds GPU resources" if f.metadata.get("rebuild") else ""))
+        if changed:
+            state.set(key, v)
+
+
+class Panel:
+    """Draws the window each frame; holds only UI state (text fields, drag state)."""
+
+    def __init__(self, state, renderer_name: str):
+        self.state = state
+        self.renderer_name = renderer_name
+        self.path = ""
+        self.export_path = str(Path.cwd() / "uwmr-export.mp4")
+        self.export_duration = 5.0
+        self.dragging = None  # "look" | "grab" | None
+        self.drag_moved = False
+        self.split_on = False
+        self.frame_ms = 0.0
+        self.show_debug = True
+
+    # -- the whole window ---------------------------------------------------------------------
+    def draw(self, debug) -> None:
+        st = self.state
+        vp = imgui.get_main_viewport()
+        imgui.set_next_window_pos(vp.pos)
+        imgui.set_next_window_size(vp.size)
+        flags = (imgui.WindowFlags_.no_decoration.value | imgui.WindowFlags_.no_move.value
+                 | imgui.WindowFlags_.no_saved_settings.value | imgui.WindowFlags_.no_bring_to_front_on_focus.value)
+        imgui.begin("uwmr", None, flags)
+        imgui.begin_child("panel", imgui.ImVec2(PANEL_WIDTH, 0), imgui.ChildFlags_.borders.value)
+        self.draw_panel(debug)
+        imgui.end_child()
+        imgui.same_line()
+        imgui.begin_child("preview", imgui.ImVec2(0, 0))
+        self.draw_preview(debug)
+        imgui.end_child()
+        imgui.end()
+
+    def draw_panel(self, debug) -> None:
+        st = self.state
+        imgui.text(f"uwmr toolkit - {self.renderer_name}")
+        imgui.text(f"frame {self.frame_ms:6.1f} ms   render {st.renderer_ms():6.1f} ms")
+        for msg in st.errors[:3]:
+            imgui.text_colored(RED, msg)
+        if st.status and (not st.errors or st.status != st.errors[0]):
+            imgui.text_wrapped(st.status)
+
+        imgui.separator_text("Comparison")
+        mode = st.scene.lighting.mode
+        for m in MODES:
+            if imgui.radio_button(m, mode == m):
+                st.set("lighting.mode", m)
+            imgui.same_line()
+        imgui.new_line()
+        for effect in ("caustics", "godrays", "fog", "particles"):
+            changed, v = imgui.checkbox(effect, st.get(f"{effect}.enabled"))
+            if changed:
+                st.set(f"{effect}.enabled", v)
+            imgui.same_line()
+        imgui.new_line()
+        changed, self.split_on = imgui.checkbox("before/after split", self.split_on)
+        if self.split_on:
+            imgui.same_line()
+            imgui.set_next_item_width(150)
+            _, v = imgui.slider_float("##split", st.renderer.split if st.renderer.split is not None else 0.5,
+                                      0.0, 1.0)
+            st.renderer.split = v
+        else:
+            st.renderer.split = None
+
+        _, st.preview_scale = imgui.slider_float("preview scale", st.preview_scale, 0.25, 1.0, "%.2f")
+        imgui.separator_text("Files")
+        imgui.set_next_item_width(PANEL_WIDTH - 20)
+        _, self.path = imgui.input_text("##path", self.path)
+        if imgui.button("Open video"):
+            st.load_video(self.path)
+        imgui.same_line()
+        if imgui.button("Add model"):
+            st.add_model(self.path)
+        imgui.same_line()
+        if imgui.button("Load preset"):
+            st.load_preset(self.path)
+        imgui.same_line()
+        if imgui.button("Save preset"):
+            st.save_preset(self.path)
+        imgui.same_line()
+        if imgui.button("Browse..."):
+            self.browse()
+        imgui.text_disabled("or drop a video, image, model or .toml on the window")
+
+        imgui.separator_text("Video")
+        if imgui.button("Pause" if st.playing else "Play"):
+            st.playing = not st.playing
+        imgui.same_line()
+        imgui.text(f"t = {st.t:7.2f} s" + (f" / {st.duration:.2f}" if st.duration else " (still)"))
+        if st.duration:
+            changed, t = imgui.slider_float("time", st.t, 0.0, st.duration, "%.2f s")
+            if changed:
+                st.seek(t)
+        _, st.speed = imgui.slider_float("speed", st.speed, 0.0, 4.0, "%.2fx")
+        changed, v = imgui.checkbox("loop", st.scene.video.loop)
+        if changed:
+            st.set("video.loop", v)
+
+        for title, section in GROUPS:
+            if imgui.collapsing_header(title, imgui.TreeNodeFlags_.default_open.value if section in
+                                       ("lighting", "fog") else 0):
+                imgui.push_id(section)
+                _section(st, section)
+                imgui.pop_id()
+
+        if imgui.collapsing_header("Objects", imgui.TreeNodeFlags_.default_open.value):
+            self.draw_objects()
+        _, self.show_debug = imgui.checkbox("debug views (below the preview)", self.show_debug)
+        if imgui.collapsing_header("Export", imgui.TreeNodeFlags_.default_open.value):
+            self.draw_export()
+
+    def draw_objects(self) -> None:
+        st = self.state
+        for i, o in enumerate(st.scene.objects):
+            if imgui.selectable(f"{i}: {Path(o.model).name}##obj{i}", st.selected == i)[0]:
+                st.selected = i
+        if st.selected is not None and st.selected < len(st.scene.objects):
+            i = st.selected
+            from typing import get_type_hints
+            hints = get_type_hints(ObjectParams)
+            imgui.push_id(f"object{i}")
+            for f in dataclasses.fields(ObjectParams):
+                if f.name == "model":
+                    continue
+                changed, v = _field_widget(f.name, getattr(st.scene.objects[i], f.name), f.metadata,
+                                           hints[f.name])
+                if changed:
+                    st.set_object(i, f.name, v)
+            if imgui.button("Remove object"):
+                st.remove_object(i)
+            imgui.pop_id()
+        imgui.text_disabled("click the view to drop food; drag a fish to move it")
+
+    def draw_export(self) -> None:
+        st = self.state
+        imgui.set_next_item_width(PANEL_WIDTH - 20)
+        _, self.export_path = imgui.input_text("##export", self.export_path)
+        _, self.export_duration = imgui.slider_float("seconds", self.export_duration, 0.5, 120.0, "%.1f")
+        job = st.export
+        if job is not None and not job.finished:
+            imgui.progress_bar(job.fraction, imgui.ImVec2(-1, 0), f"{job.done}/{job.total} frames")
+            if imgui.button("Cancel export"):
+                job.cancel()
+        else:
+            if imgui.button("Export MP4"):
+                st.start_export(self.export_path, self.export_duration)
+            if job is not None:
+                if job.error:
+                    imgui.text_colored(RED, job.error)
+                else:
+                    imgui.text(f"wrote {job.output}")
+
+    def browse(self) -> None:
+        """A native file dialog where one exists (it needs zenity/kdialog on Linux)."""
+        try:
+            from imgui_bundle import portable_file_dialogs as pfd
+            result = pfd.open_file("Open a video, image, model or scene").result()
+        except Exception as exc:  # no dialog backend: the path field still works
+            self.state.error(f"no file dialog available ({exc}); type the path instead")
+            return
+        if result:
+            self.state.drop(result)
+
+    # -- preview ------------------------------------------------------------------------------
+    def draw_debug(self, debug, width: float) -> None:
+        """The water surface, caustic map, IBL and fog textures and the frame with its sun, in a row
+        (rendered by the window before the UI: GL drawing inside the UI would take its framebuffer)."""
+        n = len(VIEWS)
+        gap = imgui.get_style().item_spacing.x
+        thumb = (width - gap * (n - 1)) / n
+        for i, name in enumerate(VIEWS):
+            tex = debug.textures[name]
+            imgui.begin_group()
+            imgui.text(name)
+            imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(thumb, thumb * tex.height / tex.width))
+            imgui.end_group()
+            if i < n - 1:
+                imgui.same_line()
+        if not self.state.renderer.last_frame.effects.water:
+            imgui.text_disabled("(the water and caustic maps update in the underwater mode with caustics "
+                                "or god rays on and a sun)")
+
+    def draw_preview(self, debug) -> None:
+        st = self.state
+        avail = imgui.get_content_region_avail()
+        aspect = st.scene.output.width / st.scene.output.height
+        if self.show_debug:
+            avail.y -= min(avail.x / len(VIEWS), 160) + 50
+        w = min(avail.x, avail.y * aspect)
+        h = w / aspect
+        tex = st.renderer.out_tex
+        imgui.image(imgui.ImTextureRef(tex.glo), imgui.ImVec2(w, h), imgui.ImVec2(0, 1), imgui.ImVec2(1, 0))
+        lo = imgui.get_item_rect_min()
+        mouse = imgui.get_mouse_pos()
+        ndc = ((mouse.x - lo.x) / w * 2 - 1, 1 - (mouse.y - lo.y) / h * 2)
+        io = imgui.get_io()
+        if imgui.is_item_hovered():
+            if io.mouse_wheel:
+                st.zoom(io.mouse_wheel)
+            if imgui.is_mouse_clicked(0):
+                self.dragging = "grab" if st.grab(*ndc) else "look"
+                self.drag_moved = False
+        if self.dragging and imgui.is_mouse_down(0):
+            d = io.mouse_delta
+            if d.x or d.y:
+                self.drag_moved = True
+                if self.dragging == "look":
+                    st.look(d.x / h, d.y / h)
+                else:
+                    st.drag_grabbed(*ndc)
+        if self.dragging and imgui.is_mouse_released(0):
+            if self.dragging == "look" and not self.drag_moved:
+                st.drop_food(*ndc)
+            st.release_grab()
+            self.dragging = None
+        if self.show_debug and st.renderer.last_frame is not None:
+            self.draw_debug(debug, imgui.get_content_region_avail().x)

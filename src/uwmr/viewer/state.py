@@ -1,0 +1,321 @@
+"""The toolkit's state and actions, without any UI: the window's panel calls these, and so do the
+tests (the panel's own actions). One scene (the same schema and TOML file as ``uwmr render``), the
+video, the renderer drawing into the window's GL context, playback, selection, errors, export."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UwmrError
+from ..render.camera import Camera
+from ..render.model import MODEL_EXTENSIONS, load_model
+from ..render.pipeline import Renderer
+from ..scene import SECTIONS, ObjectParams, Scene, coerce, load_scene, relocated, save_scene
+from ..video import STILL_EXTENSIONS, VIDEO_EXTENSIONS, VideoSource
+from .export import ExportJob
+from .interaction import Interaction
+
+#: Parameters whose change reopens the video.
+VIDEO_KEYS = {"video.path", "video.layout", "video.eye"}
+
+
+class ViewerState:
+    """Everything the window shows and changes.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        The window's context (or a standalone one in tests).
+    scene : Scene
+        The scene to start from; its video is opened now (an ``InputError`` for a bad one).
+    """
+
+    def __init__(self, ctx, scene: Scene, scene_path=None):
+        self.ctx = ctx
+        self.scene = scene
+        self.scene_path = Path(scene_path) if scene_path else None
+        self.errors: list[str] = []
+        self.status = ""
+        self.t = scene.video.start
+        self.playing = True
+        self.speed = 1.0
+        self.selected = 0 if scene.objects else None
+        self.export: ExportJob | None = None
+        self.interaction = Interaction()
+        self.render_ms = 0.0
+        #: Preview resolution relative to ``output.width/height`` (a software renderer is slow).
+        self.preview_scale = 1.0
+        self.source = self._open(scene)
+        self.renderer = Renderer(ctx, scene)
+        self.renderer.pose_hook = self.interaction.pose_hook
+        self._frame_key = None
+
+    # -- messages ----------------------------------------------------------------------------
+    def error(self, message: str) -> None:
+        """Show ``message`` in the window (the newest first; the window keeps running)."""
+        self.errors.insert(0, message)
+        del self.errors[8:]
+        self.status = message
+
+    def _try(self, fn, *args) -> bool:
+        try:
+            fn(*args)
+            return True
+        except UwmrError as exc:
+            self.error(str(exc))
+            return False
+
+    # -- video -------------------------------------------------------------------------------
+    @staticmethod
+    def _open(scene: Scene) -> VideoSource:
+        from ..api import open_video
+        return open_video(scene)
+
+    def load_video(self, path) -> bool:
+        """Play ``path`` (video or image) instead; on a bad file the old video stays."""
+        def load():
+            trial = self.scene.copy()
+            trial.video.path = str(Path(path).resolve())
+            source = self._open(trial)
+            source.frame_at(0.0)  # decode one frame now: a broken file fails here, not mid-play
+            self.source.close()
+            self.source, self.scene.video.path = source, trial.video.path
+            self.t = self.scene.video.start
+            self.status = f"playing {Path(path).name}"
+        return self._try(load)
+
+    @property
+    def duration(self) -> float:
+        return 0.0 if self.source.is_still else float(self.source.duration)
+
+    def seek(self, t: float) -> None:
+        self.t = min(max(float(t), 0.0), self.duration) if self.duration else 0.0
+
+    def step(self, dt: float) -> None:
+        """Advance playback by ``dt`` wall seconds (times the speed) when playing."""
+        if not self.playing:
+            return
+        t = self.t + dt * self.speed
+        d = self.duration
+        if d and t > d:
+            t = (t % d) if self.scene.video.loop else d
+            if not self.scene.video.loop:
+                self.playing = False
+        self.t = t if d else self.t + dt * self.speed  # stills: time still drives waves and fish
+
+    # -- parameters --------------------------------------------------------------------------
+    def get(self, key: str):
+        section, name = key.split(".")
+        return getattr(getattr(self.scene, section), name)
+
+    def set(self, key: str, value) -> bool:
+        """Set ``section.key`` (checked against the schema); the next frame shows it."""
+        section, name = key.split(".")
+        if section not in SECTIONS:
+            self.error(f"{key}: unknown section")
+            return False
+        try:
+            v = coerce(SECTIONS[section], name, value, key)
+            if key == "fog.end" and v <= self.scene.fog.start or key == "fog.start" and v >= self.scene.fog.end:
+                raise UwmrError(f"{key}: fog.end must stay greater than fog.start")
+            if section == "output" and name in ("width", "height") and v % 2:
+                v += 1
+        except UwmrError as exc:
+            self.error(str(exc))
+            return False
+        old = getattr(getattr(self.scene, section), name)
+        setattr(getattr(self.scene, section), name, v)
+        if key in VIDEO_KEYS and v != old:
+            try:
+                source = self._open(self.scene)
+                source.frame_at(0.0)
+            except UwmrError as exc:
+                setattr(getattr(self.scene, section), name, old)
+                self.error(str(exc))
+                return False
+            self.source.close()
+            self.source = source
+        return True
+
+    def set_object(self, index: int, name: str, value) -> bool:
+        try:
+            setattr(self.scene.objects[index], name, coerce(ObjectParams, name, value, f"objects.{index}.{name}"))
+            return True
+        except UwmrError as exc:
+            self.error(str(exc))
+            return False
+
+    # -- objects -----------------------------------------------------------------------------
+    def add_model(self, path) -> bool:
+        """Add ``path`` in front of the camera, scaled to about 1 m if it is far from that size."""
+        def add():
+            full = str(Path(path).resolve())
+            model = load_model(full)  # a broken file fails here, before it joins the scene
+            size = float(np.linalg.norm(model.bounds[1] - model.bounds[0]))
+            scale = 1.0 if 0.2 < size < 3.0 else 1.0 / max(size, 1e-6)
+            cam = self.camera()
+            pos = (cam.forward * 2.0).tolist()
+            self.scene.objects.append(ObjectParams(model=full, position=pos, scale=scale))
+            self.selected = len(self.scene.objects) - 1
+            self.status = f"added {Path(path).name}"
+        return self._try(add)
+
+    def remove_object(self, index: int) -> None:
+        if 0 <= index < len(self.scene.objects):
+            del self.scene.objects[index]
+            n = len(self.scene.objects)
+            self.selected = None if n == 0 else min(self.selected or 0, n - 1)
+
+    def drop(self, paths) -> None:
+        """Files dropped on the window: videos and images play, models are added, scenes load."""
+        for p in paths:
+            suffix = Path(p).suffix.lower()
+            if suffix in VIDEO_EXTENSIONS | STILL_EXTENSIONS:
+                self.load_video(p)
+            elif suffix in MODEL_EXTENSIONS:
+                self.add_model(p)
+            elif suffix == ".toml":
+                self.load_preset(p)
+            else:
+                known = sorted(VIDEO_EXTENSIONS | STILL_EXTENSIONS | MODEL_EXTENSIONS | {".toml"})
+                self.error(f"{p}: not a video, image, model or scene file ({' '.join(known)})")
+
+    # -- presets -----------------------------------------------------------------------------
+    def save_preset(self, path) -> bool:
+        """Save the scene as TOML, the file ``uwmr render`` and ``uwmr still`` read."""
+        def save():
+            p = Path(path)
+            if not p.resolve().parent.is_dir():
+                raise UwmrError(f"{p}: the folder {p.resolve().parent} does not exist")
+            scene = self.scene.copy()
+            scene.video.start = self.t if self.source.is_still else scene.video.start
+            save_scene(scene, p)
+            self.scene_path = p
+            self.status = f"saved {p}"
+        return self._try(save)
+
+    def load_preset(self, path) -> bool:
+        def load():
+            scene = load_scene(path)
+            source = self._open(scene)
+            source.frame_at(0.0)
+            self.source.close()
+            self.renderer.release()
+            self.scene, self.source, self.scene_path = scene, source, Path(path)
+            self.renderer = Renderer(self.ctx, scene)
+            self.renderer.pose_hook = self.interaction.pose_hook
+            self.t = scene.video.start
+            self.selected = 0 if scene.objects else None
+            self.status = f"loaded {Path(path).name}"
+        return self._try(load)
+
+    # -- view --------------------------------------------------------------------------------
+    def camera(self) -> Camera:
+        c = self.scene.camera
+        return Camera(c.yaw, c.pitch, c.fov, self.scene.output.width / self.scene.output.height)
+
+    def look(self, dx: float, dy: float) -> None:
+        """Drag by (dx, dy) shares of the preview's height: the view turns with the drag."""
+        c = self.scene.camera
+        c.yaw = ((c.yaw - dx * c.fov) + 180.0) % 360.0 - 180.0
+        c.pitch = float(np.clip(c.pitch + dy * c.fov, -89.0, 89.0))
+
+    def zoom(self, wheel: float) -> None:
+        c = self.scene.camera
+        c.fov = float(np.clip(c.fov * math.pow(0.92, wheel), 10.0, 150.0))
+
+    def ray(self, ndc_x: float, ndc_y: float) -> np.ndarray:
+        cam = self.camera()
+        tx, ty = cam.tan_half()
+        d = cam.forward + ndc_x * tx * cam.right + ndc_y * ty * cam.up
+        return d / np.linalg.norm(d)
+
+    def drop_food(self, ndc_x: float, ndc_y: float, distance: float = 2.5) -> None:
+        """Food where the user clicked, ``distance`` m into the water: the fish turn to it."""
+        self.interaction.drop_food(self.ray(ndc_x, ndc_y) * distance, self.t)
+        self.status = "food dropped"
+
+    def pick(self, ndc_x: float, ndc_y: float, radius: float = 0.12):
+        """The object drawn nearest to the click (within ``radius`` in NDC), or ``None``."""
+        cam = self.camera()
+        vp = cam.view_proj()
+        best, best_d = None, radius
+        for draw_index, draw in enumerate(self.renderer.draws(self.t)):
+            p = vp @ np.append(draw.pose.model_matrix[:3, 3], 1.0)
+            if p[3] <= 0:
+                continue
+            d = math.hypot(p[0] / p[3] - ndc_x, p[1] / p[3] - ndc_y)
+            if d < best_d:
+                best, best_d = draw_index, d
+        if best is None:
+            return None
+        visible = [i for i, o in enumerate(self.scene.objects) if o.visible]
+        return visible[best]
+
+    def grab(self, ndc_x: float, ndc_y: float) -> bool:
+        i = self.pick(ndc_x, ndc_y)
+        if i is None:
+            return False
+        self.selected = i
+        dist = float(np.linalg.norm(self.scene.objects[i].position))
+        self.interaction.grabbed = (i, max(dist, 0.3))
+        return True
+
+    def drag_grabbed(self, ndc_x: float, ndc_y: float) -> None:
+        if self.interaction.grabbed is None:
+            return
+        i, dist = self.interaction.grabbed
+        self.scene.objects[i].position = (self.ray(ndc_x, ndc_y) * dist).tolist()
+
+    def release_grab(self) -> None:
+        self.interaction.grabbed = None
+
+    # -- frames ------------------------------------------------------------------------------
+    def render(self, readback: bool = False):
+        """Render the frame at :attr:`t` into ``renderer.out_tex`` (and return it as RGBA with
+        ``readback``). Errors from the scene (a model that fails to load) are shown, not raised."""
+        start = time.perf_counter()
+        try:
+            key = (id(self.source), id(self.renderer), None if self.source.is_still else self.t)
+            image = None
+            if key != self._frame_key:  # a still is uploaded once, a video when its time moves
+                image = self.source.frame_at(self.t)
+                self._frame_key = key
+            w, h = self.scene.output.width, self.scene.output.height
+            s = self.preview_scale
+            self.renderer.size_override = None if s == 1.0 else (max(2, round(w * s / 2) * 2),
+                                                                 max(2, round(h * s / 2) * 2))
+            out = self.renderer.render(image, self.t, readback=readback)
+        except UwmrError as exc:
+            self.error(str(exc))
+            out = None
+        self.render_ms = (time.perf_counter() - start) * 1000.0
+        return out
+
+    def renderer_ms(self) -> float:
+        return self.render_ms
+
+    # -- export ------------------------------------------------------------------------------
+    def start_export(self, path, duration: float | None = None) -> bool:
+        """Render the current scene to ``path`` in a child process (the window keeps running)."""
+        if self.export is not None and not self.export.finished:
+            self.error("an export is already running")
+            return False
+        from ..api import check_output
+        if not self._try(check_output, path, (".mp4",)):
+            return False
+        scene = relocated(self.scene, Path(path).resolve().parent)
+        self.export = ExportJob(scene, path, duration)
+        self.status = f"exporting {path}"
+        return True
+
+    def release(self) -> None:
+        if self.export is not None and not self.export.finished:
+            self.export.cancel()  # the child removes its partial file
+            self.export.wait(10.0)
+        self.renderer.release()
+        self.source.close()

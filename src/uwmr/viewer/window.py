@@ -1,0 +1,121 @@
+"""The Underwater Toolkit window (paper §4, Figure 7): imgui-bundle (GLFW + OpenGL 3) with
+moderngl drawing the preview into the window's own GL context."""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import GLUnavailableError, UwmrError
+from ..scene import Scene
+
+WINDOW_SIZE = (1600, 900)
+
+
+def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = None, drop=(),
+        export=None, preview_scale: float | None = None) -> dict:
+    """Open the window on ``scene`` until it is closed (or for ``frames`` frames).
+
+    ``screenshot``: save the whole window to this PNG at the end. ``drop``: paths handled as if
+    dropped on the window after the first frame. ``export``: start an export to this MP4 after
+    the first frame (to watch the window stay responsive). Returns frame-time statistics.
+    """
+    import moderngl
+    from imgui_bundle import hello_imgui, imgui
+
+    from .debug import DebugViews
+    from .panel import Panel
+    from .state import ViewerState
+
+    app = {"frame": 0, "times": [], "render": [], "error": None, "export_frames": 0}
+
+    def post_init():
+        try:
+            ctx = moderngl.create_context(require=430)
+        except Exception as exc:
+            app["error"] = GLUnavailableError(f"the window has no OpenGL 4.3 context ({exc})")
+            hello_imgui.get_runner_params().app_shall_exit = True
+            return
+        try:
+            state = ViewerState(ctx, scene, scene_path)
+        except UwmrError as exc:
+            app["error"] = exc
+            hello_imgui.get_runner_params().app_shall_exit = True
+            return
+        if preview_scale is not None:
+            state.preview_scale = preview_scale
+        elif "llvmpipe" in ctx.info["GL_RENDERER"] or "softpipe" in ctx.info["GL_RENDERER"]:
+            state.preview_scale = 0.5  # a software renderer: a quarter of the pixels to keep it live
+        app.update(ctx=ctx, state=state, debug=DebugViews(ctx),
+                   panel=Panel(state, ctx.info["GL_RENDERER"]))
+        try:
+            import glfw
+            from imgui_bundle import glfw_utils
+            glfw.set_drop_callback(glfw_utils.glfw_window_hello_imgui(), lambda _w, paths: state.drop(paths))
+        except Exception as exc:  # no python glfw: the path field and the dialog still work
+            state.error(f"drag and drop unavailable ({exc})")
+
+    def gui():
+        if "state" not in app:
+            return
+        state, panel, ctx = app["state"], app["panel"], app["ctx"]
+        io = imgui.get_io()
+        dt = io.delta_time if app["frame"] else 0.0
+        state.step(dt)
+        state.render()
+        if panel.show_debug and state.renderer.last_frame is not None:
+            app["debug"].update(state.renderer)
+        ctx.screen.use()  # the UI draws into the window again
+        panel.frame_ms = dt * 1000.0
+        panel.draw(app["debug"])
+        app["frame"] += 1
+        if app["frame"] > 2:
+            app["times"].append(dt * 1000.0)
+            app["render"].append(state.render_ms)
+        if app["frame"] == 2:
+            for p in drop:
+                state.drop([str(p)])
+            if export:
+                state.start_export(export, duration=1.0)
+        if state.export is not None and not state.export.finished:
+            app["export_frames"] += 1
+        if frames is not None and app["frame"] >= frames:
+            hello_imgui.get_runner_params().app_shall_exit = True
+
+    def before_exit():
+        if "state" in app:
+            app["debug"].release()
+            app["state"].release()
+
+    rp = hello_imgui.RunnerParams()
+    rp.app_window_params.window_title = "uwmr - Underwater Toolkit"
+    rp.app_window_params.window_geometry.size = WINDOW_SIZE
+    # The panel draws its own full-window ImGui window; hello_imgui's default one would cover it.
+    rp.imgui_window_params.default_imgui_window_type = hello_imgui.DefaultImGuiWindowType.no_default_window
+    rp.callbacks.post_init = post_init
+    rp.callbacks.show_gui = gui
+    rp.callbacks.before_exit = before_exit
+    rp.fps_idling.enable_idling = False  # the video plays: draw every frame
+    rp.ini_folder_type = hello_imgui.IniFolderType.temp_folder  # no .ini in the user's folder
+    rp.ini_filename = "uwmr-view.ini"
+    try:
+        hello_imgui.run(rp)
+    except Exception as exc:
+        raise GLUnavailableError(f"could not open the window ({exc}); a display (or Xvfb) and OpenGL "
+                                 "are needed") from None
+    if app["error"] is not None:
+        raise app["error"]
+    if screenshot is not None:
+        from PIL import Image
+        img = np.asarray(hello_imgui.final_app_window_screenshot())
+        Image.fromarray(np.ascontiguousarray(img[..., :3])).save(screenshot)
+    t = app["times"]
+    return {"frames": app["frame"], "mean_frame_ms": statistics.fmean(t) if t else 0.0,
+            "median_frame_ms": statistics.median(t) if t else 0.0,
+            "mean_render_ms": statistics.fmean(app["render"]) if app["render"] else 0.0,
+            "export_frames": app["export_frames"],
+            "errors": list(app["state"].errors) if "state" in app else []}

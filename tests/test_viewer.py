@@ -1,0 +1,199 @@
+"""The toolkit window: its actions on a headless context (the panel calls exactly these), and the
+real window under Xvfb (a screenshot, a dropped bad file, an export while it runs)."""
+
+import os
+import shutil
+import subprocess
+import sys
+
+import av
+import numpy as np
+import pytest
+
+from uwmr import api
+from uwmr.scene import load_scene
+
+from .test_render import sphere_model
+
+pytest.importorskip("imgui_bundle", reason="imgui-bundle is not installed")
+from uwmr.viewer.state import ViewerState  # noqa: E402
+
+
+@pytest.fixture
+def state(ctx):
+    s = ViewerState(ctx, api.build_scene(size="160x90"))
+    s.playing = False
+    s.t = 1.0
+    yield s
+    s.release()
+
+
+def small_video(path, w=64, h=32, frames=6):
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("libx264", rate=10)
+        s.width, s.height, s.pix_fmt = w, h, "yuv420p"
+        for i in range(frames):
+            img = np.full((h, w, 3), 30 + 20 * i, np.uint8)
+            for pkt in s.encode(av.VideoFrame.from_ndarray(img, format="rgb24")):
+                c.mux(pkt)
+        for pkt in s.encode():
+            c.mux(pkt)
+    return path
+
+
+def differs(a, b, share=0.002):
+    return (np.abs(a[..., :3].astype(int) - b[..., :3]).max(-1) > 2).mean() > share
+
+
+def test_changing_fog_end_changes_the_next_frame(state):
+    before = state.render(readback=True)
+    assert state.set("fog.end", 2.5)
+    after = state.render(readback=True)
+    assert differs(before, after)
+    assert not state.set("fog.end", 1.0)  # must stay beyond fog.start (2 m)
+    assert "fog.end" in state.errors[0]
+
+
+def test_rebuilding_parameters_apply_in_place(state):
+    a = state.render(readback=True)
+    for key, value in (("caustics.grid", 64), ("water.resolution", 64), ("godrays.scale", 0.5),
+                       ("lighting.shadow_map_size", 512), ("particles.count", 50), ("water.seed", 7)):
+        assert state.set(key, value), state.errors
+    b = state.render(readback=True)
+    assert b.shape == a.shape and differs(a, b)
+    assert state.renderer.caustics.grid == 64 and state.renderer.water.resolution == 64
+
+
+def test_preset_saved_from_the_window_renders_the_same_with_still(state, tmp_path):
+    for key, value in (("fog.end", 6.0), ("camera.yaw", 25.0), ("caustics.intensity", 2.0),
+                       ("lighting.ambient_intensity", 1.1)):
+        assert state.set(key, value)
+    preview = state.render(readback=True)
+    preset = tmp_path / "presets" / "look.toml"
+    preset.parent.mkdir()
+    assert state.save_preset(preset)
+    still = api.render_still(load_scene(preset), tmp_path / "still.png", t=0.0, ctx=state.ctx)
+    diff = np.abs(preview[..., :3].astype(int) - still[..., :3]).max(-1)
+    assert (diff > 3).mean() <= 0.005
+    # The preset is the same file uwmr render reads, with paths that resolve from its folder.
+    loaded = load_scene(preset)
+    assert loaded.resolve(loaded.video.path).is_file()
+    assert all(loaded.resolve(o.model).is_file() for o in loaded.objects)
+
+
+def test_dropped_files_load_and_bad_ones_show_an_error(state, tmp_path):
+    video = small_video(tmp_path / "clip.mp4")
+    state.drop([str(video)])
+    assert state.scene.video.path == str(video.resolve()) and not state.errors
+    assert state.render(readback=True) is not None
+    bad = tmp_path / "broken.mp4"
+    bad.write_bytes(b"\x00" * 64)
+    state.drop([str(bad)])
+    assert state.errors and "broken.mp4" in state.errors[0]
+    assert state.scene.video.path == str(video.resolve())  # the good video keeps playing
+    state.drop([str(tmp_path / "notes.txt")])
+    assert "notes.txt" in state.errors[0]
+    n = len(state.scene.objects)
+    state.drop([str(sphere_model(tmp_path / "ball.glb"))])
+    assert len(state.scene.objects) == n + 1 and state.selected == n
+    broken = tmp_path / "broken.glb"
+    broken.write_bytes(b"glTF junk")
+    state.drop([str(broken)])
+    assert len(state.scene.objects) == n + 1 and "broken.glb" in state.errors[0]
+    assert state.render(readback=True) is not None  # still running
+
+
+def test_look_zoom_and_remove(state):
+    yaw, fov = state.scene.camera.yaw, state.scene.camera.fov
+    state.look(0.1, 0.0)
+    assert state.scene.camera.yaw == pytest.approx(yaw - 0.1 * fov)
+    state.zoom(3)
+    assert state.scene.camera.fov < fov
+    state.zoom(-1000)
+    assert state.scene.camera.fov == 150.0
+    n = len(state.scene.objects)
+    state.remove_object(0)
+    assert len(state.scene.objects) == n - 1
+
+
+def test_food_draws_the_fish_and_a_grabbed_fish_follows_the_pointer(state):
+    state.t = 2.0
+    before = [d.pose.model_matrix[:3, 3] for d in state.renderer.draws(4.0)]
+    state.drop_food(0.5, 0.2)
+    food = state.interaction.food[0]
+    after = [d.pose.model_matrix[:3, 3] for d in state.renderer.draws(4.0)]  # 2 s after the food
+    for b, a in zip(before, after):
+        assert np.linalg.norm(a - food) < np.linalg.norm(b - food) - 0.3
+    # Long after, they swim their own paths again.
+    late = [d.pose.model_matrix[:3, 3] for d in state.renderer.draws(20.0)]
+    state.interaction.food = None
+    free = [d.pose.model_matrix[:3, 3] for d in state.renderer.draws(20.0)]
+    assert np.allclose(late, free)
+
+    # Grab the fish drawn nearest the centre of the view and move it to the right.
+    cam = state.camera()
+    vp = cam.view_proj()
+    p = vp @ np.append(state.renderer.draws(state.t)[0].pose.model_matrix[:3, 3], 1.0)
+    ndc = p[:2] / p[3]
+    assert state.grab(*ndc)
+    i = state.selected
+    state.drag_grabbed(ndc[0] + 0.3, ndc[1])
+    moved = np.asarray(state.scene.objects[i].position)
+    assert (np.linalg.inv(cam.view()) @ np.append(moved, 1))[0] != 0
+    assert (cam.view() @ np.append(moved, 1.0))[0] > 0.1  # to the right in the view
+    state.release_grab()
+    assert state.interaction.grabbed is None
+    assert state.grab(5.0, 5.0) is False  # nothing there
+
+
+def test_export_runs_while_the_window_keeps_drawing(state, tmp_path):
+    out = tmp_path / "export.mp4"
+    assert state.start_export(out, duration=0.4)
+    frames = 0
+    while not state.export.finished:
+        state.step(0.05)
+        state.render()
+        frames += 1
+        assert frames < 2000
+    assert state.export.error is None
+    assert frames >= 3
+    assert state.export.done == state.export.total == 12
+    with av.open(str(out)) as c:
+        assert sum(1 for _ in c.decode(video=0)) == 12
+    assert not list(tmp_path.glob(".*part*"))
+    assert not state.start_export(tmp_path / "x.avi")
+    assert "x.avi" in state.errors[0]
+
+
+XVFB = shutil.which("xvfb-run")
+
+
+def run_window(*args, timeout=240):
+    env = dict(os.environ)
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1600x900x24", sys.executable, "-m", "uwmr", "view", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+@pytest.mark.skipif(XVFB is None, reason="xvfb-run is not installed (Debian package xvfb)")
+def test_window_screenshot_shows_the_panel_and_the_preview(tmp_path):
+    from PIL import Image
+    shot = tmp_path / "window.png"
+    bad = tmp_path / "broken.mp4"
+    bad.write_bytes(b"\x00" * 64)
+    r = run_window("--size", "640x360", "--frames", "12", "--screenshot", str(shot), "--drop", str(bad),
+                   "--export", str(tmp_path / "from-window.mp4"))
+    assert r.returncode == 0, r.stderr
+    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    assert img.shape == (900, 1600, 3)
+    assert img.std() > 10  # not blank
+    panel, preview = img[50:850, 10:420], img[20:300, 460:900]
+    assert preview.std() > 10 and panel.std() > 10
+    assert np.abs(panel.mean((0, 1)) - preview.mean((0, 1))).max() > 10  # the video is not the panel
+    # The dropped bad file became a message in the window, which kept running to its last frame.
+    assert "shown in the window:" in r.stdout and "broken.mp4" in r.stdout
+    assert "12 frames" in r.stdout
+    import re
+    drawn = int(re.search(r"frames drawn during the export: (\d+)", r.stdout).group(1))
+    assert drawn >= 3  # the window kept drawing while the export ran in its own process
+    # Closing the window cancelled the unfinished export: nothing half-written is left.
+    assert not list(tmp_path.glob("*part*")) and not list(tmp_path.glob(".*part*"))
