@@ -197,3 +197,33 @@ def test_window_screenshot_shows_the_panel_and_the_preview(tmp_path):
     assert drawn >= 3  # the window kept drawing while the export ran in its own process
     # Closing the window cancelled the unfinished export: nothing half-written is left.
     assert not list(tmp_path.glob("*part*")) and not list(tmp_path.glob(".*part*"))
+
+
+def test_before_after_split_shows_the_video_alone_on_the_left(state):
+    full = state.render(readback=True)
+    state.renderer.split = 0.5
+    split = state.render(readback=True)
+    state.set("lighting.mode", "mr360")
+    for e in ("caustics", "godrays", "fog", "particles"):
+        state.set(f"{e}.enabled", False)
+    state.scene.objects.clear()
+    plain = state.render(readback=True)
+    w = full.shape[1]
+    assert np.array_equal(split[:, w // 2 + 1:], full[:, w // 2 + 1:])
+    assert np.abs(split[:, : w // 2 - 1].astype(int) - plain[:, : w // 2 - 1]).max() <= 1
+    assert differs(split[:, : w // 2 - 1], full[:, : w // 2 - 1])
+
+
+def test_preset_round_trip_in_the_window(state, tmp_path):
+    state.set("water.direction", 45.0)
+    state.set("lighting.mode", "mr360")
+    assert state.save_preset(tmp_path / "p.toml")
+    state.set("water.direction", 0.0)
+    state.set("lighting.mode", "naive")
+    assert state.load_preset(tmp_path / "p.toml")
+    assert state.scene.water.direction == 45.0 and state.scene.lighting.mode == "mr360"
+    assert state.render(readback=True) is not None
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[fog]\nend = -3\n")
+    assert not state.load_preset(bad)
+    assert "fog.end" in state.errors[0] and state.scene.water.direction == 45.0
