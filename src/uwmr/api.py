@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, ParameterError
-from .scene import ObjectParams, Scene, apply_override, load_scene
+from .scene import ObjectParams, Scene, apply_override, check_scene, load_scene
 
 ASSETS = Path(str(resources.files("uwmr").joinpath("assets")))
 DEMO_SCENE = ASSETS / "demo.toml"
@@ -54,20 +54,40 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
         scene.objects.append(ObjectParams(model=str(Path(m).resolve()),
                                           position=[0.8 * (i - (len(models) - 1) / 2), 0.0, -2.5]))
     for text in overrides:
-        apply_override(scene, text)
+        apply_override(scene, text, check=False)
     if camera:
         for key, value in camera.items():
             if value is not None:
-                apply_override(scene, f"camera.{key}={value!r}")
+                apply_override(scene, f"camera.{key}={value!r}", check=False)
     if mode is not None:
-        apply_override(scene, f'lighting.mode="{mode}"')
+        apply_override(scene, f'lighting.mode="{mode}"', check=False)
     if size is not None:
         w, h = parse_size(size)
-        apply_override(scene, f"output.width={w}")
-        apply_override(scene, f"output.height={h}")
+        apply_override(scene, f"output.width={w}", check=False)
+        apply_override(scene, f"output.height={h}", check=False)
+    elif scene.camera.projection == "equirect":
+        _fit_equirect_size(scene)
     if fps is not None:
-        apply_override(scene, f"output.fps={float(fps)!r}")
-    return scene
+        apply_override(scene, f"output.fps={float(fps)!r}", check=False)
+    return check_scene(scene)
+
+
+def _fit_equirect_size(scene: Scene) -> None:
+    """An equirect output with no size given: the source's own size per eye (its pixels are kept)."""
+    c, o = scene.camera, scene.output
+    want = {"mono": 2, "top-bottom": 1, "left-right": 4}[c.stereo]
+    if o.width == want * o.height or not scene.video.path:
+        return
+    with open_video(scene) as source:
+        w = source.width
+    w -= w % 2
+    o.width, o.height = {"mono": (w, w // 2), "top-bottom": (w, w), "left-right": (2 * w, w // 2)}[c.stereo]
+
+
+def needs_packed_source(scene: Scene) -> bool:
+    """A stereo equirect output from a stereo source: each eye's background from its own half."""
+    return (scene.camera.projection == "equirect" and scene.camera.stereo != "mono"
+            and scene.video.layout != "mono")
 
 
 def _demo_object(obj: ObjectParams) -> ObjectParams:
@@ -83,13 +103,27 @@ def parse_size(text: str) -> tuple:
     return w, h
 
 
-def open_video(scene: Scene):
-    """The scene's video as a :class:`uwmr.video.VideoSource` (checked now, before any output)."""
+def open_video(scene: Scene, packed: bool = False):
+    """The scene's video as a :class:`uwmr.video.VideoSource` (checked now, before any output).
+
+    ``packed``: the whole stereo-packed frame (both eyes) rather than ``video.eye``'s half."""
     from .video import VideoSource
     if not scene.video.path:
         raise ParameterError("video.path: the scene has no video; pass --video or set video.path")
+    if packed:
+        return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
+                           require_equirect=False)
     return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout, eye=scene.video.eye,
                        loop=scene.video.loop)
+
+
+def make_renderer(ctx, scene: Scene):
+    """A :class:`Renderer` for ``scene`` (told when its frames hold both eyes of a stereo source)."""
+    from .render.pipeline import Renderer
+    renderer = Renderer(ctx, scene)
+    if needs_packed_source(scene):
+        renderer.packed_source = scene.video.layout
+    return renderer
 
 
 def _context():
@@ -128,11 +162,10 @@ def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
     """Render one frame at time ``t`` to a PNG (written atomically); returns the RGBA array."""
     from PIL import Image
 
-    from .render.pipeline import Renderer
     out = check_output(out, (".png",)) if out is not None else None
-    with open_video(scene) as source:
+    with open_video(scene, packed=needs_packed_source(scene)) as source:
         ctx = ctx or _context()
-        renderer = Renderer(ctx, scene)
+        renderer = make_renderer(ctx, scene)
         try:
             image = renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
         finally:
@@ -218,6 +251,18 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
     return written
 
 
+def _writer_options(spherical, audio, start) -> dict:
+    """VideoWriter options for 360° metadata and the source's audio (from the render's start)."""
+    opts = {}
+    if spherical is not None:
+        opts["spherical"] = spherical
+    if audio is not None:
+        opts["audio_from"] = audio
+        if start:
+            opts["audio_start"] = start
+    return opts
+
+
 def render_video(scene: Scene, out, frames=None, duration=None, progress=None, ctx=None) -> Path:
     """Render the scene to an H.264 MP4 (temporary file renamed into place when complete).
 
@@ -226,17 +271,20 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
     progress : callable, optional
         Called as ``progress(done, total)`` after each frame.
     """
-    from .render.pipeline import Renderer
     from .video import FramePrefetcher, VideoWriter
 
     out = check_output(out, (".mp4",))
-    with open_video(scene) as source:
+    with open_video(scene, packed=needs_packed_source(scene)) as source:
         times = frame_times(scene, source, frames, duration)
         ctx = ctx or _context()
-        renderer = Renderer(ctx, scene)
+        renderer = make_renderer(ctx, scene)
         prefetch = FramePrefetcher(source, times)
+        c = scene.camera
+        spherical = c.stereo if c.projection == "equirect" else None
+        audio = None if source.is_still or not source.has_audio else source.path
         try:
-            with VideoWriter(out, scene.output.width, scene.output.height, scene.output.fps) as writer:
+            with VideoWriter(out, scene.output.width, scene.output.height, scene.output.fps,
+                             **_writer_options(spherical, audio, scene.video.start)) as writer:
                 for i, (t, image) in enumerate(prefetch):
                     writer.write(renderer.render(image, t, i))
                     if progress:

@@ -38,13 +38,18 @@ def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--yaw", type=float, help="view yaw in degrees (0 = frame centre, + right)")
     p.add_argument("--pitch", type=float, help="view pitch in degrees (+ up)")
     p.add_argument("--fov", type=float, help="vertical field of view in degrees")
+    p.add_argument("--projection", choices=("perspective", "equirect"),
+                   help="perspective view, or the full 360° equirect frame (default size: the source's)")
+    p.add_argument("--stereo", choices=("mono", "top-bottom", "left-right"),
+                   help="stereo output: equirect top-bottom/left-right, or perspective side by side")
     p.add_argument("--size", metavar="WxH", help="output size, e.g. 1280x720")
 
 
 def _scene(args):
     from .api import build_scene
     return build_scene(args.scene, args.video, args.model, args.overrides,
-                       camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov), size=args.size,
+                       camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov, projection=args.projection,
+                                   stereo=args.stereo), size=args.size,
                        mode=args.mode, fps=getattr(args, "fps", None))
 
 

@@ -45,8 +45,13 @@ class CameraParams:
                        lo=-360.0, hi=360.0)
     pitch: float = param(0.0, "positive looks up", unit="deg", lo=-90.0, hi=90.0)
     fov: float = param(90.0, "vertical field of view", unit="deg", lo=10.0, hi=150.0)
-    projection: str = param("perspective", "output projection (equirect arrives with 360° export)",
-                            choices=("perspective",))
+    projection: str = param("perspective", "perspective: the view of a headset; equirect: the full "
+                            "360° frame (output 2:1, or 1:1 top-bottom / 4:1 left-right stereo)",
+                            choices=("perspective", "equirect"))
+    stereo: str = param("mono", "stereo output: equirect top-bottom/left-right (omni-directional), or "
+                        "perspective side by side (either stereo value)",
+                        choices=("mono", "top-bottom", "left-right"))
+    ipd: float = param(0.064, "distance between the eyes for stereo output", unit="m", lo=0.0, hi=1.0)
 
 
 @dataclass
@@ -264,6 +269,12 @@ def _check(scene: Scene) -> Scene:
     """Checks across fields, which one field's range cannot express."""
     if scene.fog.end <= scene.fog.start:
         raise ParameterError(f"fog.end: {scene.fog.end} must be greater than fog.start ({scene.fog.start})")
+    c, o = scene.camera, scene.output
+    if c.projection == "equirect":
+        want = {"mono": 2, "top-bottom": 1, "left-right": 4}[c.stereo]
+        if o.width != want * o.height:
+            raise ParameterError(f"output.width/height: {o.width}x{o.height} is not {want}:1, as an equirect "
+                                 f"{c.stereo} frame must be (e.g. {want * 960}x960)")
     if scene.output.width % 2 or scene.output.height % 2:
         raise ParameterError(f"output.width/height: {scene.output.width}x{scene.output.height} must be even "
                              "(H.264 yuv420p)")
@@ -364,8 +375,10 @@ def save_scene(scene: Scene, path) -> None:
             tmp.unlink()
 
 
-def apply_override(scene: Scene, text: str) -> None:
-    """Apply one ``section.key=value`` (value parsed as TOML; ``objects.N.key`` for objects)."""
+def apply_override(scene: Scene, text: str, check: bool = True) -> None:
+    """Apply one ``section.key=value`` (value parsed as TOML; ``objects.N.key`` for objects).
+
+    ``check=False`` skips the checks across fields (for a batch of overrides checked once after)."""
     if "=" not in text:
         raise ParameterError(f"--set {text!r}: expected section.key=value")
     dotted, raw = text.split("=", 1)
@@ -386,7 +399,13 @@ def apply_override(scene: Scene, text: str) -> None:
     else:
         raise ParameterError(f"--set {dotted}: unknown parameter; expected section.key with section one of "
                              f"{', '.join(SECTIONS)} (or objects.N.key)")
-    _check(scene)
+    if check:
+        _check(scene)
+
+
+def check_scene(scene: Scene) -> Scene:
+    """The checks across fields (fog range, output size for the projection); raises ParameterError."""
+    return _check(scene)
 
 
 def describe() -> list[tuple[str, str, Any, dict]]:

@@ -40,6 +40,7 @@ class Camera:
     aspect: float = 16 / 9
     near: float = 0.05
     far: float = 500.0
+    position: tuple = (0.0, 0.0, 0.0)  # the eye (m): the 360° camera is at the origin; stereo moves it
 
     @property
     def forward(self) -> np.ndarray:
@@ -58,6 +59,7 @@ class Camera:
     def view(self) -> np.ndarray:
         m = np.eye(4)
         m[0, :3], m[1, :3], m[2, :3] = self.right, self.up, -self.forward
+        m[:3, 3] = -m[:3, :3] @ np.asarray(self.position, float)
         return m
 
     def projection(self) -> np.ndarray:

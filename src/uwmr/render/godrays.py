@@ -14,9 +14,9 @@ SCATTERING = 0.03
 class GodrayPass:
     """Ray-marches the caustic map into a small RGBA16F buffer (rgb light, a marched length)."""
 
-    def __init__(self, ctx):
+    def __init__(self, ctx, defines=None):
         self.ctx = ctx
-        self.prog = shaders.program(ctx, "fullscreen.vert", "godrays.frag")
+        self.prog = shaders.program(ctx, "fullscreen.vert", "godrays.frag", defines)
         self.vao = ctx.vertex_array(self.prog, [])
         self.size = None
 
@@ -41,6 +41,7 @@ class GodrayPass:
         ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
         depth_tex.use(0)
         set_uniform(p, "u_depth", 0)
+        set_uniform(p, "u_distance_tex", 0)  # the equirect variant reads distances instead
         bind_caustics(p, frame, 1)
         bind_view(p, frame.camera)
         set_uniform(p, "u_sun_dir", frame.sun_dir)

@@ -61,15 +61,16 @@ class AnalysisPass:
         self.fbo = ctx.framebuffer([self.tex])
         self.size = (width, height)
 
-    def render(self, video_tex) -> np.ndarray:
-        """The frame as an (h, w, 3) float32 linear image, area-averaged."""
-        w = video_tex.width
+    def render(self, video_tex, region=(0.0, 0.0, 1.0, 1.0)) -> np.ndarray:
+        """The frame (the ``region`` of it holding one eye) as an (h, w, 3) float32 linear image."""
+        w = video_tex.width * region[2]
         lod = max(0.0, math.log2(w / self.size[0]) - 1.0)  # 2x2 taps at this level cover the footprint
         self.fbo.use()
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         video_tex.use(0)
         set_uniform(self.prog, "u_video", 0)
         set_uniform(self.prog, "u_lod", lod)
+        set_uniform(self.prog, "u_src_region", region)
         self.vao.render(vertices=3)
         data = np.frombuffer(self.fbo.read(components=4, dtype="f4"), np.float32)
         return data.reshape(self.size[1], self.size[0], 4)[..., :3].copy()
@@ -136,11 +137,12 @@ class ShadowPass:
 
 
 class BackgroundPass:
-    """The perspective view into the video frame, with the objects' shadows on the ground plane."""
+    """The perspective view into the video frame, with the objects' shadows on the ground plane
+    (``defines={"EQUIRECT": 1}``: the equirect composite, see :mod:`uwmr.render.equirect`)."""
 
-    def __init__(self, ctx):
+    def __init__(self, ctx, defines=None):
         self.ctx = ctx
-        self.prog = shaders.program(ctx, "fullscreen.vert", "background.frag")
+        self.prog = shaders.program(ctx, "fullscreen.vert", "background.frag", defines)
         self.vao = ctx.vertex_array(self.prog, [])
 
     def render(self, frame, shadow_depth) -> None:
@@ -179,7 +181,7 @@ class ObjectPass:
         set_uniform(p, "u_specular", 2)
         set_uniform(p, "u_specular_lods", frame.specular_lods)
         set_uniform(p, "u_view_proj", frame.camera.view_proj())
-        set_uniform(p, "u_cam_pos", (0.0, 0.0, 0.0))
+        set_uniform(p, "u_cam_pos", frame.camera.position)
         set_uniform(p, "u_naive", int(frame.scene.lighting.mode == "naive"))
         set_uniform(p, "u_naive_ambient", frame.scene.lighting.naive_ambient)
         bind_lighting(p, frame)
@@ -219,9 +221,9 @@ class OutputPass:
 
     TONEMAPS = {"none": 0, "reinhard": 1, "aces": 2}
 
-    def __init__(self, ctx):
+    def __init__(self, ctx, defines=None):
         self.ctx = ctx
-        self.prog = shaders.program(ctx, "fullscreen.vert", "output.frag")
+        self.prog = shaders.program(ctx, "fullscreen.vert", "output.frag", defines)
         self.vao = ctx.vertex_array(self.prog, [])
 
     def render(self, frame, hdr_tex, depth_tex=None, godray_tex=None, plain_tex=None, split=0.0) -> None:

@@ -7,6 +7,7 @@ frame upload -> analysis (ITM, IBL, sun, fog texture) -> water surface -> causti
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ from ..scene import Scene
 from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
 from .camera import Camera
+from .equirect import EquirectView
 from .godrays import GodrayPass
 from .particles import ParticlePass
 from .gl_utils import GL_SRGB8_ALPHA8, NEAREST, build_mipmaps, set_uniform
@@ -145,6 +147,10 @@ class Renderer:
         self.caustics = CausticPass(ctx, scene.caustics.resolution, scene.caustics.grid)
         self.godrays = GodrayPass(ctx)
         self.particles = ParticlePass(ctx)
+        self.equirect = None  # EquirectView, made on the first equirect frame
+        #: ``"top-bottom"``/``"left-right"`` when the uploaded frame holds both eyes of a stereo
+        #: source (stereo equirect output); ``None`` when it holds one eye.
+        self.packed_source = None
         self.fog_tex = ctx.texture((16, 8), 3, dtype="f4")
         self.fog_tex.repeat_x, self.fog_tex.repeat_y = True, False
         self.fog = None
@@ -174,6 +180,8 @@ class Renderer:
         return self.models[path]
 
     def resize(self, width: int, height: int) -> None:
+        """Targets for an output of ``width`` × ``height``; a side-by-side perspective stereo output
+        renders each eye into half-width colour and depth targets."""
         if self._size == (width, height):
             return
         if self._size is not None:
@@ -181,16 +189,35 @@ class Renderer:
                       self.out_fbo, self.out_tex):
                 o.release()
         self._size = (width, height)
-        self.hdr_tex = self.ctx.texture((width, height), 4, dtype="f2")
-        self.hdr_depth = self.ctx.depth_texture((width, height))
+        self._eye_size = (width // 2, height) if self._side_by_side() else (width, height)
+        ew, eh = self._eye_size
+        self.hdr_tex = self.ctx.texture((ew, eh), 4, dtype="f2")
+        self.hdr_depth = self.ctx.depth_texture((ew, eh))
         self.hdr_depth.compare_func = ""  # read as distances by the god rays
         self.hdr_depth.filter = (NEAREST, NEAREST)
         self.hdr_fbo = self.ctx.framebuffer([self.hdr_tex], self.hdr_depth)
         # The background pass also writes the video alone, for the viewer's before/after split.
-        self.plain_tex = self.ctx.texture((width, height), 4, dtype="f2")
+        self.plain_tex = self.ctx.texture((ew, eh), 4, dtype="f2")
         self.bg_fbo = self.ctx.framebuffer([self.hdr_tex, self.plain_tex], self.hdr_depth)
         self.out_tex = self.ctx.texture((width, height), 4)
         self.out_fbo = self.ctx.framebuffer([self.out_tex])
+
+    def _side_by_side(self) -> bool:
+        c = self.scene.camera
+        return c.projection == "perspective" and c.stereo != "mono"
+
+    def source_region(self, eye: int = 0) -> tuple:
+        """uv (offset x, y, scale x, y) of an eye's image in the uploaded frame (v from the top)."""
+        packed = self.packed_source
+        if packed is None:
+            return (0.0, 0.0, 1.0, 1.0)
+        if packed == "top-bottom":
+            return (0.0, 0.5 * eye, 1.0, 0.5)
+        return (0.5 * eye, 0.0, 0.5, 1.0)
+
+    def frame_with_camera(self, frame, camera) -> "Frame":
+        """``frame`` seen through another camera (a cube face, an eye)."""
+        return dataclasses.replace(frame, camera=camera)
 
     def upload(self, image: np.ndarray) -> None:
         """Upload a video frame: (h, w, 4) uint8 sRGB, or float linear HDR."""
@@ -278,14 +305,40 @@ class Renderer:
         ``readback=False`` leaves the result in :attr:`out_tex` (rows bottom-up) and returns ``None``
         (the viewer shows the texture directly). ``image=None`` keeps the uploaded frame.
         """
-        scene, L = self.scene, self.scene.lighting
+        scene = self.scene
         self.resize(*(self.size_override or (scene.output.width, scene.output.height)))
         self.times = PassTimes() if self.profile else self.times
+        frame, draws = self._prepare(image, t, index)
+        if scene.camera.projection == "equirect":
+            if self.equirect is None:
+                self.equirect = EquirectView(self.ctx)
+            self.equirect.render(self, frame, draws, self.hdr_tex, self.out_fbo)
+        elif self._side_by_side():
+            w, h = self._size
+            for eye, sign in enumerate((-1.0, 1.0)):
+                cam = frame.camera
+                eye_cam = dataclasses.replace(
+                    cam, position=tuple(np.asarray(cam.right) * (sign * scene.camera.ipd / 2)))
+                self._perspective(self.frame_with_camera(frame, eye_cam), draws,
+                                  viewport=(eye * (w // 2), 0, w // 2, h))
+        else:
+            self._perspective(frame, draws)
+        self.last_frame = frame
+        if not readback:
+            return None
+        with self._timed("readback"):
+            data = self.out_fbo.read(components=4)
+        w, h = self._size
+        return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
+
+    def _prepare(self, image, t: float, index: int):
+        """Everything shared by the views of a frame: upload, analysis, fog, water, caustics, shadows."""
+        scene, L = self.scene, self.scene.lighting
         with self._timed("upload"):
             if image is not None or self.video_tex is None:
                 self.upload(image)
         with self._timed("ibl"):
-            linear_small = self.analysis.render(self.video_tex)
+            linear_small = self.analysis.render(self.video_tex, self.source_region(0))
             small = linear_small
             if not self.video_linear and L.itm:
                 small = inverse_tone_map(small, max_luminance=L.itm_max_luminance, top_half_only=True)
@@ -310,7 +363,8 @@ class Renderer:
         if shadows:
             center, radius = self._shadow_bounds(draws)
             light_vp = self.shadow.light_matrix(sun_dir, center, radius)
-        cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov, self._size[0] / self._size[1])
+        ew, eh = self._eye_size
+        cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov, ew / eh)
         effects = Effects.of(scene, float(np.max(irr)) > 0)
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,
@@ -329,11 +383,15 @@ class Renderer:
             if effects.water:
                 self.caustics.render(self.water.tex, scene.water, scene.caustics, sun_dir)
                 frame.caustic_light = self.caustics.light
-
         with self._timed("shadow"):
             if self.shadow.size != L.shadow_map_size:
                 self.shadow.resize(L.shadow_map_size)
             self.shadow.render(frame, draws if shadows else [])
+        return frame, draws
+
+    def _perspective(self, frame, draws, viewport=None) -> None:
+        """The perspective view of ``frame`` into :attr:`out_fbo` (``viewport``: one eye's half)."""
+        effects = frame.effects
         with self._timed("background"):
             fbo = self.bg_fbo if self.split is not None else self.hdr_fbo
             fbo.use()
@@ -348,18 +406,14 @@ class Renderer:
         godray_tex = None
         with self._timed("godrays"):
             if effects.godrays:
-                godray_tex = self.godrays.render(frame, self.hdr_depth, self._size)
+                godray_tex = self.godrays.render(frame, self.hdr_depth, self._eye_size)
         with self._timed("output"):
             self.out_fbo.use()
+            if viewport is not None:
+                self.out_fbo.viewport = viewport
             self.output.render(frame, self.hdr_tex, self.hdr_depth, godray_tex,
                                self.plain_tex if self.split is not None else None, self.split or 0.0)
-        self.last_frame = frame
-        if not readback:
-            return None
-        with self._timed("readback"):
-            data = self.out_fbo.read(components=4)
-        w, h = self._size
-        return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
+            self.out_fbo.viewport = (0, 0) + self._size
 
     def textures(self) -> dict:
         """The textures generated for the last rendered frame, as float32 numpy arrays.
@@ -390,8 +444,9 @@ class Renderer:
 
     def release(self) -> None:
         for p in (self.analysis, self.shadow, self.background, self.objects, self.output, self.water,
-                  self.caustics, self.godrays, self.particles):
-            p.release()
+                  self.caustics, self.godrays, self.particles, self.equirect):
+            if p is not None:
+                p.release()
         self.fog_tex.release()
         for m in self.models.values():
             m.release()

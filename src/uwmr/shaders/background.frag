@@ -4,10 +4,20 @@
 #include "lib/common.glsl"
 #include "lib/lighting.glsl"
 #include "lib/depth.glsl"
+#ifdef EQUIRECT
+#include "lib/equirect.glsl"
+#include "lib/cube_layers.glsl"
+uniform vec2 u_out_size;        // the whole output (both eyes), px
+uniform vec4 u_src_region;      // this eye's part of the source frame: offset.xy, scale.zw (uv)
+#endif
 
 in vec2 v_ndc;
 layout(location = 0) out vec4 f_color;
+#ifdef EQUIRECT
+layout(location = 1) out float f_distance;  // to the virtual layers (m), for the god rays
+#else
 layout(location = 1) out vec4 f_plain;  // the video alone (the viewer's before/after split)
+#endif
 
 uniform sampler2D u_video;
 uniform float u_ground_height;
@@ -16,14 +26,26 @@ uniform int u_fog_on;
 uniform vec2 u_fog_range;       // fog.start, fog.end (m)
 
 void main() {
+#ifdef EQUIRECT
+    // Equirect output: the background is the source's own pixel in each direction (at the source's
+    // size the lookup lands on texel centres at LOD 0: no resampling blur), the objects come from
+    // the cube layers.
+    vec2 e = eye_equirect_uv(gl_FragCoord.xy / u_out_size);
+    vec3 d = equirect_dir(e);
+    vec2 uv = u_src_region.xy + e * u_src_region.zw;
+    vec2 dx = dFdx(uv), dy = dFdy(uv);
+#else
     vec3 d = view_dir(v_ndc);
     vec2 uv = dir_to_equirect(d);
     // Derivatives across the longitude seam wrap, so the seam does not pick the coarsest mip.
     vec2 dx = dFdx(uv), dy = dFdy(uv);
     dx.x -= round(dx.x);
     dy.x -= round(dy.x);
+#endif
     vec3 c = textureGrad(u_video, uv, dx, dy).rgb;  // sRGB video textures decode to linear here
+#ifndef EQUIRECT
     f_plain = vec4(c, 1.0);
+#endif
 
     if (u_shadows == 1 && d.y < -1e-4) {
         vec3 ground = d * (u_ground_height / d.y);
@@ -38,5 +60,12 @@ void main() {
             strength *= 1.0 - clamp((length(ground) - u_fog_range.x) / (u_fog_range.y - u_fog_range.x), 0.0, 1.0);
         c *= mix(vec3(1.0), ratio, strength);
     }
+#ifdef EQUIRECT
+    float cos_f;
+    vec2 luv = layer_uv(d, cos_f);
+    vec4 layer = texture(u_layers, luv);
+    c = c * (1.0 - layer.a) + layer.rgb;
+    f_distance = layer_distance(luv, cos_f);
+#endif
     f_color = vec4(c, 1.0);
 }

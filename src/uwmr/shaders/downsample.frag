@@ -6,9 +6,10 @@ in vec2 v_ndc;
 out vec4 f_color;
 uniform sampler2D u_video;
 uniform float u_lod;
+uniform vec4 u_src_region;  // the eye's part of a stereo-packed frame: offset.xy, scale.zw (uv)
 
 void main() {
-    vec2 uv = v_ndc * 0.5 + 0.5;
+    vec2 uv = u_src_region.xy + (v_ndc * 0.5 + 0.5) * u_src_region.zw;
     // No flip: the target's first row read back (ndc y = -1) is the image's top row (v = 0).
     // Four taps at half a texel of the chosen level average across its 2x2 footprint.
     vec2 off = 0.25 / vec2(textureSize(u_video, int(u_lod)));

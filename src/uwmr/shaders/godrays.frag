@@ -5,6 +5,10 @@
 #include "lib/common.glsl"
 #include "lib/caustics.glsl"
 #include "lib/depth.glsl"
+#ifdef EQUIRECT
+#include "lib/equirect.glsl"
+uniform sampler2D u_distance_tex;  // distance to the virtual layers in each direction (m)
+#endif
 
 in vec2 v_ndc;
 out vec4 f_out;  // rgb: in-scattered radiance, a: marched length (m) for the upsampling
@@ -23,9 +27,15 @@ float henyey_greenstein(float cos_theta, float g) {
 }
 
 void main() {
+#ifdef EQUIRECT
+    vec2 uv = v_ndc * 0.5 + 0.5;
+    vec3 d = equirect_dir(eye_equirect_uv(uv));
+    float len = min(u_distance, texture(u_distance_tex, uv).r);
+#else
     vec3 d = view_dir(v_ndc);
     float z = texture(u_depth, v_ndc * 0.5 + 0.5).r;
     float len = min(u_distance, ray_distance(z, d));
+#endif
     float ds = len / float(u_steps);
     // A fixed per-pixel offset along the ray (interleaved gradient noise) trades the banding of a
     // short march for fine noise that the upsampling smooths; deterministic, as time is injected.

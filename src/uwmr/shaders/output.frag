@@ -13,11 +13,18 @@ uniform sampler2D u_depth;     // full-resolution depth of the objects
 uniform float u_godray_distance;
 uniform float u_split;         // the viewer's before/after split: left of it, the video alone
 uniform sampler2D u_plain;
+#ifdef EQUIRECT
+uniform sampler2D u_distance_tex;  // distance to the virtual layers (the equirect composite's)
+#endif
 
 // Joint-bilateral upsampling: the four nearest low-resolution samples, weighted bilinearly and by
 // how well their marched length matches this pixel's, so rays end sharply at an object's outline.
 vec3 godrays(vec2 uv) {
+#ifdef EQUIRECT
+    float len = min(u_godray_distance, texture(u_distance_tex, uv).r);
+#else
     float len = min(u_godray_distance, ray_distance(texture(u_depth, uv).r, view_dir(v_ndc)));
+#endif
     ivec2 size = textureSize(u_godrays, 0);
     vec2 f = uv * vec2(size) - 0.5;
     vec2 i0 = floor(f), t = f - i0;

@@ -1,6 +1,16 @@
-"""Video input and output: 360° videos and still images as timed frames, and an atomic MP4 writer."""
+"""Video input and output: 360° videos and still images as timed frames, an atomic MP4 writer, and 360° metadata."""
 
 from uwmr.video.reader import STILL_EXTENSIONS, VIDEO_EXTENSIONS, FramePrefetcher, VideoSource
+from uwmr.video.spherical import STEREO_MODES, inject_spherical, read_spherical
 from uwmr.video.writer import VideoWriter
 
-__all__ = ["STILL_EXTENSIONS", "VIDEO_EXTENSIONS", "FramePrefetcher", "VideoSource", "VideoWriter"]
+__all__ = [
+    "STEREO_MODES",
+    "STILL_EXTENSIONS",
+    "VIDEO_EXTENSIONS",
+    "FramePrefetcher",
+    "VideoSource",
+    "VideoWriter",
+    "inject_spherical",
+    "read_spherical",
+]

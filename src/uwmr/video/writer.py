@@ -15,8 +15,9 @@ import av
 import numpy as np
 from av.video.reformatter import VideoReformatter
 
-from uwmr.errors import InputError
+from uwmr.errors import InputError, ParameterError
 from uwmr.video.reader import _reason
+from uwmr.video.spherical import STEREO_MODES, inject_spherical
 
 # Audio codecs that MP4 players accept; anything else (Vorbis, PCM, ...) is transcoded to AAC.
 _MP4_AUDIO_CODECS = {"aac", "mp3", "opus", "alac", "flac", "ac3", "eac3"}
@@ -26,12 +27,15 @@ _RANGE_MPEG = 1
 
 
 class _AudioTrack:
-    """The audio of a source file, copied (or transcoded to AAC) into an output container up to a time."""
+    """The audio of a source file from `start` seconds on, copied (or transcoded to AAC) into an output
+    container up to a time; the output audio starts at 0 with the video."""
 
-    def __init__(self, source: av.container.InputContainer, container: av.container.OutputContainer):
+    def __init__(self, source: av.container.InputContainer, container: av.container.OutputContainer,
+                 start: float = 0.0):
         self._input = source
         self._source = source.streams.audio[0]
         self._container = container
+        self._offset = start  # seconds into the source audio where the output audio begins
         self._copy = self._source.codec_context.name in _MP4_AUDIO_CODECS
         if self._copy:
             self._output = container.add_stream_from_template(self._source)
@@ -41,12 +45,21 @@ class _AudioTrack:
             self._output.layout = self._source.codec_context.layout
             self._samples = 0
         self._start = self._source.start_time or 0
+        # Timestamps in the stream's time base: the source's first pts plus the offset, the point
+        # that becomes time 0 of the output.
+        self._shift = self._start + round(start / self._source.time_base) if start else self._start
+        if start:
+            try:
+                # Seek (to the packet at or before the offset) rather than demux a long prefix.
+                source.seek(self._shift, stream=self._source, backward=True)
+            except av.FFmpegError:
+                pass  # unseekable: demux from the beginning and skip
         self._packets = self._timed_packets()
         self._pending = None
 
     @classmethod
-    def open(cls, path, container) -> _AudioTrack | None:
-        """An audio track for the first audio stream of `path`, or None if it has none."""
+    def open(cls, path, container, start: float = 0.0) -> _AudioTrack | None:
+        """An audio track for the first audio stream of `path` from `start` seconds, or None if it has none."""
         try:
             source = av.open(str(path))
         except (av.FFmpegError, OSError, ValueError) as exc:
@@ -54,18 +67,42 @@ class _AudioTrack:
         if not source.streams.audio:
             source.close()
             return None
-        return cls(source, container)
+        return cls(source, container, start)
 
     def _timed_packets(self):
-        """Yield (time in seconds from the stream start, packet); a damaged tail ends the audio."""
+        """Yield (output time in seconds, packet), skipping packets that end before the offset; a
+        damaged tail ends the audio."""
         packets = self._input.demux(self._source)
         while True:
             try:
                 packet = next(packets)
             except (StopIteration, av.FFmpegError):
                 return
-            if packet.pts is not None:  # the flush packets at the end carry no data
-                yield float((packet.pts - self._start) * packet.time_base), packet
+            if packet.pts is None:  # the flush packets at the end carry no data
+                continue
+            # A packet that straddles the offset is kept: in copy mode it gets a negative pts,
+            # which the MP4 muxer turns into an edit list that skips its head, so the audio stays in
+            # sync to the sample; the transcoder trims it (see _trim).
+            if self._offset and (packet.pts + (packet.duration or 0)) <= self._shift:
+                continue
+            yield float((packet.pts - self._shift) * packet.time_base), packet
+
+    def _trim(self, frame: av.AudioFrame) -> av.AudioFrame | None:
+        """The part of a decoded frame at or after the offset (None if it ends before it)."""
+        if not self._offset or frame.pts is None:
+            return frame
+        skip = round((frame.pts - self._shift) * frame.time_base * -self._rate) if frame.time_base else 0
+        if skip <= 0:
+            return frame
+        if skip >= frame.samples:
+            return None
+        samples = frame.to_ndarray()
+        # Planar formats hold (channels, samples); packed ones (1, samples * channels).
+        cut = skip if frame.format.is_planar else skip * len(frame.layout.channels)
+        trimmed = av.AudioFrame.from_ndarray(np.ascontiguousarray(samples[:, cut:]), format=frame.format.name,
+                                             layout=frame.layout.name)
+        trimmed.sample_rate = frame.sample_rate
+        return trimmed
 
     def write_until(self, t_end: float) -> None:
         """Mux the source audio that starts before `t_end` seconds."""
@@ -79,9 +116,9 @@ class _AudioTrack:
                 return
             self._pending = None
             if self._copy:
-                packet.pts -= self._start
+                packet.pts -= self._shift
                 if packet.dts is not None:
-                    packet.dts -= self._start
+                    packet.dts -= self._shift
                 packet.stream = self._output
                 self._container.mux(packet)
             else:
@@ -90,6 +127,9 @@ class _AudioTrack:
                 except av.FFmpegError:  # drop a damaged packet rather than fail the export
                     continue
                 for frame in frames:
+                    frame = self._trim(frame)
+                    if frame is None:
+                        continue
                     # Number the samples from 0 so the audio starts with the video.
                     frame.pts, frame.time_base = self._samples, Fraction(1, self._rate)
                     self._samples += frame.samples
@@ -130,12 +170,22 @@ class VideoWriter:
     audio_from : str or pathlib.Path, optional
         A file whose first audio stream is added, cut at the video's duration: packets are copied
         when MP4 accepts the codec, else the audio is transcoded to AAC.
+    audio_start : float
+        Seconds into the `audio_from` audio where the output audio begins (at time 0 of the
+        video), so that a render of a source from ``video.start = s`` keeps its sound in sync.
+        Copied packets are shifted (the one that straddles `audio_start` is trimmed by an MP4 edit
+        list); transcoded audio is cut to the sample.
+    spherical : {None, "mono", "top-bottom", "left-right"}
+        When set, the file is marked as equirectangular 360° video with Google's Spherical Video V1
+        and V2 metadata (see `uwmr.video.spherical.inject_spherical`) before it is moved into place.
 
     Raises
     ------
     uwmr.errors.InputError
         For a missing or read-only output folder, a bad size or frame rate, an unknown codec or an
         unreadable `audio_from` file; raised before any file is created.
+    uwmr.errors.ParameterError
+        For a `spherical` or `audio_start` value out of range; raised before any file is created.
 
     Examples
     --------
@@ -144,9 +194,16 @@ class VideoWriter:
     ...         writer.write(frame)
     """
 
-    def __init__(self, path, width, height, fps, codec="libx264", crf=18, preset="veryfast", audio_from=None):
+    def __init__(self, path, width, height, fps, codec="libx264", crf=18, preset="veryfast", audio_from=None,
+                 audio_start=0.0, spherical=None):
         self.path = Path(path)
         self.width, self.height = width, height
+        if spherical is not None and spherical not in STEREO_MODES:
+            raise ParameterError(f"{self.path}: spherical {spherical!r} must be None or one of "
+                                 f"{', '.join(map(repr, STEREO_MODES))}")
+        if not (isinstance(audio_start, numbers.Real) and math.isfinite(audio_start) and audio_start >= 0):
+            raise ParameterError(f"{self.path}: audio_start {audio_start!r} must be a number of seconds >= 0")
+        self.spherical = spherical
         folder = self.path.parent
         if not folder.is_dir():
             raise InputError(f"{self.path}: output folder {folder} does not exist")
@@ -179,7 +236,8 @@ class VideoWriter:
             ctx.width, ctx.height, ctx.pix_fmt = width, height, "yuv420p"
             ctx.color_primaries = ctx.color_trc = ctx.colorspace = _BT709
             ctx.color_range = _RANGE_MPEG
-            self._audio = _AudioTrack.open(audio_from, self._container) if audio_from is not None else None
+            self._audio = (_AudioTrack.open(audio_from, self._container, float(audio_start))
+                           if audio_from is not None else None)
         except BaseException:
             self._container.close()
             self._tmp.unlink(missing_ok=True)
@@ -248,7 +306,7 @@ class VideoWriter:
         self._queue.put(frame)
 
     def close(self) -> Path:
-        """Finish encoding, add the audio, and move the file into place.
+        """Finish encoding, add the audio and any 360° metadata, and move the file into place.
 
         Returns
         -------
@@ -267,6 +325,9 @@ class VideoWriter:
             if self._audio is not None:
                 self._audio.finish(self.frames_written / self.rate)
             self._container.close()
+            if self.spherical is not None:
+                # On the closed temporary file, so a failure leaves nothing at the output path.
+                inject_spherical(self._tmp, self.spherical)
             os.replace(self._tmp, self.path)
         except BaseException:
             self.abort()

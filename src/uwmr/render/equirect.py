@@ -1,0 +1,203 @@
+"""Equirectangular (360°) output, mono or stereo (issue 5; DESIGN item 10).
+
+The virtual layers (objects, particles) are rendered into the six faces of a cube around the eye,
+laid out 3×2 in one atlas; the composite pass then runs once per output pixel in equirect space:
+the background is the source frame's own pixel in that direction (no resampling of the video when
+the output has the source's size), darkened by the ground shadows, with the cube layers over it.
+God rays are marched per equirect direction and upsampled against the layers' distances.
+
+Stereo (omni-directional stereo, approximated per face): each of the four side faces is rendered
+from an eye moved ``camera.ipd / 2`` along that face's right vector (left eye to the left); the top
+and bottom faces from the centre, where ODS has no disparity. A stereo source (video.layout
+top-bottom or left-right) gives each eye its own half as the background.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .camera import Camera
+from .gl_utils import LINEAR, NEAREST, set_uniform
+from .godrays import GodrayPass
+from .passes import BackgroundPass, OutputPass, bind_fog, bind_lighting, bind_view
+
+#: (yaw, pitch) of the cube faces, in atlas order (column = i % 3, row = i // 3).
+FACES = ((0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (-90.0, 0.0), (0.0, 90.0), (0.0, -90.0))
+#: Texels of margin on each side of a face, so bilinear lookups near its edge stay on it.
+MARGIN = 2
+STEREO = {"mono": 0, "top-bottom": 1, "left-right": 2}
+
+
+def face_size(width: int) -> int:
+    """Cube face resolution for an equirect eye ``width`` px wide: 90° per face, as at the equator."""
+    return int(min(2048, max(16, round(width / 4))))
+
+
+def eye_offsets(stereo: str, ipd: float) -> list:
+    """Per eye, the eye's sideways offset (m) along each face's right vector (0 for top/bottom)."""
+    if stereo == "mono":
+        return [0.0]
+    return [-ipd / 2.0, ipd / 2.0]
+
+
+def eye_viewports(stereo: str, width: int, height: int) -> list:
+    """GL viewports (x, y, w, h; y up) of the eyes in the whole output: the left eye is on top or left."""
+    if stereo == "top-bottom":
+        return [(0, height // 2, width, height // 2), (0, 0, width, height // 2)]
+    if stereo == "left-right":
+        return [(0, 0, width // 2, height), (width // 2, 0, width // 2, height)]
+    return [(0, 0, width, height)]
+
+
+class CubeLayers:
+    """The atlas of six faces (colour with coverage + depth) for one eye at a time."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.size = 0
+
+    def resize(self, size: int) -> None:
+        if size == self.size:
+            return
+        if self.size:
+            for o in (self.fbo, self.color, self.depth):
+                o.release()
+        self.size = size
+        tile = size + 2 * MARGIN
+        self.color = self.ctx.texture((3 * tile, 2 * tile), 4, dtype="f2")
+        self.color.filter = (LINEAR, LINEAR)
+        self.depth = self.ctx.depth_texture((3 * tile, 2 * tile))
+        self.depth.compare_func = ""
+        self.depth.filter = (NEAREST, NEAREST)
+        self.fbo = self.ctx.framebuffer([self.color], self.depth)
+
+    @property
+    def tan_half(self) -> float:
+        return (self.size + 2 * MARGIN) / self.size
+
+    def cameras(self, eye_offset: float, near: float, far: float) -> list:
+        fov = 2.0 * math.degrees(math.atan(self.tan_half))
+        cams = []
+        for i, (yaw, pitch) in enumerate(FACES):
+            c = Camera(yaw, pitch, fov, 1.0, near, far)
+            if i < 4 and eye_offset:
+                c.position = tuple(np.asarray(c.right) * eye_offset)
+            cams.append(c)
+        return cams
+
+    def viewport(self, i: int) -> tuple:
+        tile = self.size + 2 * MARGIN
+        return ((i % 3) * tile, (i // 3) * tile, tile, tile)
+
+    def bind(self, prog, cams, color_unit: int, depth_unit: int) -> None:
+        self.color.use(color_unit)
+        self.depth.use(depth_unit)
+        set_uniform(prog, "u_layers", color_unit)
+        set_uniform(prog, "u_layers_depth", depth_unit)
+        for name, vecs in (("u_face_r", [c.right for c in cams]), ("u_face_u", [c.up for c in cams]),
+                           ("u_face_f", [c.forward for c in cams])):
+            if name in prog:
+                prog[name].write(np.asarray(vecs, "f4").tobytes())
+        set_uniform(prog, "u_face_tan", self.tan_half)
+        set_uniform(prog, "u_face_near_far", (cams[0].near, cams[0].far))
+
+    def release(self) -> None:
+        if self.size:
+            for o in (self.fbo, self.color, self.depth):
+                o.release()
+
+
+class EquirectView:
+    """The passes of an equirect frame: cube layers, the composite, god rays and output variants."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        defines = {"EQUIRECT": 1}
+        self.layers = CubeLayers(ctx)
+        self.background = BackgroundPass(ctx, defines)
+        self.godrays = GodrayPass(ctx, defines)
+        self.output = OutputPass(ctx, defines)
+        self.size = None
+
+    def resize(self, width: int, height: int) -> None:
+        if self.size == (width, height):
+            return
+        if self.size is not None:
+            for o in (self.fbo, self.distance):
+                o.release()
+        self.size = (width, height)
+        self.distance = self.ctx.texture((width, height), 1, dtype="f4")
+        self.distance.filter = (LINEAR, LINEAR)
+        self.distance.repeat_x = self.distance.repeat_y = False
+
+    def render(self, renderer, frame, draws, hdr_tex, out_fbo) -> None:
+        """Render ``frame`` (the renderer's prepared frame) as an equirect image into ``out_fbo``."""
+        ctx, scene = self.ctx, frame.scene
+        w, h = hdr_tex.size
+        self.resize(w, h)
+        stereo = scene.camera.stereo
+        fbo = ctx.framebuffer([hdr_tex, self.distance])
+        try:
+            viewports = eye_viewports(stereo, w, h)
+            eye_w = viewports[0][2]
+            self.layers.resize(face_size(eye_w))
+            for eye, (offset, vp) in enumerate(zip(eye_offsets(stereo, scene.camera.ipd), viewports)):
+                cams = self.layers.cameras(offset, frame.camera.near, frame.camera.far)
+                with renderer._timed("objects"):
+                    self.layers.fbo.use()
+                    self.layers.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+                    for i, cam in enumerate(cams):
+                        self.layers.fbo.viewport = self.layers.viewport(i)
+                        face = renderer.frame_with_camera(frame, cam)
+                        renderer.objects.render(face, draws, renderer.shadow.depth, renderer.specular_tex)
+                        if frame.effects.particles:
+                            renderer.particles.render(face)
+                    self.layers.fbo.viewport = (0, 0) + self.layers.fbo.size
+                with renderer._timed("background"):
+                    fbo.use()
+                    fbo.viewport = vp
+                    self._composite(renderer, frame, cams, eye, (w, h))
+            fbo.viewport = (0, 0, w, h)
+            godray_tex = None
+            with renderer._timed("godrays"):
+                if frame.effects.godrays:
+                    self._bind_stereo(self.godrays.prog, stereo)
+                    godray_tex = self.godrays.render(frame, self.distance, (w, h))
+            with renderer._timed("output"):
+                out_fbo.use()
+                p = self.output.prog
+                self._bind_stereo(p, stereo)
+                self.distance.use(4)
+                set_uniform(p, "u_distance_tex", 4)
+                self.output.render(frame, hdr_tex, self.distance, godray_tex)
+        finally:
+            fbo.release()
+
+    @staticmethod
+    def _bind_stereo(prog, stereo: str) -> None:
+        set_uniform(prog, "u_stereo", STEREO[stereo])
+
+    def _composite(self, renderer, frame, cams, eye: int, out_size) -> None:
+        p, scene = self.background.prog, frame.scene
+        self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
+        frame.video_tex.use(0)
+        renderer.shadow.depth.use(1)
+        set_uniform(p, "u_video", 0)
+        set_uniform(p, "u_shadow_map", 1)
+        bind_fog(p, frame, 2)
+        self.layers.bind(p, cams, 3, 4)
+        bind_lighting(p, frame)
+        set_uniform(p, "u_ground_height", scene.lighting.ground_height)
+        set_uniform(p, "u_shadow_strength", scene.lighting.shadow_strength)
+        set_uniform(p, "u_out_size", tuple(float(v) for v in out_size))
+        set_uniform(p, "u_src_region", renderer.source_region(eye))
+        self._bind_stereo(p, scene.camera.stereo)
+        self.background.vao.render(vertices=3)
+
+    def release(self) -> None:
+        for p in (self.layers, self.background, self.godrays, self.output):
+            p.release()
+        if self.size is not None:
+            self.distance.release()
