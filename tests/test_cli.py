@@ -165,21 +165,28 @@ def test_wrong_output_suffix(tmp_path):
 
 def test_bench_json_reports_the_table1_rows_per_grid():
     import json
-    code, out, err = run_cli("bench", "--json", "--frames", "1", "--size", "160x90", "--grids", "32,16")
+    code, out, err = run_cli("bench", "--json", "--frames", "1", "--size", "160x90", "--grids", "32,16",
+                             "--models", "2", "--triangles", "800")
     assert code == 0, err
     result = json.loads(out)
-    assert [r["caustic_grid"] for r in result["runs"]] == [32, 16]
+    assert result["video"] == "3840x1920"
+    assert [(r["models"], r["caustic_grid"]) for r in result["runs"]] == [(2, 32), (2, 16)]
+    assert 700 <= result["triangles_per_model"] <= 900
     for run in result["runs"]:
         rows = run["table1_ms"]
         assert set(rows) == {"ibl_textures", "caustic_map", "god_rays", "fog_texture", "total"}
         assert all(v > 0 for v in rows.values())
         assert rows["total"] == sum(v for k, v in rows.items() if k != "total")
         assert rows["caustic_map"] == run["passes_ms"]["water"] + run["passes_ms"]["caustics"]
+        assert set(run["rows_ms"]) == {"water", "shadow", "objects", "composite", "particles"}
+        assert run["rows_ms"]["composite"] == run["passes_ms"]["background"]
         assert run["frame_ms"] > 0 and run["fps"] > 0
     assert result["paper_table1_ms"]["total"] == 0.429
 
 
-@pytest.mark.parametrize("args, needle", [(["--grids", "a,b"], "--grids"), (["--frames", "0"], "--frames")])
+@pytest.mark.parametrize("args, needle", [(["--grids", "a,b"], "--grids"), (["--frames", "0"], "--frames"),
+                                          (["--models", "-1"], "--models"), (["--triangles", "5"], "--triangles"),
+                                          (["--size", "axb"], "size")])
 def test_bench_bad_arguments(args, needle):
     code, _, err = run_cli("bench", *args)
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from uwmr.errors import InputError
+from uwmr.errors import InputError, ParameterError
 from uwmr.video import FramePrefetcher, VideoSource, VideoWriter
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
@@ -456,3 +456,78 @@ def test_real_webm():
             assert source.has_audio and source.fps == pytest.approx(29.88, abs=0.01)
             frame = source.frame_at(1.0)
             assert frame.shape == (source.height, source.width, 4) and source.width == 2 * source.height
+
+
+# --------------------------------------------------------------------------------------- audio_start
+def make_switching_tone(path, audio_codec, seconds=2.0, switch=1.0, rate=48000):
+    """A `seconds` long video whose stereo audio is 440 Hz until `switch` seconds, then 880 Hz."""
+    with av.open(str(path), "w") as container:
+        video = container.add_stream("libx264", rate=FPS)
+        video.width, video.height, video.pix_fmt = W, H, "yuv420p"
+        audio = container.add_stream(audio_codec, rate=rate)
+        audio.layout = "stereo"
+        for i in range(int(seconds * FPS)):
+            frame = av.VideoFrame.from_ndarray(np.zeros((H, W, 3), np.uint8), format="rgb24")
+            frame.pts = i
+            container.mux(video.encode(frame))
+        for start in range(0, int(seconds * rate), 1024):
+            n = np.arange(1024) + start
+            wave = 0.3 * np.sin(2 * np.pi * np.where(n < switch * rate, 440, 880) * n / rate)
+            samples = np.stack([wave, wave]).astype(np.float32)
+            if audio_codec == "pcm_s16le":
+                samples = (samples * 32767).astype(np.int16).T.reshape(1, -1)
+            frame = av.AudioFrame.from_ndarray(samples, format="s16" if audio_codec == "pcm_s16le" else "fltp",
+                                               layout="stereo")
+            frame.sample_rate, frame.pts = rate, start
+            container.mux(audio.encode(frame))
+        container.mux(video.encode(None))
+        container.mux(audio.encode(None))
+    return Path(path)
+
+
+def first_880hz(samples: np.ndarray, rate=48000) -> float | None:
+    """Seconds at which the tone first switches to 880 Hz: zero crossings come twice as often."""
+    crossings = np.flatnonzero(np.diff(np.signbit(samples).astype(np.int8)))
+    fast = np.flatnonzero(np.diff(crossings) < 41)  # half periods: 54.5 samples at 440 Hz, 27.3 at 880
+    return crossings[fast[0]] / rate if len(fast) else None
+
+
+@pytest.mark.parametrize("audio_codec", ["aac", "pcm_s16le"], ids=["copy", "transcode"])
+@pytest.mark.parametrize("audio_start", [0.0, 0.37, 1.7])
+def test_writer_audio_start(tmp_path, audio_codec, audio_start):
+    source = make_switching_tone(tmp_path / f"src_{audio_codec}.mov", audio_codec)  # 2 s, 880 Hz from 1 s
+    out = tmp_path / "out.mp4"
+    with VideoWriter(out, W, H, FPS, audio_from=source, audio_start=audio_start) as writer:
+        for i in range(FPS):  # 1 s
+            writer.write(np.zeros((H, W, 3), np.uint8))
+    with av.open(str(out)) as container:
+        audio = container.streams.audio[0]
+        audio_s = float(audio.duration * audio.time_base)
+        first = next(p for p in container.demux(audio) if p.pts is not None)
+        first_s = float(first.pts * first.time_base)
+    with av.open(str(out)) as container:
+        left = np.concatenate([frame.to_ndarray()[0] for frame in container.decode(audio=0)])
+    assert abs(audio_s - min(2.0 - audio_start, 1.0)) <= 1 / FPS
+    assert abs(first_s) <= 1 / FPS  # AAC priming (1024 samples) is negative, trimmed by the edit list
+    # In sync to the sample (plus the zero-crossing detector's resolution): source time 1.0 s
+    # plays at 1.0 - audio_start.
+    switch = first_880hz(left)
+    if audio_start < 1.0:
+        assert switch == pytest.approx(1.0 - audio_start, abs=0.002)
+    else:
+        assert switch is not None and switch < 0.002  # all 880 Hz
+
+
+@pytest.mark.parametrize("audio_start", [-1.0, float("nan"), "1"])
+def test_writer_rejects_bad_audio_start(tmp_path, audio_start):
+    with pytest.raises(ParameterError, match="audio_start .* must be a number of seconds >= 0"):
+        VideoWriter(tmp_path / "out.mp4", W, H, FPS, audio_start=audio_start)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_writer_audio_start_past_the_audio_gives_no_audio_track(tmp_path):
+    source = make_audio_video(tmp_path / "src.mov", seconds=1.0)
+    with VideoWriter(tmp_path / "out.mp4", W, H, FPS, audio_from=source, audio_start=5.0) as writer:
+        writer.write(np.zeros((H, W, 3), np.uint8))
+    with VideoSource(tmp_path / "out.mp4") as written:
+        assert not written.has_audio

@@ -1,7 +1,11 @@
-"""``uwmr bench``: per-pass milliseconds and frames per second of the demo scene.
+"""``uwmr bench``: per-pass milliseconds, the paper's Table 1 rows, and export throughput.
 
-Profiled frames finish the GPU after each pass (so a pass's time includes its GPU work, on a
-software renderer its CPU work); the frame rate is measured separately without those stalls.
+Profiled frames finish the GPU after each pass (so a pass's wall time includes its GPU work, on a
+software renderer its CPU work) and also read a GL timer query per pass where the driver has one;
+the frame rate is measured separately without those stalls. The scene is the demo's lighting over a
+3840×1920 frame (the demo photo upscaled, as the paper's 4K video) with N models of about T
+triangles (the demo fish's texture on a fish-shaped body), as the paper's §6.3 measures them.
+
 The paper's Table 1 rows (§6.3: the textures generated each frame) are formed from the passes:
 
 * IBL textures: ``ibl`` (the GPU downsample, inverse tone mapping, the 64×32 radiance map, SH9,
@@ -9,17 +13,29 @@ The paper's Table 1 rows (§6.3: the textures generated each frame) are formed f
 * caustic map: ``water`` + ``caustics`` (the Gerstner surface texture and the caustic triangles);
 * god rays: ``godrays`` (the ray march at ``godrays.scale``; its upsampling is in ``output``);
 * fog texture: ``fog``.
+
+``--export`` also times a real export of a 3840×1920 H.264 video to 1280×720 with every effect on,
+split into decode, upload, render, read-back and encode, beside decoding and encoding the same
+video alone (the floor a CPU export is measured against, DESIGN "Measured facts").
 """
 
 from __future__ import annotations
 
+import math
 import statistics
+import tempfile
+import threading
 import time
+from pathlib import Path
 
-from .api import build_scene, open_video
+import numpy as np
+
+from .api import ASSETS, build_scene, open_video, parse_size
 from .render.context import create_context, renderer_name
+from .render.meshes import GpuModel
+from .render.model import Material, Model, Primitive, compute_tangents, load_model
 from .render.pipeline import Renderer
-from .scene import apply_override
+from .scene import ObjectParams, apply_override
 
 TABLE1 = {
     "ibl_textures": ("ibl",),
@@ -30,6 +46,11 @@ TABLE1 = {
 #: The paper's Table 1 on a GTX 1070 (ms), for the report.
 PAPER_TABLE1 = {"ibl_textures": 0.051, "caustic_map": 0.275, "god_rays": 0.062, "fog_texture": 0.041,
                 "total": 0.429}
+#: The other rows the issue asks for, from the passes (composite = the background with shadows).
+ROWS = {"water": ("water",), "shadow": ("shadow",), "objects": ("objects",), "composite": ("background",),
+        "particles": ("particles",)}
+BENCH_VIDEO = (3840, 1920)
+BENCH_MODEL = "bench-fish"
 
 
 def table1(passes: dict) -> dict:
@@ -39,51 +60,193 @@ def table1(passes: dict) -> dict:
     return rows
 
 
-def _time_scene(ctx, scene, image, frames: int, warmup: int) -> dict:
+def bench_model(triangles: int = 14000) -> Model:
+    """A fish-shaped body (a stretched sphere) of about ``triangles`` triangles, with the demo
+    fish's textures mapped around it, so its fragments cost what a real textured model costs."""
+    import trimesh
+    n = max(4, int(round(math.sqrt(triangles / 4.0))))  # uv_sphere(count=[n, n+1]): ~4n² triangles
+    mesh = trimesh.creation.uv_sphere(radius=1.0, count=[n, n + 1])
+    v = np.asarray(mesh.vertices, np.float32)
+    pos = v * np.array([0.35, 0.12, 0.06], np.float32)  # 70 cm long, like the demo's scaled fish
+    nrm = v / np.linalg.norm(v, axis=1, keepdims=True)
+    nrm = nrm / np.array([0.35, 0.12, 0.06])
+    nrm = (nrm / np.linalg.norm(nrm, axis=1, keepdims=True)).astype(np.float32)
+    uv = np.stack([0.5 + np.arctan2(v[:, 2], v[:, 0]) / (2 * np.pi), 0.5 - np.arcsin(np.clip(v[:, 1], -1, 1)) / np.pi],
+                  axis=1).astype(np.float32)
+    idx = np.asarray(mesh.faces, np.uint32).ravel()
+    fish = load_model(ASSETS / "red_finned_fish" / "scene.gltf")
+    material = Material(**{**fish.primitives[0].material.__dict__, "alpha_mode": "OPAQUE",
+                           "double_sided": False})
+    prim = Primitive(pos, nrm, uv, compute_tangents(pos, nrm, uv, idx), idx, material)
+    return Model(Path(BENCH_MODEL), [prim], np.array([pos.min(0), pos.max(0)]))
+
+
+def bench_frame() -> np.ndarray:
+    """The demo photo upscaled to 3840×1920 RGBA (the paper's 4K video)."""
+    from PIL import Image
+    img = Image.open(ASSETS / "coral_top.jpg").convert("RGB").resize(BENCH_VIDEO, Image.BICUBIC)
+    rgb = np.asarray(img)
+    return np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=2)
+
+
+def bench_scene(size: str, models: int, grid: int, triangles: int):
+    """The demo's look with ``models`` bench fish swimming in front of the camera."""
+    scene = build_scene(size=size)
+    apply_override(scene, f"caustics.grid={int(grid)}")
+    scene.objects = []
+    return scene, [ObjectParams(model=BENCH_MODEL, position=[(i % 5 - 2) * 0.7, (i // 5 % 2) * 0.4 - 0.4,
+                                                             -2.2 - 0.5 * (i // 10)],
+                                rotation=[0.0, 0.0, 0.0], animation="swim",
+                                swim_extent=[0.6, 0.2, 0.2], seed=i + 1)
+                   for i in range(models)]
+
+
+def _time_scene(ctx, scene, objects, model, image, frames: int, warmup: int) -> dict:
     fps = scene.output.fps
     renderer = Renderer(ctx, scene, profile=True)
+    renderer.models[BENCH_MODEL] = GpuModel(ctx, model)
+    scene.objects = objects
     try:
         samples: dict = {}
+        gpu: dict = {}
         for i in range(warmup + frames):
             renderer.render(image, i / fps, i)
             if i >= warmup:
                 for name, ms in renderer.times.ms.items():
                     samples.setdefault(name, []).append(ms)
+                for name, ms in renderer.times.gpu_ms.items():
+                    gpu.setdefault(name, []).append(ms)
         renderer.profile = False
         start = time.perf_counter()
         for i in range(frames):
             renderer.render(image, i / fps, i)
         frame_s = (time.perf_counter() - start) / frames
-        triangles = sum(renderer._gpu_model(o.model).model.triangle_count for o in scene.objects)
     finally:
         renderer.release()
     passes = {name: statistics.median(v) for name, v in samples.items()}
-    return {"passes_ms": passes, "table1_ms": table1(passes), "profiled_total_ms": sum(passes.values()),
-            "frame_ms": frame_s * 1000.0, "fps": 1.0 / frame_s, "triangles": triangles}
+    rows = {row: sum(passes.get(p, 0.0) for p in names) for row, names in ROWS.items()}
+    return {"passes_ms": passes, "gpu_timer_ms": {n: statistics.median(v) for n, v in gpu.items()},
+            "table1_ms": table1(passes), "rows_ms": rows, "profiled_total_ms": sum(passes.values()),
+            "frame_ms": frame_s * 1000.0, "fps": 1.0 / frame_s}
 
 
-def run_bench(size: str = "1280x720", frames: int = 30, warmup: int = 3, grids=(256, 128)) -> dict:
-    """Time the demo scene over ``frames`` frames at ``size``, once per caustic grid; a JSON-ready dict."""
+def run_bench(size: str = "1280x720", frames: int = 10, warmup: int = 2, grids=(256, 128),
+              models=(4, 20), triangles: int = 14000, export: bool = False,
+              export_frames: int = 90) -> dict:
+    """Time the bench scene once per (model count, caustic grid); a JSON-ready dict."""
     ctx = create_context()
+    model = bench_model(triangles)
+    image = bench_frame()
     runs = []
-    for grid in grids:
-        scene = build_scene(size=size)
-        apply_override(scene, f"caustics.grid={int(grid)}")
-        with open_video(scene) as source:
-            image = source.frame_at(0.0)
-            video = f"{source.width}x{source.height}"
-        run = _time_scene(ctx, scene, image, frames, warmup)
-        run["caustic_grid"] = int(grid)
-        runs.append(run)
-    return {
+    for n in models:
+        for grid in grids:
+            scene, objects = bench_scene(size, n, grid, triangles)
+            run = _time_scene(ctx, scene, objects, model, image, frames, warmup)
+            run.update(models=int(n), caustic_grid=int(grid), triangles_per_model=model.triangle_count)
+            runs.append(run)
+    w, h = parse_size(size)
+    result = {
         "renderer": renderer_name(ctx),
-        "scene": "demo",
-        "width": scene.output.width,
-        "height": scene.output.height,
-        "video": video,
-        "objects": len(scene.objects),
-        "triangles": runs[0]["triangles"],
+        "video": f"{BENCH_VIDEO[0]}x{BENCH_VIDEO[1]}",
+        "width": w,
+        "height": h,
+        "triangles_per_model": model.triangle_count,
         "frames": frames,
         "runs": runs,
         "paper_table1_ms": PAPER_TABLE1,
+    }
+    if export:
+        result["export"] = run_export_bench(ctx, export_frames)
+    return result
+
+
+# -- export throughput ---------------------------------------------------------------------------
+
+def bench_video(path: Path, frames: int, fps: float = 30.0) -> Path:
+    """A 3840×1920 H.264 video of ``frames`` frames: the demo photo, slowly panning (so that the
+    decoder has real motion to decode), encoded once and cached."""
+    import av
+    if path.exists():
+        return path
+    base = bench_frame()[..., :3]
+    tmp = path.with_name(f".{path.name}.part")
+    with av.open(str(tmp), "w", format="mp4") as c:
+        s = c.add_stream("libx264", rate=int(fps), options={"crf": "23", "preset": "veryfast"})
+        s.width, s.height, s.pix_fmt = BENCH_VIDEO[0], BENCH_VIDEO[1], "yuv420p"
+        for i in range(frames):
+            img = np.roll(base, i * 8, axis=1)  # 8 px a frame: a slow turn, like a drifting diver
+            for pkt in s.encode(av.VideoFrame.from_ndarray(np.ascontiguousarray(img), format="rgb24")):
+                c.mux(pkt)
+        for pkt in s.encode():
+            c.mux(pkt)
+    tmp.replace(path)
+    return path
+
+
+def _decode_encode_only(path: Path, size) -> float:
+    """Frames per second of decoding ``path`` and encoding it at ``size`` (scaled), nothing else."""
+    import av
+    from .video import VideoWriter
+    out = Path(tempfile.mkdtemp()) / "floor.mp4"
+    start = time.perf_counter()
+    n = 0
+    with av.open(str(path)) as c, VideoWriter(out, size[0], size[1], 30.0) as writer:
+        for frame in c.decode(video=0):
+            rgba = frame.reformat(width=size[0], height=size[1], format="rgba").to_ndarray()
+            writer.write(rgba)
+            n += 1
+    dt = time.perf_counter() - start
+    out.unlink(missing_ok=True)
+    return n / dt
+
+
+def run_export_bench(ctx, frames: int = 90, size=(1280, 720)) -> dict:
+    """Export throughput and its split, against decode + encode alone of the same video."""
+    from .video import FramePrefetcher, VideoSource, VideoWriter
+    cache = Path(tempfile.gettempdir()) / f"uwmr-bench-{BENCH_VIDEO[0]}x{BENCH_VIDEO[1]}-{frames}.mp4"
+    video = bench_video(cache, frames)
+    floor_fps = _decode_encode_only(video, size)
+
+    scene = build_scene(video=str(video), size=f"{size[0]}x{size[1]}")
+    for key, value in (("video.layout", '"mono"'),):
+        apply_override(scene, f"{key}={value}")
+    out = Path(tempfile.mkdtemp()) / "export.mp4"
+    split = {"decode_wait": 0.0, "render": 0.0, "readback": 0.0, "encode_wait": 0.0}
+    with open_video(scene) as source:
+        times = [i / source.fps for i in range(frames)]
+        renderer = Renderer(ctx, scene)
+        prefetch = FramePrefetcher(source, times)
+        start = time.perf_counter()
+        try:
+            with VideoWriter(out, size[0], size[1], source.fps) as writer:
+                it = iter(prefetch)
+                for i in range(frames):
+                    t0 = time.perf_counter()
+                    t, image = next(it)
+                    t1 = time.perf_counter()
+                    renderer.render(image, t, i, readback=False)
+                    t2 = time.perf_counter()
+                    data = renderer.out_fbo.read(components=4)
+                    rgba = np.frombuffer(data, np.uint8).reshape(size[1], size[0], 4)[::-1]
+                    t3 = time.perf_counter()
+                    writer.write(rgba)
+                    t4 = time.perf_counter()
+                    split["decode_wait"] += t1 - t0
+                    split["render"] += t2 - t1
+                    split["readback"] += t3 - t2
+                    split["encode_wait"] += t4 - t3
+        finally:
+            prefetch.close()
+            renderer.release()
+        total = time.perf_counter() - start
+    out.unlink(missing_ok=True)
+    export_fps = frames / total
+    return {
+        "source": f"{BENCH_VIDEO[0]}x{BENCH_VIDEO[1]} H.264, {frames} frames",
+        "output": f"{size[0]}x{size[1]} H.264 (libx264 veryfast), every effect on",
+        "export_fps": export_fps,
+        "decode_encode_only_fps": floor_fps,
+        "ratio": export_fps / floor_fps,
+        "split_ms_per_frame": {k: v * 1000.0 / frames for k, v in split.items()},
+        "threads": threading.active_count(),
     }

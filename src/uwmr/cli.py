@@ -157,34 +157,59 @@ def cmd_detect_sun(args) -> int:
     return 0
 
 
+def _int_list(text: str, flag: str) -> list:
+    try:
+        values = [int(g) for g in text.split(",")]
+    except ValueError:
+        raise ParameterError(f"{flag} {text!r}: expected comma-separated integers, e.g. 256,128") from None
+    if not values or min(values) < 1:
+        raise ParameterError(f"{flag} {text!r}: expected positive integers")
+    return values
+
+
 def cmd_bench(args) -> int:
+    from .api import parse_size
     from .bench import run_bench
-    grids = []
-    for g in args.grids.split(","):
-        try:
-            grids.append(int(g))
-        except ValueError:
-            raise ParameterError(f"--grids {args.grids!r}: expected comma-separated integers, e.g. 256,128") from None
+    grids = _int_list(args.grids, "--grids")
+    models = [args.models] if args.models is not None else [4, 20]
     if args.frames < 1:
         raise ParameterError(f"--frames {args.frames}: expected at least 1")
-    result = run_bench(size=args.size, frames=args.frames, grids=grids)
+    if args.models is not None and not 0 <= args.models <= 200:
+        raise ParameterError(f"--models {args.models}: expected 0 to 200")
+    if not 100 <= args.triangles <= 2_000_000:
+        raise ParameterError(f"--triangles {args.triangles}: expected 100 to 2000000")
+    parse_size(args.size)
+    result = run_bench(size=args.size, frames=args.frames, grids=grids, models=models,
+                       triangles=args.triangles, export=args.export, export_frames=args.export_frames)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
     print(f"renderer: {result['renderer']}")
-    print(f"scene: {result['scene']}, video {result['video']}, output {result['width']}x{result['height']}, "
-          f"{result['objects']} objects ({result['triangles']} triangles), {result['frames']} frames")
-    names = list(result["runs"][0]["passes_ms"])
-    head = "".join(f"  grid {r['caustic_grid']:>4}" for r in result["runs"])
+    print(f"video {result['video']}, output {result['width']}x{result['height']}, "
+          f"{result['triangles_per_model']} triangles a model, {result['frames']} frames a run")
+    runs = result["runs"]
+    head = "".join(f"  {r['models']:>2}m g{r['caustic_grid']:<4}" for r in runs)
     print(f"  {'pass (ms)':<14}{head}")
-    for name in names:
-        print(f"  {name:<14}" + "".join(f"{r['passes_ms'].get(name, 0.0):11.2f}" for r in result["runs"]))
+    for name in runs[0]["passes_ms"]:
+        print(f"  {name:<14}" + "".join(f"{r['passes_ms'].get(name, 0.0):11.2f}" for r in runs))
     print(f"  {'Table 1 (ms)':<14}{head}    paper (GTX 1070)")
     for row, paper in result["paper_table1_ms"].items():
-        print(f"  {row:<14}" + "".join(f"{r['table1_ms'][row]:11.2f}" for r in result["runs"])
-              + f"{paper:14.3f}")
-    print(f"  {'frame':<14}" + "".join(f"{r['frame_ms']:11.2f}" for r in result["runs"]) + "    (unprofiled)")
-    print(f"  {'fps':<14}" + "".join(f"{r['fps']:11.1f}" for r in result["runs"]))
+        print(f"  {row:<14}" + "".join(f"{r['table1_ms'][row]:11.2f}" for r in runs) + f"{paper:14.3f}")
+    print(f"  {'rows (ms)':<14}{head}")
+    for row in runs[0]["rows_ms"]:
+        print(f"  {row:<14}" + "".join(f"{r['rows_ms'][row]:11.2f}" for r in runs))
+    print(f"  {'frame':<14}" + "".join(f"{r['frame_ms']:11.2f}" for r in runs) + "    (unprofiled)")
+    print(f"  {'fps':<14}" + "".join(f"{r['fps']:11.1f}" for r in runs))
+    if runs[0]["gpu_timer_ms"]:
+        print(f"  GL timer query (ms):")
+        for name in runs[0]["gpu_timer_ms"]:
+            print(f"  {name:<14}" + "".join(f"{r['gpu_timer_ms'].get(name, 0.0):11.2f}" for r in runs))
+    if "export" in result:
+        e = result["export"]
+        print(f"export: {e['source']} -> {e['output']}")
+        print(f"  export {e['export_fps']:.1f} fps, decode + encode alone {e['decode_encode_only_fps']:.1f} fps, "
+              f"ratio {e['ratio']:.2f}")
+        print("  per frame: " + ", ".join(f"{k} {v:.1f} ms" for k, v in e["split_ms_per_frame"].items()))
     return 0
 
 
@@ -270,14 +295,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("bench", help="time each pass of the pipeline on the demo scene",
-                       description="Per-pass milliseconds (GPU finished after each pass), the paper's "
-                                   "Table 1 rows (IBL textures, caustic map = water + caustics, god rays, "
-                                   "fog texture, total) beside its GTX 1070 figures, and the unprofiled "
-                                   "frames per second of the demo scene, once per caustic grid.")
+                       description="Per-pass milliseconds (GPU finished after each pass, and GL timer "
+                                   "queries where the driver has them), the paper's Table 1 rows (IBL "
+                                   "textures, caustic map = water + caustics, god rays, fog texture, "
+                                   "total) beside its GTX 1070 figures, and the unprofiled frame rate: the "
+                                   "demo's look over a 3840x1920 frame with 4 and 20 models of about 14k "
+                                   "triangles, once per caustic grid; --export adds export throughput.")
     p.add_argument("--size", default="1280x720", metavar="WxH", help="output size (default 1280x720)")
-    p.add_argument("--frames", type=int, default=30, help="frames to time (default 30)")
+    p.add_argument("--frames", type=int, default=10, help="frames to time in each run (default 10)")
     p.add_argument("--grids", default="256,128", metavar="G[,G...]",
                    help="caustic ray grids to time, one run each (default 256,128)")
+    p.add_argument("--models", type=int, help="models in the scene (default: a run with 4 and one with 20)")
+    p.add_argument("--triangles", type=int, default=14000, help="triangles a model (default 14000)")
+    p.add_argument("--export", action="store_true",
+                   help="also time a real export of a 3840x1920 H.264 video to 1280x720, against "
+                        "decoding and encoding it alone")
+    p.add_argument("--export-frames", type=int, default=90, help="frames of the export run (default 90)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_bench)
     return parser

@@ -191,6 +191,7 @@ class EquirectView:
         bind_lighting(p, frame)
         set_uniform(p, "u_ground_height", scene.lighting.ground_height)
         set_uniform(p, "u_shadow_strength", scene.lighting.shadow_strength)
+        set_uniform(p, "u_mipmapped", int(frame.video_mipmapped))
         set_uniform(p, "u_out_size", tuple(float(v) for v in out_size))
         set_uniform(p, "u_src_region", renderer.source_region(eye))
         self._bind_stereo(p, scene.camera.stereo)

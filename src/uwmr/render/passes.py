@@ -61,10 +61,16 @@ class AnalysisPass:
         self.fbo = ctx.framebuffer([self.tex])
         self.size = (width, height)
 
-    def render(self, video_tex, region=(0.0, 0.0, 1.0, 1.0)) -> np.ndarray:
-        """The frame (the ``region`` of it holding one eye) as an (h, w, 3) float32 linear image."""
+    def render(self, video_tex, region=(0.0, 0.0, 1.0, 1.0), mipmapped: bool = True) -> np.ndarray:
+        """The frame (the ``region`` of it holding one eye) as an (h, w, 3) float32 linear image.
+
+        With ``mipmapped`` the average comes from the mip level whose 2x2 texels cover an output
+        pixel; without, from a grid of bilinear taps at level 0 (no mip chain needed)."""
         w = video_tex.width * region[2]
         lod = max(0.0, math.log2(w / self.size[0]) - 1.0)  # 2x2 taps at this level cover the footprint
+        taps = 0 if mipmapped else int(min(8, max(1, math.ceil(w / self.size[0] / 2.0))))
+        set_uniform(self.prog, "u_taps", taps)
+        set_uniform(self.prog, "u_footprint", (region[2] / self.size[0], region[3] / self.size[1]))
         self.fbo.use()
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         video_tex.use(0)
@@ -156,6 +162,7 @@ class BackgroundPass:
         bind_fog(p, frame, 2)
         set_uniform(p, "u_ground_height", frame.scene.lighting.ground_height)
         set_uniform(p, "u_shadow_strength", frame.scene.lighting.shadow_strength)
+        set_uniform(p, "u_mipmapped", int(frame.video_mipmapped))
         bind_lighting(p, frame)
         self.vao.render(vertices=3)
 

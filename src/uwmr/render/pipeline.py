@@ -24,7 +24,10 @@ from .camera import Camera
 from .equirect import EquirectView
 from .godrays import GodrayPass
 from .particles import ParticlePass
-from .gl_utils import GL_SRGB8_ALPHA8, NEAREST, build_mipmaps, set_uniform
+from .gl_utils import GL_SRGB8_ALPHA8, LINEAR, NEAREST, build_mipmaps, set_uniform
+
+#: Build the video's mip chain only when the view shrinks it by more than this.
+MIPMAP_MINIFICATION = 1.4
 from .meshes import GpuModel
 from .model import load_model
 from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
@@ -105,16 +108,21 @@ class Frame:
     fog_tex: object = None
     caustic_tex: object = None
     caustic_light: np.ndarray = None
+    video_mipmapped: bool = True
 
 
 @dataclass
 class PassTimes:
-    """Wall milliseconds per pass (GPU work finished inside each, when profiling)."""
+    """Milliseconds per pass when profiling: ``ms`` wall time with the GPU finished inside each pass,
+    ``gpu_ms`` the GL timer query's (``GL_TIME_ELAPSED``) where the driver has one."""
 
     ms: dict = field(default_factory=dict)
+    gpu_ms: dict = field(default_factory=dict)
 
-    def add(self, name: str, dt: float) -> None:
+    def add(self, name: str, dt: float, gpu_ns=None) -> None:
         self.ms[name] = self.ms.get(name, 0.0) + dt * 1000.0
+        if gpu_ns is not None:
+            self.gpu_ms[name] = self.gpu_ms.get(name, 0.0) + gpu_ns / 1e6
 
 
 class Renderer:
@@ -237,8 +245,26 @@ class Renderer:
             self._video_key = key
         data = image.astype(np.float16) if linear else image
         self.video_tex.write(np.ascontiguousarray(data).tobytes())
-        build_mipmaps(self.video_tex)
+        # The mip chain costs more than the upload itself for a 4K frame on a software renderer;
+        # it is built only when the view minifies the video (the analysis then averages with taps).
+        self.video_mipmapped = self.minification() > MIPMAP_MINIFICATION
+        if self.video_mipmapped:
+            build_mipmaps(self.video_tex)
+        else:
+            self.video_tex.filter = (LINEAR, LINEAR)
         self.video_linear = linear
+
+    def minification(self) -> float:
+        """Video texels per output pixel at the view's centre (> 1: the video is shrunk)."""
+        c = self.scene.camera
+        region = self.source_region(0)
+        src = self.video_tex.width * region[2] / (2.0 * np.pi)  # texels per radian
+        ew, eh = self._eye_size
+        if c.projection == "equirect":
+            out = {"mono": ew, "top-bottom": ew, "left-right": ew / 2}[c.stereo] / (2.0 * np.pi)
+        else:
+            out = (eh / 2.0) / np.tan(np.radians(c.fov) / 2.0)
+        return float(src / out)
 
     def _specular(self, hdr: np.ndarray):
         h, w = hdr.shape[:2]
@@ -252,11 +278,30 @@ class Renderer:
 
     @contextmanager
     def _timed(self, name: str):
+        if not self.profile:
+            yield
+            return
+        query = self._query()
         start = time.perf_counter()
-        yield
-        if self.profile:
-            self.ctx.finish()
-            self.times.add(name, time.perf_counter() - start)
+        if query is not None:
+            with query:
+                yield
+        else:
+            yield
+        self.ctx.finish()
+        self.times.add(name, time.perf_counter() - start, query.elapsed if query is not None else None)
+        if query is not None and hasattr(query.mglo, "release"):
+            query.mglo.release()  # moderngl 5 has no Query.release; the GL object is freed here
+
+    def _query(self):
+        """A GL timer query, or None where the driver has none (then only wall times are kept)."""
+        if getattr(self, "_no_timer", False):
+            return None
+        try:
+            return self.ctx.query(time=True)
+        except Exception:
+            self._no_timer = True
+            return None
 
     # -- per frame ---------------------------------------------------------------------------
     def draws(self, t: float) -> list:
@@ -338,7 +383,7 @@ class Renderer:
             if image is not None or self.video_tex is None:
                 self.upload(image)
         with self._timed("ibl"):
-            linear_small = self.analysis.render(self.video_tex, self.source_region(0))
+            linear_small = self.analysis.render(self.video_tex, self.source_region(0), self.video_mipmapped)
             small = linear_small
             if not self.video_linear and L.itm:
                 small = inverse_tone_map(small, max_luminance=L.itm_max_luminance, top_half_only=True)
@@ -368,7 +413,8 @@ class Renderer:
         effects = Effects.of(scene, float(np.max(irr)) > 0)
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,
-                      effects=effects, fog_tex=self.fog_tex, caustic_tex=self.caustics.tex)
+                      effects=effects, fog_tex=self.fog_tex, caustic_tex=self.caustics.tex,
+                      video_mipmapped=self.video_mipmapped)
 
         with self._timed("fog"):
             # The fog colour comes from the frame as filmed (before inverse tone mapping): §3.2 eq. 2

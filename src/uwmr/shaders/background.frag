@@ -22,6 +22,7 @@ layout(location = 1) out vec4 f_plain;  // the video alone (the viewer's before/
 uniform sampler2D u_video;
 uniform float u_ground_height;
 uniform float u_shadow_strength;
+uniform int u_mipmapped;        // 0: the video has only level 0 (the view does not shrink it)
 uniform int u_fog_on;
 uniform vec2 u_fog_range;       // fog.start, fog.end (m)
 
@@ -42,7 +43,8 @@ void main() {
     dx.x -= round(dx.x);
     dy.x -= round(dy.x);
 #endif
-    vec3 c = textureGrad(u_video, uv, dx, dy).rgb;  // sRGB video textures decode to linear here
+    // sRGB video textures decode to linear here
+    vec3 c = u_mipmapped == 1 ? textureGrad(u_video, uv, dx, dy).rgb : textureLod(u_video, uv, 0.0).rgb;
 #ifndef EQUIRECT
     f_plain = vec4(c, 1.0);
 #endif

@@ -6,11 +6,25 @@ in vec2 v_ndc;
 out vec4 f_color;
 uniform sampler2D u_video;
 uniform float u_lod;
+uniform int u_taps;         // > 0: no mip chain; a u_taps² grid of bilinear taps at level 0 instead
+uniform vec2 u_footprint;   // uv size of one output pixel in the source
 uniform vec4 u_src_region;  // the eye's part of a stereo-packed frame: offset.xy, scale.zw (uv)
 
 void main() {
     vec2 uv = u_src_region.xy + (v_ndc * 0.5 + 0.5) * u_src_region.zw;
     // No flip: the target's first row read back (ndc y = -1) is the image's top row (v = 0).
+    if (u_taps > 0) {
+        // Without mips: a u_taps² grid of bilinear taps (each averaging 2x2 texels) tiles this
+        // output pixel's footprint, exactly when the footprint is 2 * u_taps texels wide.
+        vec3 c = vec3(0.0);
+        for (int j = 0; j < u_taps; ++j)
+            for (int i = 0; i < u_taps; ++i) {
+                vec2 o = (vec2(i, j) + 0.5) / float(u_taps) - 0.5;
+                c += textureLod(u_video, uv + o * u_footprint, 0.0).rgb;  // sRGB samples as linear
+            }
+        f_color = vec4(c / float(u_taps * u_taps), 1.0);
+        return;
+    }
     // Four taps at half a texel of the chosen level average across its 2x2 footprint.
     vec2 off = 0.25 / vec2(textureSize(u_video, int(u_lod)));
     vec3 c = vec3(0.0);

@@ -215,7 +215,7 @@ def read_boxes(path) -> list[Box]:
                 code = head[4:8]
                 if len(code) < 4 or not all(0x20 <= c < 0x7F for c in code):
                     raise _Malformed(f"no box at byte {pos}")
-                size, header, type_ = _header(head, 0, total - pos)
+                size, header, type_ = _header(head, 0, total - pos, base=pos)
                 if type_ in CONTAINERS:
                     f.seek(pos)
                     raw = f.read(size)
@@ -449,7 +449,8 @@ def _read_v2(path: Path, entry: Box) -> dict | None:
         source = svhd.data[4:].split(b"\0", 1)[0].decode("utf-8", "replace") if svhd is not None else ""
         proj = sv3d.child("proj")
         prhd = proj.child("prhd")
-        pose = tuple(v / 65536 for v in struct.unpack_from(">iii", prhd.data, 4)) if prhd is not None else (0.0, 0.0, 0.0)
+        # prhd is optional in the RFC (no pose); the angles are 16.16 fixed-point degrees.
+        pose = (0.0, 0.0, 0.0) if prhd is None else tuple(v / 65536 for v in struct.unpack_from(">iii", prhd.data, 4))
         kind = next(box for box in proj.children if box.type != "prhd")
         bounds = struct.unpack_from(">IIII", kind.data, 4) if kind.type == "equi" else None
     except (AttributeError, IndexError, StopIteration, struct.error):
