@@ -122,7 +122,8 @@ def test_fog_texture_of_the_frame_is_eq2_within_one_level(tmp_path):
 
 def test_textures_command_writes_every_texture(tmp_path):
     out = tmp_path / "tex"
-    assert main(["textures", "--size", "160x90", "-o", str(out), "--time", "0.5"]) == 0
+    assert main(["textures", "--size", "160x90", "-o", str(out), "--time", "0.5",
+                 "--set", "output.quality=full"]) == 0
     shapes = {"ibl_radiance": (32, 64, 3), "fog": (8, 16, 3), "water_height": (256, 256),
               "water_normal": (256, 256, 3), "caustics": (512, 512)}
     for name, shape in shapes.items():

@@ -112,6 +112,8 @@ class CausticsParams:
     intensity: float = param(1.0, "caustic strength", lo=0.0, hi=10.0)
     resolution: int = param(512, "caustic map size", unit="px", lo=64, hi=4096, rebuild=True)
     grid: int = param(256, "ray grid size of the caustic mesh", lo=16, hi=1024, rebuild=True)
+    update_every: int = param(1, "render the water and caustic map every N frames (the caustics "
+                              "still move; a software renderer's budget uses 2)", lo=1, hi=30)
     focus_depth: float = param(6.0, "depth below the water surface of the plane the caustic map is "
                                "projected to (where the pattern is sharpest)", unit="m", lo=0.1, hi=1000.0)
 
@@ -146,6 +148,9 @@ class OutputParams:
                          choices=("none", "reinhard", "aces"))
     seed: int = param(0, "seed of everything random in a render (swim paths, particles)", lo=0,
                       hi=2**31 - 1)
+    quality: str = param("auto", "auto: full on a GPU, the software-renderer budget on a CPU renderer "
+                         "(llvmpipe); full: the scene's values; fast: the budget everywhere",
+                         choices=("auto", "full", "fast"))
 
 
 @dataclass

@@ -21,6 +21,8 @@ from ..scene import Scene
 from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
 from .camera import Camera
+from .budget import budgeted, is_software
+from .context import renderer_name
 from .equirect import EquirectView
 from .godrays import GodrayPass
 from .particles import ParticlePass
@@ -159,6 +161,8 @@ class Renderer:
         #: ``"top-bottom"``/``"left-right"`` when the uploaded frame holds both eyes of a stereo
         #: source (stereo equirect output); ``None`` when it holds one eye.
         self.packed_source = None
+        self.software = is_software(renderer_name(ctx))
+        self._water_key = None
         self.fog_tex = ctx.texture((16, 8), 3, dtype="f4")
         self.fog_tex.repeat_x, self.fog_tex.repeat_y = True, False
         self.fog = None
@@ -350,6 +354,15 @@ class Renderer:
         ``readback=False`` leaves the result in :attr:`out_tex` (rows bottom-up) and returns ``None``
         (the viewer shows the texture directly). ``image=None`` keeps the uploaded frame.
         """
+        user_scene = self.scene
+        # The frame renders the scene within the software budget (a copy), where that applies.
+        self.scene = scene = budgeted(user_scene, self.software)
+        try:
+            return self._render(image, t, index, readback)
+        finally:
+            self.scene = user_scene
+
+    def _render(self, image, t: float, index: int, readback: bool):
         scene = self.scene
         self.resize(*(self.size_override or (scene.output.width, scene.output.height)))
         self.times = PassTimes() if self.profile else self.times
@@ -422,18 +435,31 @@ class Renderer:
             self.fog = fog_texture(linear_small, scene.fog.darken, scene.fog.overexposure)
             if effects.fog:
                 self.fog_tex.write(np.ascontiguousarray(self.fog).tobytes())
+        update = effects.water and self._water_due(scene, t)
         with self._timed("water"):
-            if effects.water:
+            if update:
                 self.water.render(scene.water, t)
         with self._timed("caustics"):
-            if effects.water:
+            if update:
                 self.caustics.render(self.water.tex, scene.water, scene.caustics, sun_dir)
+            if effects.water:
                 frame.caustic_light = self.caustics.light
         with self._timed("shadow"):
             if self.shadow.size != L.shadow_map_size:
                 self.shadow.resize(L.shadow_map_size)
             self.shadow.render(frame, draws if shadows else [])
         return frame, draws
+
+    def _water_due(self, scene, t: float) -> bool:
+        """Whether the water and caustic map are rendered this frame (``caustics.update_every``)."""
+        key = (dataclasses.astuple(scene.water), dataclasses.astuple(scene.caustics))
+        last = self._water_key
+        every = scene.caustics.update_every
+        due = (last is None or last[0] != key or t < last[1]
+               or t - last[1] >= (every - 0.5) / scene.output.fps)
+        if due:
+            self._water_key = (key, t)
+        return due
 
     def _perspective(self, frame, draws, viewport=None) -> None:
         """The perspective view of ``frame`` into :attr:`out_fbo` (``viewport``: one eye's half)."""

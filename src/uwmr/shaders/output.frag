@@ -20,6 +20,11 @@ uniform sampler2D u_distance_tex;  // distance to the virtual layers (the equire
 // Joint-bilateral upsampling: the four nearest low-resolution samples, weighted bilinearly and by
 // how well their marched length matches this pixel's, so rays end sharply at an object's outline.
 vec3 godrays(vec2 uv) {
+    // Where the four low-resolution samples marched the same length (no object edge near), plain
+    // bilinear filtering is the bilateral result: one lookup instead of five.
+    vec4 lens = textureGather(u_godrays, uv, 3);
+    float lo = min(min(lens.x, lens.y), min(lens.z, lens.w)), hi = max(max(lens.x, lens.y), max(lens.z, lens.w));
+    if (hi - lo <= 0.01 * hi) return texture(u_godrays, uv).rgb;
 #ifdef EQUIRECT
     float len = min(u_godray_distance, texture(u_distance_tex, uv).r);
 #else

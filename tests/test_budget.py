@@ -1,0 +1,51 @@
+"""The software-renderer budget (output.quality) and the caustic map's update rate."""
+
+from uwmr import api
+from uwmr.render.budget import SOFTWARE_BUDGET, budgeted, is_software
+from uwmr.render.pipeline import Renderer
+from uwmr.scene import apply_override
+
+
+def test_budget_caps_costly_passes_and_never_raises_a_value():
+    scene = api.demo_scene()
+    assert budgeted(scene, software=False) is scene            # auto on a GPU: as written
+    apply_override(scene, "caustics.grid=64")                  # the user's cheaper value stays
+    cheap = budgeted(scene, software=True)
+    assert cheap is not scene and cheap.caustics.grid == 64
+    for section, key, cap in SOFTWARE_BUDGET:
+        assert getattr(getattr(cheap, section), key) <= cap
+    assert cheap.water.resolution == 128 and cheap.lighting.shadow_map_size == 1024
+    assert cheap.caustics.update_every == 2
+    assert scene.water.resolution == 256                       # the user's scene is not touched
+    apply_override(scene, 'output.quality="full"')
+    assert budgeted(scene, software=True) is scene
+    apply_override(scene, 'output.quality="fast"')
+    assert budgeted(scene, software=False).caustics.update_every == 2
+
+
+def test_software_renderer_names():
+    assert is_software("llvmpipe (LLVM 15.0.6, 256 bits)") and is_software("softpipe")
+    assert not is_software("NVIDIA H100 80GB HBM3/PCIe/SSE2")
+
+
+def test_caustic_map_updates_every_n_frames(ctx):
+    scene = api.build_scene(size="160x90")
+    apply_override(scene, "caustics.update_every=3")
+    apply_override(scene, 'output.quality="full"')
+    with api.open_video(scene) as src:
+        image = src.frame_at(0.0)
+    r = Renderer(ctx, scene)
+    calls = []
+    original = r.water.render
+    r.water.render = lambda water, t: (calls.append(round(t * 30)), original(water, t))[1]
+    try:
+        for i in range(7):
+            r.render(image, i / 30, i)
+        assert calls == [0, 3, 6]
+        apply_override(scene, "water.amplitude=2")             # a change shows at once
+        r.render(image, 7 / 30, 7)
+        assert calls[-1] == 7
+        r.render(image, 0.0, 8)                               # going back in time renders again
+        assert calls[-1] == 0
+    finally:
+        r.release()
