@@ -278,6 +278,8 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
         times = frame_times(scene, source, frames, duration)
         ctx = ctx or _context()
         renderer = make_renderer(ctx, scene)
+        if not source.is_still and renderer.packed_source is None:
+            source.decode_width = renderer.needed_source_width(source.width)
         prefetch = FramePrefetcher(source, times)
         c = scene.camera
         spherical = c.stereo if c.projection == "equirect" else None
@@ -286,7 +288,8 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
             with VideoWriter(out, scene.output.width, scene.output.height, scene.output.fps,
                              **_writer_options(spherical, audio, scene.video.start)) as writer:
                 for i, (t, image) in enumerate(prefetch):
-                    writer.write(renderer.render(image, t, i))
+                    # A still is uploaded once; the renderer keeps its texture.
+                    writer.write(renderer.render(image if i == 0 or not source.is_still else None, t, i))
                     if progress:
                         progress(i + 1, len(times))
         finally:

@@ -215,6 +215,7 @@ def run_export_bench(ctx, frames: int = 90, size=(1280, 720)) -> dict:
     with open_video(scene) as source:
         times = [i / source.fps for i in range(frames)]
         renderer = Renderer(ctx, scene)
+        source.decode_width = renderer.needed_source_width(source.width)
         prefetch = FramePrefetcher(source, times)
         start = time.perf_counter()
         try:

@@ -21,7 +21,7 @@ import numpy as np
 from .camera import Camera
 from .gl_utils import LINEAR, NEAREST, set_uniform
 from .godrays import GodrayPass
-from .passes import BackgroundPass, OutputPass, bind_fog, bind_lighting, bind_view
+from .passes import BackgroundPass, OutputPass
 
 #: (yaw, pitch) of the cube faces, in atlas order (column = i % 3, row = i // 3).
 FACES = ((0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (-90.0, 0.0), (0.0, 90.0), (0.0, -90.0))
@@ -167,10 +167,6 @@ class EquirectView:
                     godray_tex = self.godrays.render(frame, self.distance, (w, h))
             with renderer._timed("output"):
                 out_fbo.use()
-                p = self.output.prog
-                self._bind_stereo(p, stereo)
-                self.distance.use(4)
-                set_uniform(p, "u_distance_tex", 4)
                 self.output.render(frame, hdr_tex, self.distance, godray_tex)
         finally:
             fbo.release()
@@ -180,22 +176,15 @@ class EquirectView:
         set_uniform(prog, "u_stereo", STEREO[stereo])
 
     def _composite(self, renderer, frame, cams, eye: int, out_size) -> None:
-        p, scene = self.background.prog, frame.scene
+        bg = self.background
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
-        frame.video_tex.use(0)
-        renderer.shadow.depth.use(1)
-        set_uniform(p, "u_video", 0)
-        set_uniform(p, "u_shadow_map", 1)
-        bind_fog(p, frame, 2)
+        p = bg.program(frame)
+        bg.bind(p, frame, renderer.shadow.depth)
         self.layers.bind(p, cams, 3, 4)
-        bind_lighting(p, frame)
-        set_uniform(p, "u_ground_height", scene.lighting.ground_height)
-        set_uniform(p, "u_shadow_strength", scene.lighting.shadow_strength)
-        set_uniform(p, "u_mipmapped", int(frame.video_mipmapped))
         set_uniform(p, "u_out_size", tuple(float(v) for v in out_size))
         set_uniform(p, "u_src_region", renderer.source_region(eye))
-        self._bind_stereo(p, scene.camera.stereo)
-        self.background.vao.render(vertices=3)
+        self._bind_stereo(p, frame.scene.camera.stereo)
+        bg.variants.fullscreen(p).render(vertices=3)
 
     def release(self) -> None:
         for p in (self.layers, self.background, self.godrays, self.output):

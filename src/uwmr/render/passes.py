@@ -148,27 +148,32 @@ class BackgroundPass:
 
     def __init__(self, ctx, defines=None):
         self.ctx = ctx
-        self.prog = shaders.program(ctx, "fullscreen.vert", "background.frag", defines)
-        self.vao = ctx.vertex_array(self.prog, [])
+        self.variants = shaders.Variants(ctx, "fullscreen.vert", "background.frag", defines)
 
-    def render(self, frame, shadow_depth) -> None:
-        ctx, p, cam = self.ctx, self.prog, frame.camera
-        ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
+    def program(self, frame):
+        """The variant for this frame's shadows, fog and video mip chain."""
+        return self.variants.get(SHADOWS_ON=frame.shadows, FOG_ON=frame.effects.fog,
+                                 MIPMAPPED=frame.video_mipmapped)
+
+    def bind(self, p, frame, shadow_depth) -> None:
         frame.video_tex.use(0)
         shadow_depth.use(1)
         set_uniform(p, "u_video", 0)
         set_uniform(p, "u_shadow_map", 1)
-        bind_view(p, cam)
+        bind_view(p, frame.camera)
         bind_fog(p, frame, 2)
         set_uniform(p, "u_ground_height", frame.scene.lighting.ground_height)
         set_uniform(p, "u_shadow_strength", frame.scene.lighting.shadow_strength)
-        set_uniform(p, "u_mipmapped", int(frame.video_mipmapped))
         bind_lighting(p, frame)
-        self.vao.render(vertices=3)
+
+    def render(self, frame, shadow_depth) -> None:
+        self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
+        p = self.program(frame)
+        self.bind(p, frame, shadow_depth)
+        self.variants.fullscreen(p).render(vertices=3)
 
     def release(self):
-        self.vao.release()
-        self.prog.release()
+        self.variants.release()
 
 
 class ObjectPass:
@@ -176,10 +181,13 @@ class ObjectPass:
 
     def __init__(self, ctx):
         self.ctx = ctx
-        self.prog = shaders.program(ctx, "object.vert", "object.frag")
+        self.variants = shaders.Variants(ctx, "object.vert", "object.frag")
 
     def render(self, frame, draws, shadow_depth, specular_tex) -> None:
-        ctx, p = self.ctx, self.prog
+        ctx = self.ctx
+        naive = frame.scene.lighting.mode == "naive"
+        p = self.variants.get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
+                              FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows)
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.BLEND)
         shadow_depth.use(1)
@@ -189,11 +197,9 @@ class ObjectPass:
         set_uniform(p, "u_specular_lods", frame.specular_lods)
         set_uniform(p, "u_view_proj", frame.camera.view_proj())
         set_uniform(p, "u_cam_pos", frame.camera.position)
-        set_uniform(p, "u_naive", int(frame.scene.lighting.mode == "naive"))
         set_uniform(p, "u_naive_ambient", frame.scene.lighting.naive_ambient)
         bind_lighting(p, frame)
         bind_fog(p, frame, 6)
-        set_uniform(p, "u_caustics_on", int(frame.effects.caustics))
         if frame.effects.caustics:
             bind_caustics(p, frame, 7)
             set_uniform(p, "u_caustic_intensity", frame.scene.caustics.intensity)
@@ -220,39 +226,50 @@ class ObjectPass:
         ctx.disable(ctx.CULL_FACE)
 
     def release(self):
-        self.prog.release()
+        self.variants.release()
 
 
 class OutputPass:
     """Exposure, tone curve and sRGB encoding of the linear image into the 8-bit output."""
 
     TONEMAPS = {"none": 0, "reinhard": 1, "aces": 2}
+    GL_FRAMEBUFFER_SRGB = 0x8DB9
 
     def __init__(self, ctx, defines=None):
         self.ctx = ctx
-        self.prog = shaders.program(ctx, "fullscreen.vert", "output.frag", defines)
-        self.vao = ctx.vertex_array(self.prog, [])
+        #: The target is sRGB and GL encodes on store; False: the shader encodes (pow).
+        self.srgb_store = False
+        self.variants = shaders.Variants(ctx, "fullscreen.vert", "output.frag", defines)
+
+    def program(self, godrays: bool, split: bool):
+        return self.variants.get(GODRAYS_ON=godrays, SPLIT_ON=split, ENCODE_SRGB=not self.srgb_store)
 
     def render(self, frame, hdr_tex, depth_tex=None, godray_tex=None, plain_tex=None, split=0.0) -> None:
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
+        p = self.program(godray_tex is not None, plain_tex is not None)
         hdr_tex.use(0)
-        set_uniform(self.prog, "u_hdr", 0)
-        set_uniform(self.prog, "u_split", float(split) if plain_tex is not None else 0.0)
+        set_uniform(p, "u_hdr", 0)
         if plain_tex is not None:
             plain_tex.use(3)
-            set_uniform(self.prog, "u_plain", 3)
-        set_uniform(self.prog, "u_godrays_on", int(godray_tex is not None))
+            set_uniform(p, "u_plain", 3)
+            set_uniform(p, "u_split", float(split))
         if godray_tex is not None:
             godray_tex.use(1)
             depth_tex.use(2)
-            set_uniform(self.prog, "u_godrays", 1)
-            set_uniform(self.prog, "u_depth", 2)
-            set_uniform(self.prog, "u_godray_distance", frame.scene.godrays.distance)
-            bind_view(self.prog, frame.camera)
-        set_uniform(self.prog, "u_exposure", frame.scene.output.exposure)
-        set_uniform(self.prog, "u_tonemap", self.TONEMAPS[frame.scene.output.tonemap])
-        self.vao.render(vertices=3)
+            set_uniform(p, "u_godrays", 1)
+            set_uniform(p, "u_depth", 2)
+            set_uniform(p, "u_distance_tex", 2)  # the equirect variant reads distances instead
+            set_uniform(p, "u_godray_distance", frame.scene.godrays.distance)
+            bind_view(p, frame.camera)
+        set_uniform(p, "u_exposure", frame.scene.output.exposure)
+        set_uniform(p, "u_tonemap", self.TONEMAPS[frame.scene.output.tonemap])
+        set_uniform(p, "u_stereo", {"mono": 0, "top-bottom": 1, "left-right": 2}[frame.scene.camera.stereo]
+                    if frame.scene.camera.projection == "equirect" else 0)
+        if self.srgb_store:
+            self.ctx.enable_direct(self.GL_FRAMEBUFFER_SRGB)
+        self.variants.fullscreen(p).render(vertices=3)
+        if self.srgb_store:
+            self.ctx.disable_direct(self.GL_FRAMEBUFFER_SRGB)
 
     def release(self):
-        self.vao.release()
-        self.prog.release()
+        self.variants.release()

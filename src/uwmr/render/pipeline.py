@@ -138,9 +138,12 @@ class Renderer:
         The scene; its objects' models are loaded here (raising ``InputError`` for a bad file).
     profile : bool
         Finish the GPU after each pass and record wall times in ``self.times``.
+    srgb_target : bool
+        Render the output into an sRGB texture that encodes on store (cheaper on llvmpipe); False
+        for a plain RGBA8 one encoded in the shader (what the viewer shows through ImGui).
     """
 
-    def __init__(self, ctx, scene: Scene, profile: bool = False):
+    def __init__(self, ctx, scene: Scene, profile: bool = False, srgb_target: bool = True):
         self.ctx = ctx
         self.scene = scene
         self.profile = profile
@@ -181,6 +184,8 @@ class Renderer:
         #: ``(width, height)`` to render at instead of ``output.width/height`` (the viewer's
         #: preview scale); ``None`` renders the scene's output size.
         self.size_override = None
+        #: Encode sRGB in the output target's store (True) or in the shader (False, the viewer).
+        self.srgb_target = srgb_target
         self.plain_tex = None
         self.resize(scene.output.width, scene.output.height)
 
@@ -211,7 +216,11 @@ class Renderer:
         # The background pass also writes the video alone, for the viewer's before/after split.
         self.plain_tex = self.ctx.texture((ew, eh), 4, dtype="f2")
         self.bg_fbo = self.ctx.framebuffer([self.hdr_tex, self.plain_tex], self.hdr_depth)
-        self.out_tex = self.ctx.texture((width, height), 4)
+        # An sRGB target: the encode happens as the output pass stores (GL_FRAMEBUFFER_SRGB), half
+        # the cost of pow() in the shader on llvmpipe; the viewer, which shows the texture through
+        # ImGui (no sRGB decode wanted), keeps a plain RGBA8 target and encodes in the shader.
+        self.out_tex = self.ctx.texture((width, height), 4,
+                                        internal_format=GL_SRGB8_ALPHA8 if self.srgb_target else None)
         self.out_fbo = self.ctx.framebuffer([self.out_tex])
 
     def _side_by_side(self) -> bool:
@@ -257,6 +266,20 @@ class Renderer:
         else:
             self.video_tex.filter = (LINEAR, LINEAR)
         self.video_linear = linear
+
+    def needed_source_width(self, source_width: int):
+        """The eye width (px) of video frames this view needs: enough for one texel per output
+        pixel at the view's centre, or ``None`` when that is the source's own width or more."""
+        scene = budgeted(self.scene, self.software)
+        c, o = scene.camera, scene.output
+        w, h = self.size_override or (o.width, o.height)
+        if c.projection == "equirect":
+            need = {"mono": w, "top-bottom": w, "left-right": w // 2}[c.stereo]
+        else:
+            eh = h
+            need = 2.0 * np.pi * (eh / 2.0) / np.tan(np.radians(c.fov) / 2.0)
+        need = int(np.ceil(need / 16.0) * 16)
+        return None if need >= source_width else need
 
     def minification(self) -> float:
         """Video texels per output pixel at the view's centre (> 1: the video is shrunk)."""
@@ -367,9 +390,11 @@ class Renderer:
         self.resize(*(self.size_override or (scene.output.width, scene.output.height)))
         self.times = PassTimes() if self.profile else self.times
         frame, draws = self._prepare(image, t, index)
+        self.output.srgb_store = self.srgb_target
         if scene.camera.projection == "equirect":
             if self.equirect is None:
                 self.equirect = EquirectView(self.ctx)
+            self.equirect.output.srgb_store = self.srgb_target
             self.equirect.render(self, frame, draws, self.hdr_tex, self.out_fbo)
         elif self._side_by_side():
             w, h = self._size

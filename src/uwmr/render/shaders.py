@@ -67,3 +67,40 @@ def compute(ctx: moderngl.Context, name: str, defines: dict | None = None) -> mo
         return ctx.compute_shader(src)
     except moderngl.Error as exc:
         raise RuntimeError(f"shader compile error in {name}:\n{exc}\n{_numbered(src)}") from None
+
+
+class Variants:
+    """Programs of one shader pair compiled per set of ``#define`` flags, on first use.
+
+    llvmpipe runs both sides of a branch on a uniform when the branch samples textures (it cannot
+    prove the derivatives are not needed), so a switched-off effect still cost its full price: the
+    god-ray upsampling added 20 ms to a 720p output pass with god rays off. Flags that switch whole
+    features are compile-time ``#define``s instead, and each combination is its own program.
+    """
+
+    def __init__(self, ctx: moderngl.Context, vertex: str, fragment: str, defines: dict | None = None):
+        self.ctx, self.vertex, self.fragment = ctx, vertex, fragment
+        self.base = dict(defines or {})
+        self._programs: dict = {}
+        self._vaos: dict = {}
+
+    def get(self, **flags) -> moderngl.Program:
+        """The program with ``NAME 1`` for each true flag and ``NAME 0`` for each false one."""
+        key = tuple(sorted((k, int(bool(v))) for k, v in flags.items()))
+        if key not in self._programs:
+            self._programs[key] = program(self.ctx, self.vertex, self.fragment, {**self.base, **dict(key)})
+        return self._programs[key]
+
+    def fullscreen(self, prog: moderngl.Program):
+        """A vertex array with no attributes for ``prog`` (the full-screen triangle)."""
+        if prog.glo not in self._vaos:
+            self._vaos[prog.glo] = self.ctx.vertex_array(prog, [])
+        return self._vaos[prog.glo]
+
+    def release(self) -> None:
+        for v in self._vaos.values():
+            v.release()
+        for p in self._programs.values():
+            p.release()
+        self._vaos.clear()
+        self._programs.clear()

@@ -22,8 +22,8 @@ layout(location = 1) out vec4 f_plain;  // the video alone (the viewer's before/
 uniform sampler2D u_video;
 uniform float u_ground_height;
 uniform float u_shadow_strength;
-uniform int u_mipmapped;        // 0: the video has only level 0 (the view does not shrink it)
-uniform int u_fog_on;
+// Compile-time flags (uwmr.render.shaders.Variants): MIPMAPPED (0: the video has level 0 only),
+// FOG_ON, SHADOWS_ON (lib/lighting.glsl).
 uniform vec2 u_fog_range;       // fog.start, fog.end (m)
 
 void main() {
@@ -44,12 +44,17 @@ void main() {
     dy.x -= round(dy.x);
 #endif
     // sRGB video textures decode to linear here
-    vec3 c = u_mipmapped == 1 ? textureGrad(u_video, uv, dx, dy).rgb : textureLod(u_video, uv, 0.0).rgb;
+#if MIPMAPPED == 1
+    vec3 c = textureGrad(u_video, uv, dx, dy).rgb;
+#else
+    vec3 c = textureLod(u_video, uv, 0.0).rgb;
+#endif
 #ifndef EQUIRECT
     f_plain = vec4(c, 1.0);
 #endif
 
-    if (u_shadows == 1 && d.y < -1e-4) {
+#if SHADOWS_ON == 1
+    if (d.y < -1e-4) {
         vec3 ground = d * (u_ground_height / d.y);
         float cos_sun = max(u_sun_dir.y, 0.0);
         vec3 e_amb = max(sh_irradiance(vec3(0.0, 1.0, 0.0)) * u_ambient, vec3(1e-6));
@@ -58,10 +63,12 @@ void main() {
         vec3 ratio = (e_amb + e_sun * vis) / (e_amb + e_sun);
         float strength = u_shadow_strength;
         // A shadow far away is inside the same fog as the object that casts it.
-        if (u_fog_on == 1)
-            strength *= 1.0 - clamp((length(ground) - u_fog_range.x) / (u_fog_range.y - u_fog_range.x), 0.0, 1.0);
+#if FOG_ON == 1
+        strength *= 1.0 - clamp((length(ground) - u_fog_range.x) / (u_fog_range.y - u_fog_range.x), 0.0, 1.0);
+#endif
         c *= mix(vec3(1.0), ratio, strength);
     }
+#endif
 #ifdef EQUIRECT
     float cos_f;
     vec2 luv = layer_uv(d, cos_f);

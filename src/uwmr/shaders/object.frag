@@ -17,13 +17,11 @@ uniform sampler2D u_base_tex, u_mr_tex, u_normal_tex;
 uniform int u_has_base_tex, u_has_mr_tex, u_has_normal_tex;
 uniform int u_alpha_mask;
 uniform float u_alpha_cutoff;
-uniform int u_naive;
+// Compile-time flags (uwmr.render.shaders.Variants): NAIVE, CAUSTICS_ON, FOG_ON, SHADOWS_ON.
 uniform float u_naive_ambient;
 uniform sampler2D u_specular;   // radiance of the frame (linear, with mips) for glossy reflections
 uniform float u_specular_lods;
-uniform int u_caustics_on;
 uniform float u_caustic_intensity;  // caustics.intensity: 0 none, 1 the map as rendered
-uniform int u_fog_on;
 uniform sampler2D u_fog;             // 16x8 equirect fog colours (linear), paper eq. 2
 uniform vec2 u_fog_range;            // fog.start, fog.end (m)
 
@@ -69,10 +67,10 @@ void main() {
         n = normalize(mat3(t, b, n) * tn);
     }
 
-    if (u_naive == 1) {
-        f_color = vec4(base.rgb * u_naive_ambient, 1.0);
-        return;
-    }
+#if NAIVE == 1
+    f_color = vec4(base.rgb * u_naive_ambient, 1.0);
+    return;
+#endif
 
     float ndv = max(dot(n, v), 1e-4);
     vec3 f0 = mix(vec3(0.04), base.rgb, metal);
@@ -97,10 +95,13 @@ void main() {
         // Caustics modulate the sun's direct light only (§3.2), so faces turned away from the light
         // (ndl <= 0) and shadowed parts get none.
         float caustic = 1.0;
-        if (u_caustics_on == 1) caustic = max(1.0 + u_caustic_intensity * (caustic_at(v_world) - 1.0), 0.0);
+#if CAUSTICS_ON == 1
+        caustic = max(1.0 + u_caustic_intensity * (caustic_at(v_world) - 1.0), 0.0);
+#endif
         color += brdf * u_sun_irradiance * ndl * vis * caustic;
     }
-    if (u_fog_on == 1) {
+#if FOG_ON == 1
+    {
         // Linear fog towards the video's colour in this view direction (§3.2, Fig. 5): far objects
         // become silhouettes of the water behind them (uwmr.analysis.fog.apply_fog).
         vec3 to_obj = v_world - u_cam_pos;
@@ -108,5 +109,6 @@ void main() {
         vec3 fog = texture(u_fog, dir_to_equirect(normalize(to_obj))).rgb;
         color = (1.0 - f) * color + f * fog;
     }
+#endif
     f_color = vec4(color, 1.0);
 }

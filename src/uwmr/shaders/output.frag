@@ -7,7 +7,8 @@ out vec4 f_color;
 uniform sampler2D u_hdr;
 uniform float u_exposure;
 uniform int u_tonemap;  // 0 none (clip), 1 reinhard, 2 aces (Narkowicz fit)
-uniform int u_godrays_on;
+// Compile-time flags (uwmr.render.shaders.Variants): ENCODE_SRGB (0: the sRGB target encodes on
+// store), GODRAYS_ON, SPLIT_ON (the viewer's before/after split).
 uniform sampler2D u_godrays;   // rgb light, a: marched length (m)
 uniform sampler2D u_depth;     // full-resolution depth of the objects
 uniform float u_godray_distance;
@@ -48,15 +49,19 @@ vec3 godrays(vec2 uv) {
 
 void main() {
     vec2 uv = v_ndc * 0.5 + 0.5;
-    vec3 c;
-    if (uv.x < u_split) {
-        c = texture(u_plain, uv).rgb;
-    } else {
-        c = texture(u_hdr, uv).rgb;
-        if (u_godrays_on == 1) c += godrays(uv);
-    }
+    vec3 c = texture(u_hdr, uv).rgb;
+#if GODRAYS_ON == 1
+    c += godrays(uv);
+#endif
+#if SPLIT_ON == 1
+    if (uv.x < u_split) c = texture(u_plain, uv).rgb;
+#endif
     c *= u_exposure;
     if (u_tonemap == 1) c = c / (1.0 + c);
     else if (u_tonemap == 2) c = clamp((c * (2.51 * c + 0.03)) / (c * (2.43 * c + 0.59) + 0.14), 0.0, 1.0);
+#if ENCODE_SRGB == 1
     f_color = vec4(linear_to_srgb(c), 1.0);
+#else
+    f_color = vec4(clamp(c, 0.0, 1.0), 1.0);
+#endif
 }

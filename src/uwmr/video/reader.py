@@ -284,9 +284,30 @@ class VideoSource:
 
     def _current_array(self) -> np.ndarray:
         if self._cur_array is None:
-            self._cur_array = self._select_eye(self._cur[1].to_ndarray(format="rgba"))
+            frame = self._cur[1]
+            kwargs = {}
+            if self.decode_width and self.decode_width < self.width:
+                # Decode straight to the size the view needs (swscale's area filter): for a 4K
+                # source shown at 720p this is 2.6x cheaper than full size and the GPU gets a
+                # texture it does not have to minify.
+                s = self.decode_width / self.width
+                kwargs = dict(width=max(2, int(round(frame.width * s / 2)) * 2),
+                              height=max(2, int(round(frame.height * s / 2)) * 2), interpolation="AREA")
+            self._cur_array = self._select_eye(frame.to_ndarray(format="rgba", **kwargs))
             self._cur_array.flags.writeable = False
         return self._cur_array
+
+    @property
+    def decode_width(self):
+        """Deliver video frames scaled to this eye width (px, 2:1 kept); ``None``: the native size.
+        Stills are not scaled."""
+        return getattr(self, "_decode_width", None)
+
+    @decode_width.setter
+    def decode_width(self, width):
+        if width != self.decode_width:
+            self._decode_width = width
+            self._cur_array = None
 
     def _select_eye(self, frame: np.ndarray) -> np.ndarray:
         h, w = frame.shape[:2]

@@ -50,9 +50,15 @@ class ViewerState:
         #: Preview resolution relative to ``output.width/height`` (a software renderer is slow).
         self.preview_scale = 1.0
         self.source = self._open(scene)
-        self.renderer = Renderer(ctx, scene)
-        self.renderer.pose_hook = self.interaction.pose_hook
+        self.renderer = self._new_renderer(scene)
         self._frame_key = None
+
+    def _new_renderer(self, scene):
+        # The panel shows out_tex through ImGui, which must not sRGB-decode it: a plain RGBA8
+        # target, encoded in the shader (the same bytes as an export's, within a level).
+        renderer = Renderer(self.ctx, scene, srgb_target=False)
+        renderer.pose_hook = self.interaction.pose_hook
+        return renderer
 
     # -- messages ----------------------------------------------------------------------------
     def error(self, message: str) -> None:
@@ -206,8 +212,7 @@ class ViewerState:
             self.source.close()
             self.renderer.release()
             self.scene, self.source, self.scene_path = scene, source, Path(path)
-            self.renderer = Renderer(self.ctx, scene)
-            self.renderer.pose_hook = self.interaction.pose_hook
+            self.renderer = self._new_renderer(scene)
             self.t = scene.video.start
             self.selected = 0 if scene.objects else None
             self.status = f"loaded {Path(path).name}"

@@ -5,7 +5,9 @@ uniform vec3 u_sun_irradiance; // sun colour x irradiance x lighting.sun_intensi
 uniform float u_ambient;       // lighting.ambient_intensity
 uniform mat4 u_light_vp;       // world -> shadow clip space
 uniform sampler2DShadow u_shadow_map;
-uniform int u_shadows;
+#ifndef SHADOWS_ON
+#define SHADOWS_ON 1  // a compile-time flag (uwmr.render.shaders.Variants), not a uniform
+#endif
 
 // Irradiance E(n) from nine SH coefficients, basis order [1, y, z, x, xy, yz, 3z^2-1, xz, x^2-y^2].
 vec3 sh_irradiance(vec3 n) {
@@ -20,7 +22,9 @@ vec3 sh_irradiance(vec3 n) {
 // the map's footprint. Points beyond its far
 // plane lie behind every caster, so their depth is clamped rather than treated as outside.
 float sun_visibility(vec3 world_pos, float bias) {
-    if (u_shadows == 0) return 1.0;
+#if SHADOWS_ON == 0
+    return 1.0;
+#endif
     vec4 p = u_light_vp * vec4(world_pos, 1.0);
     vec3 s = p.xyz / p.w * 0.5 + 0.5;
     if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return 1.0;
