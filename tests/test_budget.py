@@ -16,6 +16,7 @@ def test_budget_caps_costly_passes_and_never_raises_a_value():
         assert getattr(getattr(cheap, section), key) <= cap
     assert cheap.water.resolution == 128 and cheap.lighting.shadow_map_size == 1024
     assert cheap.caustics.update_every == 2
+    assert not cheap.lighting.soft_shadows and not cheap.godrays.bilateral
     assert scene.water.resolution == 256                       # the user's scene is not touched
     apply_override(scene, 'output.quality="full"')
     assert budgeted(scene, software=True) is scene

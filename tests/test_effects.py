@@ -56,10 +56,11 @@ def test_godrays_are_brighter_towards_the_sun_and_follow_it(ctx, tmp_path):
     assert centroids[0] < W / 2 - 10 and centroids[1] > W / 2 + 10
 
 
-def test_godrays_stop_at_objects(ctx, tmp_path):
+@pytest.mark.parametrize("quality", ["full", "fast"])  # depth-aware (bilateral) or bilinear upsampling
+def test_godrays_stop_at_objects(ctx, tmp_path, quality):
     env = env_png(tmp_path / "grey.png", lambda d: np.full(d.shape, 60))
     model = sphere_model(tmp_path / "ball.glb", radius=0.3, color=(0, 0, 0, 255))
-    sun = manual_sun([0.0, 0.8, -0.6])
+    sun = dict(manual_sun([0.0, 0.8, -0.6]), output__quality=f'"{quality}"')
     ball = [ObjectParams(model=str(model), position=[0.0, 0.0, -1.0])]
     on, _ = render(ctx, underwater(tmp_path, env, ball, only=("godrays",), lighting__shadows="false", **sun))
     off, _ = render(ctx, underwater(tmp_path, env, ball, only=(), lighting__shadows="false", **sun))

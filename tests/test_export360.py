@@ -138,3 +138,80 @@ def test_side_by_side_perspective_stereo(ctx, tmp_path):
     cl = np.nonzero(np.abs(left - bg[:, :320]).max(-1) > 20)[1].mean()
     cr = np.nonzero(np.abs(right - bg[:, 320:]).max(-1) > 20)[1].mean()
     assert cl - cr > 2  # the left eye sees it further right
+
+
+def video_with_sound(path, w=128, h=64, seconds=1.5, fps=10):
+    import av
+    with av.open(str(path), "w") as c:
+        v = c.add_stream("libx264", rate=fps)
+        v.width, v.height, v.pix_fmt = w, h, "yuv420p"
+        a = c.add_stream("aac", rate=48000)
+        a.layout = "mono"
+        for i in range(int(seconds * fps)):
+            img = np.full((h, w, 3), 40 + 8 * i, np.uint8)
+            for pkt in v.encode(av.VideoFrame.from_ndarray(img, format="rgb24")):
+                c.mux(pkt)
+        n = int(seconds * 48000)
+        tone = (0.2 * np.sin(2 * np.pi * 440 * np.arange(n) / 48000)).astype(np.float32)
+        for k in range(0, n, 1024):
+            frame = av.AudioFrame.from_ndarray(tone[None, k:k + 1024], format="flt", layout="mono")
+            frame.sample_rate = 48000
+            frame.pts = k
+            for pkt in a.encode(frame):
+                c.mux(pkt)
+        for s in (v, a):
+            for pkt in s.encode():
+                c.mux(pkt)
+    return path
+
+
+def audio_seconds(path):
+    import av
+    with av.open(str(path)) as c:
+        if not c.streams.audio:
+            return None
+        total = 0
+        for frame in c.decode(audio=0):
+            total += frame.samples
+        return total / c.streams.audio[0].rate
+
+
+@pytest.mark.parametrize("start", [0.0, 0.5])
+def test_export_carries_the_source_audio_in_sync(ctx, tmp_path, start):
+    src = video_with_sound(tmp_path / "sound.mp4")
+    scene = api.build_scene(video=str(src), size="160x90", fps=10,
+                            overrides=[f"video.start={start}", "output.quality=fast"])
+    out = api.render_video(scene, tmp_path / "out.mp4", duration=0.8, ctx=ctx)
+    assert abs(audio_seconds(out) - 0.8) <= 0.1  # one frame at 10 fps
+    # Beyond the source's end the audio stops with it.
+    out2 = api.render_video(scene, tmp_path / "long.mp4", duration=1.5 - start, ctx=ctx)
+    assert abs(audio_seconds(out2) - (1.5 - start)) <= 0.1
+
+
+@pytest.mark.parametrize("stereo", ["mono", "top-bottom"])
+def test_equirect_export_is_tagged_360(ctx, tmp_path, stereo):
+    import json
+    import shutil
+    import subprocess
+    from uwmr.video.spherical import read_spherical
+    size = "256x128" if stereo == "mono" else "256x256"
+    scene = api.build_scene(size=size, overrides=["camera.projection=equirect", f'camera.stereo="{stereo}"'])
+    out = api.render_video(scene, tmp_path / "360.mp4", frames=3, ctx=ctx)
+    meta = read_spherical(out)
+    assert meta["v1"]["ProjectionType"] == "equirectangular" and meta["v1"]["Spherical"] == "true"
+    assert meta["v1"]["StereoMode"] == stereo
+    assert meta["v2"]["projection"] == "equirectangular" and meta["v2"]["stereo_mode"] == stereo
+    if shutil.which("ffprobe") is None:
+        pytest.skip("ffprobe is not installed (Debian package ffmpeg); the boxes were read back above")
+    probe = json.loads(subprocess.run(["ffprobe", "-v", "error", "-show_streams", "-of", "json", str(out)],
+                                      capture_output=True, text=True, check=True).stdout)
+    side = {d["side_data_type"]: d for d in probe["streams"][0].get("side_data_list", [])}
+    assert side["Spherical Mapping"]["projection"] == "equirectangular"
+    assert side["Stereo 3D"]["type"] == {"mono": "2D", "top-bottom": "top and bottom"}[stereo]
+
+
+def test_perspective_export_is_not_tagged(ctx, tmp_path):
+    from uwmr.video.spherical import read_spherical
+    out = api.render_video(api.build_scene(size="160x90"), tmp_path / "flat.mp4", frames=2, ctx=ctx)
+    meta = read_spherical(out)
+    assert meta["v1"] is None and meta["v2"] is None

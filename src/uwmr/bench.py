@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 import statistics
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -93,6 +92,8 @@ def bench_scene(size: str, models: int, grid: int, triangles: int):
     """The demo's look with ``models`` bench fish swimming in front of the camera."""
     scene = build_scene(size=size)
     apply_override(scene, f"caustics.grid={int(grid)}")
+    # The scene as asked: the software budget would cap the grid (the export run keeps "auto").
+    apply_override(scene, 'output.quality="full"')
     scene.objects = []
     return scene, [ObjectParams(model=BENCH_MODEL, position=[(i % 5 - 2) * 0.7, (i // 5 % 2) * 0.4 - 0.4,
                                                              -2.2 - 0.5 * (i // 10)],
@@ -207,9 +208,7 @@ def run_export_bench(ctx, frames: int = 90, size=(1280, 720)) -> dict:
     video = bench_video(cache, frames)
     floor_fps = _decode_encode_only(video, size)
 
-    scene = build_scene(video=str(video), size=f"{size[0]}x{size[1]}")
-    for key, value in (("video.layout", '"mono"'),):
-        apply_override(scene, f"{key}={value}")
+    scene = build_scene(video=str(video), size=f"{size[0]}x{size[1]}")  # output.quality "auto"
     out = Path(tempfile.mkdtemp()) / "export.mp4"
     split = {"decode_wait": 0.0, "render": 0.0, "readback": 0.0, "encode_wait": 0.0}
     with open_video(scene) as source:
@@ -249,5 +248,5 @@ def run_export_bench(ctx, frames: int = 90, size=(1280, 720)) -> dict:
         "decode_encode_only_fps": floor_fps,
         "ratio": export_fps / floor_fps,
         "split_ms_per_frame": {k: v * 1000.0 / frames for k, v in split.items()},
-        "threads": threading.active_count(),
+        "quality": "auto (the software budget on a CPU renderer)",
     }

@@ -71,6 +71,7 @@ class LightingParams:
     shadows: bool = param(True, "cast shadows from the sun onto the ground plane and the objects")
     shadow_strength: float = param(1.0, "how dark the shadows on the ground plane are (1 = physical)",
                                    lo=0.0, hi=1.0)
+    soft_shadows: bool = param(True, "filter shadow edges over 3x3 shadow-map texels (false: 2x2, cheaper)")
     shadow_map_size: int = param(2048, "shadow map resolution", unit="px", lo=256, hi=8192, rebuild=True)
     ground_height: float = param(-1.5, "the shadow-catcher plane y", unit="m", lo=-100.0, hi=0.0)
     itm: bool = param(True, "inverse tone mapping; never applied to linear HDR input")
@@ -127,6 +128,8 @@ class GodraysParams:
     steps: int = param(32, "ray-march steps", lo=1, hi=256)
     distance: float = param(10.0, "ray-march distance from the camera", unit="m", lo=0.1, hi=1000.0)
     scale: float = param(0.25, "god-ray buffer size relative to the output", lo=0.05, hi=1.0, rebuild=True)
+    bilateral: bool = param(True, "upsample the god rays depth-aware, so they end sharply at objects "
+                            "(false: bilinear, cheaper on a CPU)")
 
 
 @dataclass

@@ -10,7 +10,8 @@ by its triangle count (grid 256: 131k triangles, 45-60 ms; grid 128: 15-25 ms) a
 by sin/cos per texel (256²: 15-24 ms; 128²: 4-6 ms), and rendering both every second frame halves
 them again while the pattern still moves at 15 Hz; the shadow map is 2048² (6 ms) where 1024²
 shows the same soft shadow at this view size; god rays at 0.2 scale with 20 steps cost a third of
-0.25 with 32, and they are smooth light shafts that the upsampling blurs anyway.
+0.25 with 32, and they are smooth light shafts that the upsampling blurs anyway; see also
+:data:`SOFTWARE_OFF`.
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ SOFTWARE_BUDGET = (
 )
 #: Raised to at least this (the update interval of the water and caustics).
 SOFTWARE_UPDATE_EVERY = 2
+#: Switched off under the budget: (section, key). A 4-tap shadow filter doubled the ground-shadow
+#: cost of the 720p composite (12 -> 32 ms with shadows); depth-aware god-ray upsampling cost 18 ms
+#: of a 26 ms output pass on llvmpipe, which runs its bilateral path for every pixel.
+SOFTWARE_OFF = (("lighting", "soft_shadows"), ("godrays", "bilateral"))
 
 
 def is_software(renderer_name: str) -> bool:
@@ -44,4 +49,6 @@ def budgeted(scene: Scene, software: bool) -> Scene:
         sec = getattr(out, section)
         setattr(sec, key, min(getattr(sec, key), cap))
     out.caustics.update_every = max(out.caustics.update_every, SOFTWARE_UPDATE_EVERY)
+    for section, key in SOFTWARE_OFF:
+        setattr(getattr(out, section), key, False)
     return out

@@ -22,6 +22,12 @@ def bind_lighting(prog, frame) -> None:
     set_uniform(prog, "u_shadows", int(frame.shadows))
 
 
+def sh_irradiance_up(sh9) -> np.ndarray:
+    """``sh_irradiance((0, 1, 0))`` of lib/lighting.glsl: basis [1, y, z, x, xy, yz, 3z²-1, xz, x²-y²]."""
+    sh = np.asarray(sh9, float).reshape(9, 3)
+    return sh[0] + sh[1] - sh[6] - sh[8]
+
+
 def bind_view(prog, camera) -> None:
     """Uniforms of ``lib/depth.glsl`` for ``camera``."""
     set_uniform(prog, "u_cam_right", camera.right)
@@ -153,7 +159,7 @@ class BackgroundPass:
     def program(self, frame):
         """The variant for this frame's shadows, fog and video mip chain."""
         return self.variants.get(SHADOWS_ON=frame.shadows, FOG_ON=frame.effects.fog,
-                                 MIPMAPPED=frame.video_mipmapped)
+                                 MIPMAPPED=frame.video_mipmapped, SOFT_SHADOWS=frame.soft_shadows)
 
     def bind(self, p, frame, shadow_depth) -> None:
         frame.video_tex.use(0)
@@ -164,6 +170,8 @@ class BackgroundPass:
         bind_fog(p, frame, 2)
         set_uniform(p, "u_ground_height", frame.scene.lighting.ground_height)
         set_uniform(p, "u_shadow_strength", frame.scene.lighting.shadow_strength)
+        set_uniform(p, "u_ground_ambient",
+                    np.maximum(sh_irradiance_up(frame.sh9) * frame.ambient, 1e-6))
         bind_lighting(p, frame)
 
     def render(self, frame, shadow_depth) -> None:
@@ -187,7 +195,8 @@ class ObjectPass:
         ctx = self.ctx
         naive = frame.scene.lighting.mode == "naive"
         p = self.variants.get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
-                              FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows)
+                              FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
+                              SOFT_SHADOWS=frame.soft_shadows)
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.BLEND)
         shadow_depth.use(1)
@@ -241,12 +250,13 @@ class OutputPass:
         self.srgb_store = False
         self.variants = shaders.Variants(ctx, "fullscreen.vert", "output.frag", defines)
 
-    def program(self, godrays: bool, split: bool):
-        return self.variants.get(GODRAYS_ON=godrays, SPLIT_ON=split, ENCODE_SRGB=not self.srgb_store)
+    def program(self, godrays: bool, split: bool, bilateral: bool = True):
+        return self.variants.get(GODRAYS_ON=godrays, SPLIT_ON=split, ENCODE_SRGB=not self.srgb_store,
+                                 GODRAYS_BILATERAL=bilateral)
 
     def render(self, frame, hdr_tex, depth_tex=None, godray_tex=None, plain_tex=None, split=0.0) -> None:
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
-        p = self.program(godray_tex is not None, plain_tex is not None)
+        p = self.program(godray_tex is not None, plain_tex is not None, frame.godrays_bilateral)
         hdr_tex.use(0)
         set_uniform(p, "u_hdr", 0)
         if plain_tex is not None:

@@ -111,6 +111,8 @@ class Frame:
     caustic_tex: object = None
     caustic_light: np.ndarray = None
     video_mipmapped: bool = True
+    soft_shadows: bool = True        # 4-tap shadow filter (1 tap under the CPU budget)
+    godrays_bilateral: bool = True   # depth-aware god-ray upsampling (bilinear under the budget)
 
 
 @dataclass
@@ -452,7 +454,9 @@ class Renderer:
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,
                       effects=effects, fog_tex=self.fog_tex, caustic_tex=self.caustics.tex,
-                      video_mipmapped=self.video_mipmapped)
+                      video_mipmapped=self.video_mipmapped,
+                      soft_shadows=scene.lighting.soft_shadows,
+                      godrays_bilateral=scene.godrays.bilateral)
 
         with self._timed("fog"):
             # The fog colour comes from the frame as filmed (before inverse tone mapping): §3.2 eq. 2

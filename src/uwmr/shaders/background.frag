@@ -22,6 +22,7 @@ layout(location = 1) out vec4 f_plain;  // the video alone (the viewer's before/
 uniform sampler2D u_video;
 uniform float u_ground_height;
 uniform float u_shadow_strength;
+uniform vec3 u_ground_ambient;  // the IBL irradiance on the ground plane (facing up)
 // Compile-time flags (uwmr.render.shaders.Variants): MIPMAPPED (0: the video has level 0 only),
 // FOG_ON, SHADOWS_ON (lib/lighting.glsl).
 uniform vec2 u_fog_range;       // fog.start, fog.end (m)
@@ -57,7 +58,7 @@ void main() {
     if (d.y < -1e-4) {
         vec3 ground = d * (u_ground_height / d.y);
         float cos_sun = max(u_sun_dir.y, 0.0);
-        vec3 e_amb = max(sh_irradiance(vec3(0.0, 1.0, 0.0)) * u_ambient, vec3(1e-6));
+        vec3 e_amb = u_ground_ambient;  // sh_irradiance(+y) * ambient, once on the CPU
         vec3 e_sun = u_sun_irradiance * cos_sun;
         float vis = sun_visibility(ground, 0.002);
         vec3 ratio = (e_amb + e_sun * vis) / (e_amb + e_sun);

@@ -21,6 +21,11 @@ uniform sampler2D u_distance_tex;  // distance to the virtual layers (the equire
 // Joint-bilateral upsampling: the four nearest low-resolution samples, weighted bilinearly and by
 // how well their marched length matches this pixel's, so rays end sharply at an object's outline.
 vec3 godrays(vec2 uv) {
+#if GODRAYS_BILATERAL == 0
+    // The CPU budget: plain bilinear (llvmpipe runs the bilateral path below for every pixel, 18 ms
+    // at 720p); a fringe of at most one low-resolution texel at object outlines.
+    return texture(u_godrays, uv).rgb;
+#endif
     // Where the four low-resolution samples marched the same length (no object edge near), plain
     // bilinear filtering is the bilateral result: one lookup instead of five.
     vec4 lens = textureGather(u_godrays, uv, 3);

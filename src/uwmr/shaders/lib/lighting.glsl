@@ -8,6 +8,9 @@ uniform sampler2DShadow u_shadow_map;
 #ifndef SHADOWS_ON
 #define SHADOWS_ON 1  // a compile-time flag (uwmr.render.shaders.Variants), not a uniform
 #endif
+#ifndef SOFT_SHADOWS
+#define SOFT_SHADOWS 1  // 1: four bilinear compare taps (3x3 texels); 0: one (2x2), the CPU budget
+#endif
 
 // Irradiance E(n) from nine SH coefficients, basis order [1, y, z, x, xy, yz, 3z^2-1, xz, x^2-y^2].
 vec3 sh_irradiance(vec3 n) {
@@ -29,6 +32,9 @@ float sun_visibility(vec3 world_pos, float bias) {
     vec3 s = p.xyz / p.w * 0.5 + 0.5;
     if (any(lessThan(s.xy, vec2(0.0))) || any(greaterThan(s.xy, vec2(1.0)))) return 1.0;
     s.z = min(s.z, 1.0);
+#if SOFT_SHADOWS == 0
+    return texture(u_shadow_map, vec3(s.xy, s.z - bias));
+#else
     vec2 texel = 1.0 / vec2(textureSize(u_shadow_map, 0));
     float vis = 0.0;
     for (int i = 0; i < 4; ++i) {
@@ -36,4 +42,5 @@ float sun_visibility(vec3 world_pos, float bias) {
         vis += texture(u_shadow_map, vec3(s.xy + o * texel, s.z - bias));
     }
     return vis * 0.25;
+#endif
 }
