@@ -7,7 +7,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
-TEST_PACKAGES := xvfb libgl1 libglx-mesa0
+TEST_PACKAGES := xvfb libgl1 libglx-mesa0 ffmpeg
 DEMO_OUT ?= out/uwmr-demo.mp4
 
 .PHONY: demo test system-deps test-deps clean help
@@ -17,13 +17,12 @@ help:
 	@echo "make test   - set up and run the whole test suite"
 	@echo "make clean  - remove the virtual environment and outputs"
 
+# The packages of $(1) that dpkg does not list as installed (none off Debian/Ubuntu).
+missing = $$(command -v dpkg-query >/dev/null 2>&1 && for p in $(1); do \
+  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || printf ' %s' $$p; done)
+
 system-deps:
-	@missing=""; \
-	if command -v dpkg-query >/dev/null 2>&1; then \
-	  for p in $(EGL_PACKAGES); do \
-	    dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
-	  done; \
-	fi; \
+	@missing="$(call missing,$(EGL_PACKAGES))"; \
 	if [ -n "$$missing" ]; then \
 	  if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then \
 	    echo "installing Mesa EGL/OpenGL:$$missing"; \
@@ -36,22 +35,18 @@ system-deps:
 	  fi; \
 	fi
 
-# The toolkit window's tests run under Xvfb; without it they skip (with the reason).
+# The toolkit window's tests run under Xvfb, and ffprobe checks the 360° metadata; without them
+# those tests skip (with the reason).
 test-deps:
-	@missing=""; \
-	if command -v dpkg-query >/dev/null 2>&1; then \
-	  for p in $(TEST_PACKAGES); do \
-	    dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
-	  done; \
-	fi; \
+	@missing="$(call missing,$(TEST_PACKAGES))"; \
 	if [ -n "$$missing" ]; then \
 	  if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then \
-	    echo "installing the window tests' X server:$$missing"; \
+	    echo "installing test tools (X server, ffprobe):$$missing"; \
 	    DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
 	    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null || \
-	      echo "could not install$$missing; the window tests will be skipped"; \
+	      echo "could not install$$missing; the tests that need them will be skipped"; \
 	  else \
-	    echo "the toolkit window's tests need Xvfb; they are skipped without it. To run them:"; \
+	    echo "some tests need$$missing and are skipped without them. To run them:"; \
 	    echo "  sudo apt-get install -y$$missing"; \
 	  fi; \
 	fi

@@ -138,18 +138,11 @@ class Panel:
         imgui.separator_text("Files")
         imgui.set_next_item_width(PANEL_WIDTH - 20)
         _, self.path = imgui.input_text("##path", self.path)
-        if imgui.button("Open video"):
-            st.load_video(self.path)
-        imgui.same_line()
-        if imgui.button("Add model"):
-            st.add_model(self.path)
-        imgui.same_line()
-        if imgui.button("Load preset"):
-            st.load_preset(self.path)
-        imgui.same_line()
-        if imgui.button("Save preset"):
-            st.save_preset(self.path)
-        imgui.same_line()
+        for label, action in (("Open video", st.load_video), ("Add model", st.add_model),
+                              ("Load preset", st.load_preset), ("Save preset", st.save_preset)):
+            if imgui.button(label):
+                action(self.path)
+            imgui.same_line()
         if imgui.button("Browse..."):
             self.browse()
         imgui.text_disabled("or drop a video, image, model or .toml on the window")
