@@ -201,14 +201,16 @@ def _decode_encode_only(path: Path, size) -> float:
     return n / dt
 
 
-def run_export_bench(ctx, frames: int = 90, size=(1280, 720)) -> dict:
-    """Export throughput and its split, against decode + encode alone of the same video."""
+def run_export_bench(ctx, frames: int = 90, size=(1280, 720), overrides=()) -> dict:
+    """Export throughput and its split, against decode + encode alone of the same video
+    (``overrides``: ``section.key=value`` for the exported scene, e.g. to time one mode)."""
     from .video import FramePrefetcher, VideoSource, VideoWriter
     cache = Path(tempfile.gettempdir()) / f"uwmr-bench-{BENCH_VIDEO[0]}x{BENCH_VIDEO[1]}-{frames}.mp4"
     video = bench_video(cache, frames)
     floor_fps = _decode_encode_only(video, size)
 
-    scene = build_scene(video=str(video), size=f"{size[0]}x{size[1]}")  # output.quality "auto"
+    scene = build_scene(video=str(video), size=f"{size[0]}x{size[1]}",  # output.quality "auto"
+                        overrides=list(overrides))
     out = Path(tempfile.mkdtemp()) / "export.mp4"
     split = {"decode_wait": 0.0, "render": 0.0, "readback": 0.0, "encode_wait": 0.0}
     with open_video(scene) as source:
