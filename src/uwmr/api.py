@@ -12,17 +12,21 @@ from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, ParameterError
+from .errors import GLUnavailableError, InputError, ParameterError
 from .scene import ObjectParams, Scene, apply_override, check_scene, load_scene
 
 ASSETS = Path(str(resources.files("uwmr").joinpath("assets")))
 DEMO_SCENE = ASSETS / "demo.toml"
 DEFAULT_STILL_DURATION = 5.0
+#: Refuse to start an output in a folder with less free space than this (a full disk is known
+#: before rendering; running out during an export is caught too and leaves no half file).
+MIN_FREE_BYTES = 20_000_000
 
 
 def demo_scene() -> Scene:
@@ -143,6 +147,11 @@ def check_output(path, suffixes) -> Path:
         raise InputError(f"{path}: the folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise InputError(f"{path}: the folder {folder} is not writable")
+    import shutil
+    free = shutil.disk_usage(folder).free
+    if free < MIN_FREE_BYTES:
+        raise InputError(f"{path}: only {free / 1e6:.1f} MB free in {folder}; at least "
+                         f"{MIN_FREE_BYTES / 1e6:.0f} MB are needed to write an output")
     return path
 
 
@@ -167,7 +176,8 @@ def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
         ctx = ctx or _context()
         renderer = make_renderer(ctx, scene)
         try:
-            image = renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
+            with _gl_errors():
+                image = renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
         finally:
             renderer.release()
     if out is not None:
@@ -289,10 +299,26 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
                              **_writer_options(spherical, audio, scene.video.start)) as writer:
                 for i, (t, image) in enumerate(prefetch):
                     # A still is uploaded once; the renderer keeps its texture.
-                    writer.write(renderer.render(image if i == 0 or not source.is_still else None, t, i))
+                    with _gl_errors():
+                        frame = renderer.render(image if i == 0 or not source.is_still else None, t, i)
+                    writer.write(frame)
                     if progress:
                         progress(i + 1, len(times))
+        except OSError as exc:  # the disk filled up, the folder went away: the temp file is gone
+            raise InputError(f"{out}: could not be written ({exc.strerror or exc}); nothing was written") from None
         finally:
             prefetch.close()
             renderer.release()
     return out
+
+
+@contextmanager
+def _gl_errors():
+    """A GL failure mid-render (a lost context, a driver error) as one clear line."""
+    import moderngl
+    try:
+        yield
+    except moderngl.Error as exc:
+        raise GLUnavailableError(f"OpenGL failed while rendering ({exc}); the GPU driver or Mesa "
+                                 "may have reset: check the driver, or run on Mesa's llvmpipe "
+                                 "(libegl1 libegl-mesa0 libgl1-mesa-dri)") from None

@@ -11,7 +11,16 @@ from . import __version__
 from .errors import ParameterError, UwmrError
 
 EXIT_ERROR = 2
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = 130   # 128 + SIGINT, as a shell reports Ctrl-C
+EXIT_TERMINATED = 143    # 128 + SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C so every writer cleans up the same way."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
 
 DESCRIPTION = """\
 uwmr blends virtual 3D objects into underwater 360° video: it lights them from the video (image-based
@@ -119,7 +128,10 @@ def cmd_view(args) -> int:
     if args.preview_scale is not None and not 0.1 <= args.preview_scale <= 1.0:
         raise ParameterError(f"--preview-scale {args.preview_scale}: expected a number in [0.1, 1]")
     stats = run(_scene(args), args.scene, screenshot=args.screenshot, frames=args.frames,
-                drop=args.drop, export=args.export, preview_scale=args.preview_scale)
+                drop=args.drop, export=args.export, preview_scale=args.preview_scale,
+                seconds=args.seconds)
+    if args.stats_json is not None:
+        args.stats_json.write_text(json.dumps(stats, indent=2) + "\n")
     if args.screenshot is not None:
         print(f"wrote {args.screenshot}")
     if args.frames is not None:
@@ -259,6 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--drop", action="append", default=[], type=Path, metavar="PATH",
                    help=argparse.SUPPRESS)
     p.add_argument("--export", type=Path, help=argparse.SUPPRESS)
+    p.add_argument("--seconds", type=float, help=argparse.SUPPRESS)     # soak runs
+    p.add_argument("--stats-json", type=Path, help=argparse.SUPPRESS)  # soak runs
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("textures", help="write the textures generated for one frame (.npy + PNG)",
@@ -322,14 +336,26 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_ERROR
+    import signal
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (an embedding program): leave its handler alone
+        pass
     try:
         return args.func(args)
     except UwmrError as exc:
         print(f"uwmr: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
+    except Terminated:
+        print("uwmr: terminated; the partial output was removed and nothing was written", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
-        print("uwmr: interrupted; no output was written", file=sys.stderr)
+        print("uwmr: interrupted; the partial output was removed and nothing was written", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -16,13 +16,27 @@ from ..scene import Scene
 WINDOW_SIZE = (1600, 900)
 
 
+def rss_mb() -> float:
+    """Resident memory of this process (MB), from /proc (NaN where there is none)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float("nan")
+
+
 def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = None, drop=(),
-        export=None, preview_scale: float | None = None) -> dict:
+        export=None, preview_scale: float | None = None, seconds: float | None = None) -> dict:
     """Open the window on ``scene`` until it is closed (or for ``frames`` frames).
 
     ``screenshot``: save the whole window to this PNG at the end. ``drop``: paths handled as if
     dropped on the window after the first frame. ``export``: start an export to this MP4 after
-    the first frame (to watch the window stay responsive). Returns frame-time statistics.
+    the first frame (to watch the window stay responsive). ``seconds``: close after this long (a
+    soak run). Returns frame-time statistics, resident memory sampled every second and the live
+    GL objects of the window's context at the first and last sample.
     """
     import moderngl
     from imgui_bundle import hello_imgui, imgui
@@ -31,7 +45,8 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
     from .panel import Panel
     from .state import ViewerState
 
-    app = {"frame": 0, "times": [], "render": [], "error": None, "export_frames": 0}
+    app = {"frame": 0, "times": [], "render": [], "error": None, "export_frames": 0, "memory": [],
+           "start": time.perf_counter(), "next_sample": 0.0}
 
     def post_init():
         try:
@@ -50,6 +65,8 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
             state.preview_scale = preview_scale
         elif "llvmpipe" in ctx.info["GL_RENDERER"] or "softpipe" in ctx.info["GL_RENDERER"]:
             state.preview_scale = 0.5  # a software renderer: a quarter of the pixels to keep it live
+        from ..render.gl_count import GLObjectCounter
+        app["gl"] = GLObjectCounter(ctx)  # counts what is made from here on (a leak grows it)
         app.update(ctx=ctx, state=state, debug=DebugViews(ctx),
                    panel=Panel(state, ctx.info["GL_RENDERER"]))
         try:
@@ -83,7 +100,11 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
                 state.start_export(export, duration=1.0)
         if state.export is not None and not state.export.finished:
             app["export_frames"] += 1
-        if frames is not None and app["frame"] >= frames:
+        elapsed = time.perf_counter() - app["start"]
+        if elapsed >= app["next_sample"]:
+            app["memory"].append((round(elapsed, 1), rss_mb(), app["gl"].total))
+            app["next_sample"] = elapsed + 1.0
+        if (frames is not None and app["frame"] >= frames) or (seconds is not None and elapsed >= seconds):
             hello_imgui.get_runner_params().app_shall_exit = True
 
     def before_exit():
@@ -118,4 +139,5 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
             "median_frame_ms": statistics.median(t) if t else 0.0,
             "mean_render_ms": statistics.fmean(app["render"]) if app["render"] else 0.0,
             "export_frames": app["export_frames"],
+            "memory": app["memory"],
             "errors": list(app["state"].errors) if "state" in app else []}
