@@ -190,3 +190,19 @@ def test_bench_json_reports_the_table1_rows_per_grid():
 def test_bench_bad_arguments(args, needle):
     code, _, err = run_cli("bench", *args)
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["still", "--time", "nan", "-o", "x.png"], "--time nan"),
+    (["still", "--time", "-1", "-o", "x.png"], "--time -1.0"),
+    (["still", "--time", "1e11", "-o", "x.png"], "--time 100000000000.0"),
+    (["render", "--duration", "inf", "-o", "x.mp4"], "--duration inf"),
+    (["render", "--duration", "0", "-o", "x.mp4"], "--duration 0.0"),
+    (["render", "--fps", "0", "--frames", "2", "-o", "x.mp4"], "--fps 0.0"),
+])
+def test_time_flags_are_checked(tmp_path, args, needle):
+    args = [a if not a.startswith("x.") else str(tmp_path / a) for a in args]
+    code, _, err = run_cli(*args)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and needle in lines[0] and "Traceback" not in err, err
+    assert not list(tmp_path.iterdir())

@@ -42,7 +42,7 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
     demo's fish swim in that video unless models are given.
     """
     if scene_path is not None:
-        scene = load_scene(scene_path)
+        scene = load_scene(scene_path, check=False)  # checked once the flags below are applied
     else:
         scene = demo_scene()
         if video is not None or models:
@@ -113,12 +113,18 @@ def open_video(scene: Scene, packed: bool = False):
     ``packed``: the whole stereo-packed frame (both eyes) rather than ``video.eye``'s half."""
     from .video import VideoSource
     if not scene.video.path:
-        raise ParameterError("video.path: the scene has no video; pass --video or set video.path")
-    if packed:
-        return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
-                           require_equirect=False)
-    return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout, eye=scene.video.eye,
-                       loop=scene.video.loop)
+        raise ParameterError(f"{scene.where('video.path')}: the scene has no video; pass --video or set "
+                             "video.path")
+    try:
+        if packed:
+            return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
+                               require_equirect=False)
+        return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
+                           eye=scene.video.eye, loop=scene.video.loop)
+    except InputError as exc:
+        if scene.source_file is None:
+            raise
+        raise InputError(f"{scene.where('video.path')}: {exc}") from None
 
 
 def make_renderer(ctx, scene: Scene):

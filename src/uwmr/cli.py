@@ -54,8 +54,25 @@ def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", metavar="WxH", help="output size, e.g. 1280x720")
 
 
+MAX_TIME = 86400.0  # s: a day of video, as video.start allows
+
+
+def _check_time(flag: str, value, positive: bool = False) -> None:
+    import math
+    if value is None:
+        return
+    if not math.isfinite(value) or value < 0 or value > MAX_TIME or (positive and value <= 0):
+        want = "greater than 0" if positive else "from 0"
+        raise ParameterError(f"{flag} {value!r}: expected a number of seconds {want} up to {MAX_TIME:g}")
+
+
 def _scene(args):
     from .api import build_scene
+    _check_time("--time", getattr(args, "time", None))
+    _check_time("--duration", getattr(args, "duration", None), positive=True)
+    fps = getattr(args, "fps", None)
+    if fps is not None and not (1.0 <= fps <= 240.0):
+        raise ParameterError(f"--fps {fps!r}: expected 1 to 240 frames per second")
     return build_scene(args.scene, args.video, args.model, args.overrides,
                        camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov, projection=args.projection,
                                    stereo=args.stereo), size=args.size,

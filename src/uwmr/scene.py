@@ -36,7 +36,8 @@ class VideoParams:
     eye: str = param("left", "which eye of a stereo source (left = top for top-bottom)",
                      choices=("left", "right"), rebuild=True)
     loop: bool = param(True, "loop the video when a render is longer than it")
-    start: float = param(0.0, "time in the video where a render starts", unit="s", lo=0.0)
+    # hi: one day; render times are float32 on the GPU and particle cycles (t / lifetime) int32
+    start: float = param(0.0, "time in the video where a render starts", unit="s", lo=0.0, hi=86400.0)
 
 
 @dataclass
@@ -76,14 +77,14 @@ class LightingParams:
     ground_height: float = param(-1.5, "the shadow-catcher plane y", unit="m", lo=-100.0, hi=0.0)
     itm: bool = param(True, "inverse tone mapping; never applied to linear HDR input")
     itm_max_luminance: float = param(20.0, "inverse tone mapping: luminance an LDR white maps to",
-                                     lo=1.0, hi=1000.0)
+                                     lo=1.01, hi=1000.0)  # > 1: the inverse has no white point at 1
     naive_ambient: float = param(0.8, "constant ambient light of the naive mode", lo=0.0, hi=10.0)
 
 
 @dataclass
 class FogParams:
     enabled: bool = param(True, "image-based fog (underwater mode)")
-    start: float = param(2.0, "distance where fog starts", unit="m", lo=0.0, hi=1000.0)
+    start: float = param(2.0, "distance where fog starts", unit="m", lo=0.0, hi=999.0)  # < fog.end's hi
     end: float = param(12.0, "distance where objects are fully fog-coloured", unit="m", lo=0.01, hi=1000.0)
     darken: float = param(1.7, "s in fogcolor = tanh(rgb)/s (paper eq. 2)", lo=0.1, hi=10.0)
     overexposure: float = param(0.5, "fog texels above this are filled from their neighbours", lo=0.0, hi=1.0)
@@ -202,6 +203,12 @@ class Scene:
     output: OutputParams = field(default_factory=OutputParams)
     objects: list = field(default_factory=list)
     base_dir: Path = field(default_factory=Path.cwd, repr=False, compare=False)
+    #: The TOML file this scene was read from (for error messages), or None.
+    source_file: Path | None = field(default=None, repr=False, compare=False)
+
+    def where(self, key: str) -> str:
+        """``FILE: key`` for a message about parameter ``key`` (just ``key`` for a built scene)."""
+        return f"{self.source_file}: {key}" if self.source_file is not None else key
 
     def copy(self) -> "Scene":
         return copy.deepcopy(self)
@@ -236,7 +243,11 @@ def coerce(cls, name: str, value: Any, where: str):
             if isinstance(v, float) and not v.is_integer():
                 raise ParameterError(f"{where}: expected an integer, got {v!r}")
             v = int(v)
-        v = float(v) if kind is float else v
+        if kind is float:
+            try:
+                v = float(v)
+            except OverflowError:  # an integer beyond the float range (TOML integers are unbounded)
+                raise ParameterError(f"{where}: expected a finite number, got {v!r}") from None
         if isinstance(v, float) and not math.isfinite(v):
             raise ParameterError(f"{where}: expected a finite number, got {v!r}")
         lo, hi = meta["lo"], meta["hi"]
@@ -255,6 +266,10 @@ def coerce(cls, name: str, value: Any, where: str):
             raise ParameterError(f"{where}: expected a string, got {value!r}")
         if meta["choices"] and value not in meta["choices"]:
             raise ParameterError(f"{where}: {value!r} is not one of {', '.join(meta['choices'])}")
+        if not meta["choices"] and "\0" in value:  # a file name; no system has NUL in one
+            raise ParameterError(f"{where}: expected a file name, got {value!r} (with a NUL character)")
+        if cls is ObjectParams and name == "model" and not value.strip():
+            raise ParameterError(f"{where}: every object needs a model file")
         return value
     if typ is list:
         n = meta["length"]
@@ -275,6 +290,9 @@ def _fill(cls, table: dict, where: str):
 
 def _check(scene: Scene) -> Scene:
     """Checks across fields, which one field's range cannot express."""
+    for i, obj in enumerate(scene.objects):
+        if not obj.model.strip():
+            raise ParameterError(f"objects[{i}].model: every object needs a model file")
     if scene.fog.end <= scene.fog.start:
         raise ParameterError(f"fog.end: {scene.fog.end} must be greater than fog.start ({scene.fog.start})")
     c, o = scene.camera, scene.output
@@ -289,8 +307,10 @@ def _check(scene: Scene) -> Scene:
     return scene
 
 
-def scene_from_dict(data: dict, base_dir: Path | None = None, where: str = "scene") -> Scene:
-    """Build a checked :class:`Scene` from a TOML-like dict."""
+def scene_from_dict(data: dict, base_dir: Path | None = None, where: str = "scene",
+                    check: bool = True) -> Scene:
+    """Build a :class:`Scene` from a TOML-like dict (``check=False``: without the checks across
+    fields, for a caller that changes the scene further and checks it after)."""
     scene = Scene(base_dir=Path(base_dir) if base_dir else Path.cwd())
     for key, table in data.items():
         if key == "objects":
@@ -302,32 +322,50 @@ def scene_from_dict(data: dict, base_dir: Path | None = None, where: str = "scen
         else:
             raise ParameterError(f"{where}: unknown section [{key}]; known: "
                                  f"{', '.join(list(SECTIONS) + ['objects'])}")
-    for i, obj in enumerate(scene.objects):
-        if not obj.model:
-            raise ParameterError(f"objects[{i}].model: every object needs a model file")
-    return _check(scene)
+    return _check(scene) if check else scene
 
 
-def load_scene(path) -> Scene:
-    """Read a TOML scene file; relative paths in it are relative to its folder."""
+def load_scene(path, check: bool = True) -> Scene:
+    """Read a TOML scene file; relative paths in it are relative to its folder (``check=False``:
+    skip the checks across fields, see :func:`scene_from_dict`)."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected a TOML scene file")
     if not path.is_file():
         raise InputError(f"{path}: no such scene file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the scene file ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8-sig")  # a UTF-8 byte-order mark (Windows editors) is dropped
+    except UnicodeDecodeError as exc:
+        utf16 = raw[:2] in (b"\xff\xfe", b"\xfe\xff")
+        line = raw[:exc.start].count(b"\n") + 1
+        why = "found UTF-16" if utf16 else f"byte {exc.start} (line {line}) is not UTF-8"
+        raise InputError(f"{path}: not a valid TOML scene file (expected UTF-8 text, {why})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not a valid TOML scene file ({exc})") from None
     try:
-        return scene_from_dict(data, base_dir=path.resolve().parent, where=str(path))
+        scene = scene_from_dict(data, base_dir=path.resolve().parent, where=str(path), check=check)
+        scene.source_file = path
+        return scene
     except ParameterError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
+        msg = str(exc)  # scene-level messages already start with the file's name
+        raise ParameterError(msg if msg.startswith(f"{path}: ") else f"{path}: {msg}") from None
 
 
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        # A TOML basic string: quote and backslash escaped, and every control character (a file
+        # name may hold one) as \uXXXX, which TOML refuses literally.
+        return '"' + "".join(
+            "\\" + ch if ch in '"\\' else f"\\u{ord(ch):04x}" if ord(ch) < 0x20 or ord(ch) == 0x7F else ch
+            for ch in v) + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return repr(v)
@@ -391,29 +429,45 @@ def apply_override(scene: Scene, text: str, check: bool = True) -> None:
         raise ParameterError(f"--set {text!r}: expected section.key=value")
     dotted, raw = text.split("=", 1)
     dotted = dotted.strip()
+    raw = raw.strip()
     try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw.strip()  # a bare word such as mr360 is taken as a string
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError as exc:
+        if raw[:1] in ("'", '"'):  # meant as a TOML string, so its quotes are not part of the value
+            raise ParameterError(f"{dotted}: {raw} is not a valid TOML string ({exc})") from None
+        value = raw  # a bare word such as mr360 is taken as a string
     parts = dotted.split(".")
     if len(parts) == 3 and parts[0] == "objects" and parts[1].isdigit():
         i = int(parts[1])
         if i >= len(scene.objects):
             raise ParameterError(f"--set {dotted}: the scene has {len(scene.objects)} objects")
-        setattr(scene.objects[i], parts[2], coerce(ObjectParams, parts[2], value, dotted))
+        target, name = scene.objects[i], parts[2]
+        new = coerce(ObjectParams, name, value, dotted)
     elif len(parts) == 2 and parts[0] in SECTIONS:
-        section = getattr(scene, parts[0])
-        setattr(section, parts[1], coerce(SECTIONS[parts[0]], parts[1], value, dotted))
+        target, name = getattr(scene, parts[0]), parts[1]
+        new = coerce(SECTIONS[parts[0]], name, value, dotted)
     else:
         raise ParameterError(f"--set {dotted}: unknown parameter; expected section.key with section one of "
                              f"{', '.join(SECTIONS)} (or objects.N.key)")
+    old = getattr(target, name)
+    setattr(target, name, new)
     if check:
-        _check(scene)
+        try:
+            _check(scene)
+        except ParameterError:
+            setattr(target, name, old)  # a refused override leaves the scene as it was
+            raise
 
 
 def check_scene(scene: Scene) -> Scene:
-    """The checks across fields (fog range, output size for the projection); raises ParameterError."""
-    return _check(scene)
+    """The checks across fields (fog range, output size for the projection); raises ParameterError
+    (naming the scene file, when the scene was read from one)."""
+    try:
+        return _check(scene)
+    except ParameterError as exc:
+        if scene.source_file is None:
+            raise
+        raise ParameterError(f"{scene.source_file}: {exc}") from None
 
 
 def describe() -> list[tuple[str, str, Any, dict]]:

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..analysis import SunTracker, analyse_frame, inverse_tone_map
 from ..analysis.fog import fog_texture
+from ..errors import InputError
 from ..animation import ObjectPose, euler_xyz, object_pose
 from ..scene import Scene
 from ..water.caustics import CausticPass
@@ -151,8 +152,13 @@ class Renderer:
         self.profile = profile
         self.times = PassTimes()
         self.models: dict = {}
-        for obj in scene.objects:
-            self._gpu_model(obj.model)
+        for i, obj in enumerate(scene.objects):
+            try:
+                self._gpu_model(obj.model)
+            except InputError as exc:
+                if getattr(scene, "source_file", None) is None:
+                    raise
+                raise InputError(f"{scene.where(f'objects[{i}].model')}: {exc}") from None
         self.analysis = AnalysisPass(ctx)
         self.shadow = ShadowPass(ctx, scene.lighting.shadow_map_size)
         self.background = BackgroundPass(ctx)
