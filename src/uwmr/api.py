@@ -45,6 +45,7 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
         scene = load_scene(scene_path, check=False)  # checked once the flags below are applied
     else:
         scene = demo_scene()
+        scene.source_file = None  # built in: errors name the parameter, not the demo's file
         if video is not None or models:
             # The user's video and/or models replace the demo's; its fish stay only in a user's
             # video given without models.
@@ -180,7 +181,8 @@ def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
     out = check_output(out, (".png",)) if out is not None else None
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         ctx = ctx or _context()
-        renderer = make_renderer(ctx, scene)
+        with _gl_errors():
+            renderer = make_renderer(ctx, scene)
         try:
             with _gl_errors():
                 image = renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
@@ -234,10 +236,12 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
         raise InputError(f"{out_dir}: the folder {out_dir.resolve().parent} does not exist")
     with open_video(scene) as source:
         ctx = ctx or _context()
-        renderer = Renderer(ctx, scene)
+        with _gl_errors():
+            renderer = Renderer(ctx, scene)
         try:
-            renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
-            textures = renderer.textures()
+            with _gl_errors():
+                renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
+                textures = renderer.textures()
         finally:
             renderer.release()
     out_dir.mkdir(exist_ok=True)
@@ -293,7 +297,8 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         times = frame_times(scene, source, frames, duration)
         ctx = ctx or _context()
-        renderer = make_renderer(ctx, scene)
+        with _gl_errors():
+            renderer = make_renderer(ctx, scene)
         if not source.is_still and renderer.packed_source is None:
             source.decode_width = renderer.needed_source_width(source.width)
         prefetch = FramePrefetcher(source, times)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
@@ -347,6 +348,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _print_warnings(caught) -> None:
+    """Input warnings (corrupt frames replaced, NaN pixels, missing textures) as one line each."""
+    from .video.reader import InputWarning
+    seen = set()
+    for w in caught:
+        if not isinstance(w.message, InputWarning):
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+        elif str(w.message) not in seen:
+            seen.add(str(w.message))
+            print(f"uwmr: warning: {w.message}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -360,7 +373,11 @@ def main(argv=None) -> int:
     except ValueError:  # not the main thread (an embedding program): leave its handler alone
         pass
     try:
-        return args.func(args)
+        with warnings.catch_warnings(record=True) as caught:
+            try:
+                return args.func(args)
+            finally:
+                _print_warnings(caught)
     except UwmrError as exc:
         print(f"uwmr: error: {exc}", file=sys.stderr)
         return EXIT_ERROR

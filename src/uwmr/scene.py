@@ -215,7 +215,11 @@ class Scene:
 
     def resolve(self, p: str) -> Path:
         """A path from the scene, relative to the scene file's folder."""
-        path = Path(p).expanduser()
+        path = Path(p)
+        try:
+            path = path.expanduser()
+        except RuntimeError:  # "~name" of a user that does not exist: a plain relative name then
+            pass
         return path if path.is_absolute() else (self.base_dir / path)
 
     def to_dict(self) -> dict:

@@ -1,6 +1,15 @@
-"""OpenGL contexts: headless EGL by default, the current window's context for the viewer."""
+"""OpenGL contexts: headless EGL by default, the current window's context for the viewer.
+
+When no context can be had, :func:`create_context` raises one :class:`GLUnavailableError` line:
+``no OpenGL 4.3 context (<why>); install Mesa's EGL and OpenGL drivers (Debian/Ubuntu: sudo apt-get
+install libegl1 libegl-mesa0 libgl1-mesa-dri) or a GPU driver``, where <why> is the first line of the
+driver's error, or "the driver offers only OpenGL X.Y" for an old one. A GL error during a render
+(a lost context) is turned into one line by ``uwmr.api._gl_errors``.
+"""
 
 from __future__ import annotations
+
+import re
 
 import moderngl
 
@@ -31,10 +40,22 @@ def create_context(window: bool = False) -> moderngl.Context:
         else:
             ctx = moderngl.create_standalone_context(backend="egl", require=REQUIRED_GL)
     except Exception as exc:  # moderngl/glcontext raise bare Exceptions for a missing driver
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise GLUnavailableError(f"no OpenGL {REQUIRED_GL // 100}.{REQUIRED_GL // 10 % 10} context "
-                                 f"({reason}); {INSTALL_HINT}") from None
+        raise GLUnavailableError(f"no OpenGL {_version(REQUIRED_GL)} context ({_reason(exc)}); "
+                                 f"{INSTALL_HINT}") from None
     return ctx
+
+
+def _version(code: int) -> str:
+    return f"{code // 100}.{code // 10 % 10}"
+
+
+def _reason(exc: BaseException) -> str:
+    """The first line of a context error; moderngl's version check said in words."""
+    text = " ".join(str(exc).strip().splitlines()[:1]) or type(exc).__name__
+    found = re.search(r"got version (\d+)", text)
+    if found:
+        return f"the driver offers only OpenGL {_version(int(found.group(1)))}"
+    return text[:300]
 
 
 def renderer_name(ctx: moderngl.Context) -> str:

@@ -1,18 +1,36 @@
-"""Model loading: glTF/GLB/OBJ through trimesh into flat arrays and glTF PBR materials."""
+"""Model loading: glTF/GLB/OBJ through trimesh into flat arrays and glTF PBR materials.
+
+Bad input, and what happens to it (messages are one line and start with the path):
+
+- missing, a folder, empty, an unknown extension, a file trimesh cannot parse (broken JSON, a
+  garbage OBJ), no triangle mesh in it, non-finite positions: :class:`~uwmr.errors.InputError`.
+- a glTF/GLB whose external buffer (``.bin``) is missing: an error naming the missing file.
+- a texture image that is missing or cannot be decoded: handled, the material renders with its
+  base colour factor; the file is listed in `Model.missing_textures` and one
+  :class:`~uwmr.video.reader.InputWarning` is issued.
+- a huge texture (8192x8192): downscaled to `max_texture` on load (a box filter after a cheap
+  integer reduce in the image's own mode), so it costs a fraction of a second and no GPU memory.
+"""
 
 from __future__ import annotations
 
+import json
 import logging
+import struct
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import unquote
 
 import numpy as np
 from PIL import Image
 
 from ..errors import InputError
+from ..video.reader import InputWarning
 
 MODEL_EXTENSIONS = {".gltf", ".glb", ".obj", ".ply", ".stl", ".off"}
+_KIND = {".gltf": "glTF (JSON)", ".glb": "binary glTF (GLB)", ".obj": "Wavefront OBJ", ".ply": "PLY",
+         ".stl": "STL", ".off": "OFF"}
 
 
 @dataclass
@@ -47,6 +65,9 @@ class Model:
     path: Path
     primitives: list
     bounds: np.ndarray      # (2, 3) model-space box over all primitives
+    #: Texture images the model refers to that are missing or could not be decoded (as written in
+    #: the file); the materials that use them render with their base colour factor.
+    missing_textures: list = field(default_factory=list)
 
     @property
     def triangle_count(self) -> int:
@@ -57,20 +78,61 @@ def _texture(img, max_size: int) -> np.ndarray | None:
     """A PIL texture as RGBA uint8, downscaled so its longer side is at most ``max_size``."""
     if img is None:
         return None
-    img = img.convert("RGBA")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        img.load()
     scale = max(img.size) / max_size
-    if scale > 1:
-        size = (max(1, round(img.width / scale)), max(1, round(img.height / scale)))
-        rgb = img.convert("RGB").resize(size, Image.Resampling.BOX)
+    if scale <= 1:
+        return np.asarray(img.convert("RGBA"), dtype=np.uint8)
+    size = (max(1, round(img.width / scale)), max(1, round(img.height / scale)))
+    if img.mode not in ("RGB", "RGBA", "L", "LA"):
+        img = img.convert("RGBA")  # palette, 16-bit, CMYK: into a mode that reduce() takes
+    # A box average by the integer part of the scale first, in the image's own mode (for an 8K
+    # texture 15x cheaper than converting it whole), then a box resize to the exact size.
+    f = (max(1, min(int(scale), img.width)), max(1, min(int(scale), img.height)))
+    colour = img if img.mode in ("RGB", "L") else Image.merge(
+        "RGB" if img.mode == "RGBA" else "L", img.split()[:-1])  # colour averaged without alpha weights
+    rgb = colour.reduce(f).convert("RGB").resize(size, Image.Resampling.BOX)
+    out = rgb.convert("RGBA")
+    if img.mode in ("RGBA", "LA"):
         # Alpha keeps the block maximum, so UV islands of an alpha-MASK texture keep alpha 1 at
         # their borders (a cutoff of 1.0, as in the demo fish, would eat averaged edges).
-        alpha = img.getchannel("A").reduce(max(1, int(scale))).resize(size, Image.Resampling.NEAREST)
-        img = rgb.convert("RGBA")
-        img.putalpha(alpha)
-    return np.asarray(img, dtype=np.uint8)
+        a = np.asarray(img.getchannel("A"))
+        h, w = a.shape[0] // f[1] * f[1], a.shape[1] // f[0] * f[0]
+        a = a[:h, :w].reshape(h // f[1], f[1], w // f[0], f[0]).max(axis=(1, 3))
+        out.putalpha(Image.fromarray(np.ascontiguousarray(a)).resize(size, Image.Resampling.NEAREST))
+    return np.asarray(out, dtype=np.uint8)
 
 
-def _material(visual, max_texture: int) -> Material:
+class _Textures:
+    """Texture arrays for one model load: each image decoded and downscaled once however many
+    materials share it; an image that cannot be decoded becomes None and is noted in `missing`."""
+
+    def __init__(self, max_size: int, missing: list):
+        self.max_size, self.missing, self._done = max_size, missing, {}
+
+    def __call__(self, img):
+        if img is None:
+            return None
+        key = id(img)
+        if key not in self._done:
+            try:
+                array = _texture(img, self.max_size)
+            except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
+                name = Path(img.filename).name if getattr(img, "filename", None) else \
+                    (f"a {img.format} image" if getattr(img, "format", None) else "an image")
+                self.missing.append(f"{name} ({_first_line(exc)})")
+                array = None
+            self._done[key] = (img, array)  # the image is kept so that its id is not reused
+        return self._done[key][1]
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return (text.splitlines()[0] if text else type(exc).__name__)[:200]
+
+
+def _material(visual, texture) -> Material:
     mat = getattr(visual, "material", None)
     out = Material()
     if mat is None:
@@ -81,14 +143,14 @@ def _material(visual, max_texture: int) -> Material:
                 if np.asarray(mat.baseColorFactor).dtype == np.uint8 else tuple(mat.baseColorFactor)
         out.metallic = 1.0 if mat.metallicFactor is None else float(mat.metallicFactor)
         out.roughness = 1.0 if mat.roughnessFactor is None else float(mat.roughnessFactor)
-        out.base_color_texture = _texture(mat.baseColorTexture, max_texture)
-        out.metallic_roughness_texture = _texture(mat.metallicRoughnessTexture, max_texture)
-        out.normal_texture = _texture(mat.normalTexture, max_texture)
+        out.base_color_texture = texture(mat.baseColorTexture)
+        out.metallic_roughness_texture = texture(mat.metallicRoughnessTexture)
+        out.normal_texture = texture(mat.normalTexture)
         out.alpha_mode = (mat.alphaMode or "OPAQUE").upper()
         out.alpha_cutoff = 0.5 if mat.alphaCutoff is None else float(mat.alphaCutoff)
         out.double_sided = bool(mat.doubleSided)
     elif hasattr(mat, "image"):  # SimpleMaterial (OBJ)
-        out.base_color_texture = _texture(mat.image, max_texture)
+        out.base_color_texture = texture(mat.image)
         if getattr(mat, "diffuse", None) is not None:
             out.base_color = tuple(np.asarray(mat.diffuse, dtype=np.float64)[:4] / 255.0)
     if len(out.base_color) == 3:
@@ -120,13 +182,57 @@ def compute_tangents(pos, nrm, uv, idx) -> np.ndarray:
     return np.concatenate([tan, w[:, None]], axis=1).astype(np.float32)
 
 
+def _gltf_json(path: Path):
+    """The JSON document of a .gltf or .glb file, or None when it cannot be parsed (trimesh then
+    reports why)."""
+    try:
+        data = path.read_bytes()
+        if path.suffix.lower() == ".glb":
+            if len(data) < 20 or data[:4] != b"glTF" or data[16:20] != b"JSON":
+                return None
+            (length,) = struct.unpack_from("<I", data, 12)
+            data = data[20:20 + length]
+        doc = json.loads(data)
+    except (OSError, ValueError, struct.error):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def _external_files(doc: dict, key: str) -> list:
+    """The external (not data:) URIs of ``doc[key]`` entries, percent-decoded."""
+    entries = doc.get(key)
+    if not isinstance(entries, list):
+        return []
+    return [unquote(e["uri"]) for e in entries
+            if isinstance(e, dict) and isinstance(e.get("uri"), str) and not e["uri"].startswith("data:")]
+
+
+def _check_references(path: Path, missing_textures: list) -> None:
+    """Fail on a missing glTF buffer file; note missing texture images (the material's base colour
+    stands in for them)."""
+    doc = _gltf_json(path)
+    if doc is None:
+        return
+    for uri in _external_files(doc, "buffers"):
+        full = path.parent / uri
+        if not full.is_file():
+            raise InputError(f"{path}: its buffer file {uri!r} is missing (expected {full})")
+    for uri in _external_files(doc, "images"):
+        if not (path.parent / uri).is_file():
+            missing_textures.append(f"{uri} (no such file)")
+
+
 def load_model(path, max_texture: int = 1024) -> Model:
     """Load a model file into primitives in model space (the scene graph's transforms applied).
+
+    A texture image that is missing or cannot be decoded is left out (its material's base colour
+    factor stands in), listed in `Model.missing_textures`, and reported by one `InputWarning`.
 
     Raises
     ------
     InputError
-        When the file is missing, is a folder, has an unknown extension, or fails to load.
+        When the file is missing, is a folder, is empty, has an unknown extension, refers to a
+        missing buffer file, fails to load, or holds no triangle mesh.
     """
     import trimesh
 
@@ -135,41 +241,66 @@ def load_model(path, max_texture: int = 1024) -> Model:
         raise InputError(f"{path}: is a folder, expected a model file ({', '.join(sorted(MODEL_EXTENSIONS))})")
     if not path.is_file():
         raise InputError(f"{path}: no such model file")
-    if path.suffix.lower() not in MODEL_EXTENSIONS:
+    suffix = path.suffix.lower()
+    if suffix not in MODEL_EXTENSIONS:
         raise InputError(f"{path}: unknown model type {path.suffix!r}, expected one of "
                          f"{', '.join(sorted(MODEL_EXTENSIONS))}")
+    if path.stat().st_size == 0:
+        raise InputError(f"{path}: file is empty (0 bytes), expected a {_KIND[suffix]} model")
+    missing: list = []
+    if suffix in (".gltf", ".glb"):
+        _check_references(path, missing)
     logging.getLogger("trimesh").setLevel(logging.ERROR)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             scene = trimesh.load(str(path), force="scene", process=False)
     except Exception as exc:  # trimesh raises many kinds for broken files
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"{path}: cannot load the model ({reason[:200]})") from None
+        # Binary junk in a text format sends trimesh looking for an optional encoding detector.
+        reason = "not text" if isinstance(exc, (ImportError, UnicodeDecodeError)) else _first_line(exc)
+        raise InputError(f"{path}: cannot load the model ({reason}); expected a valid "
+                         f"{_KIND[suffix]} file") from None
 
     prims = []
-    for node in scene.graph.nodes_geometry:
-        transform, geom_name = scene.graph[node]
-        geom = scene.geometry[geom_name]
-        if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
-            continue
-        pos = trimesh.transform_points(geom.vertices, transform).astype(np.float32)
-        nrm_m = np.linalg.inv(transform[:3, :3]).T
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            nrm = (np.asarray(geom.vertex_normals, dtype=np.float64) @ nrm_m.T)
-        nrm = (nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)).astype(np.float32)
-        uv = getattr(geom.visual, "uv", None)
-        uv = np.zeros((len(pos), 2), np.float32) if uv is None or len(uv) != len(pos) else \
-            np.asarray(uv, dtype=np.float32)
-        idx = np.asarray(geom.faces, dtype=np.uint32).ravel()
-        if np.linalg.det(transform[:3, :3]) < 0:  # a mirroring node flips the winding
-            idx = idx.reshape(-1, 3)[:, ::-1].ravel().copy()
-        prims.append(Primitive(pos, nrm, uv, compute_tangents(pos, nrm, uv, idx), idx,
-                               _material(geom.visual, max_texture)))
+    texture = _Textures(max_texture, missing)
+    try:
+        for node in scene.graph.nodes_geometry:
+            transform, geom_name = scene.graph[node]
+            geom = scene.geometry[geom_name]
+            if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
+                continue
+            prims.append(_primitive(geom, transform, texture))
+    except (IndexError, KeyError, ValueError, TypeError) as exc:  # faces that index past the vertices
+        raise InputError(f"{path}: the model's meshes are inconsistent ({_first_line(exc)}); expected a "
+                         f"valid {_KIND[suffix]} file") from None
     if not prims:
-        raise InputError(f"{path}: the model has no triangle meshes")
+        raise InputError(f"{path}: the model has no triangle meshes (expected at least one mesh with faces)")
     allpos = np.concatenate([p.positions for p in prims])
     if not np.all(np.isfinite(allpos)):
         raise InputError(f"{path}: the model has non-finite vertex positions")
-    return Model(path, prims, np.stack([allpos.min(0), allpos.max(0)]))
+    missing = list(dict.fromkeys(missing))  # once each, in order
+    if missing:
+        warnings.warn(InputWarning(f"{path}: {len(missing)} texture image(s) missing or unreadable, "
+                                   f"rendered with the base colour: {', '.join(missing)}", path, len(missing),
+                                   "missing_textures"),
+                      stacklevel=2)
+    return Model(path, prims, np.stack([allpos.min(0), allpos.max(0)]), missing)
+
+
+def _primitive(geom, transform, texture) -> Primitive:
+    import trimesh
+
+    pos = trimesh.transform_points(geom.vertices, transform).astype(np.float32)
+    nrm_m = np.linalg.inv(transform[:3, :3]).T
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        nrm = (np.asarray(geom.vertex_normals, dtype=np.float64) @ nrm_m.T)
+    nrm = (nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)).astype(np.float32)
+    uv = getattr(geom.visual, "uv", None)
+    uv = np.zeros((len(pos), 2), np.float32) if uv is None or len(uv) != len(pos) else \
+        np.asarray(uv, dtype=np.float32)
+    idx = np.asarray(geom.faces, dtype=np.uint32).ravel()
+    if np.linalg.det(transform[:3, :3]) < 0:  # a mirroring node flips the winding
+        idx = idx.reshape(-1, 3)[:, ::-1].ravel().copy()
+    return Primitive(pos, nrm, uv, compute_tangents(pos, nrm, uv, idx), idx,
+                     _material(geom.visual, texture))

@@ -4,6 +4,31 @@ Videos are decoded with PyAV. Still images are one-frame sources: JPEG and 8-bit
 16-bit PNG, Radiance ``.hdr`` and OpenEXR ``.exr`` through FFmpeg's own image decoders (imageio has
 no float ``.hdr`` reader without the FreeImage plugin; FFmpeg's ``hdr`` and ``exr`` decoders give
 exact float32 values).
+
+Bad input, and what happens to it (the messages are one line and start with the path):
+
+- missing, a folder, empty, an unknown extension, no video stream, nothing decodable, a truncated
+  container without its index: :class:`~uwmr.errors.InputError`.
+- a name that lies about the content: the extension says how the pixels are read (sRGB video or
+  image, linear HDR), so the first bytes are checked against it and a mismatch is an error that
+  names what the content is and the extension to use (a JPEG named ``.mp4``, an MP4 named
+  ``.txt``). JPEG and PNG count as one kind (Pillow reads either by its content); so do all video
+  containers (FFmpeg probes them). Content that is not recognised goes to the decoder, which says
+  why it cannot read it.
+- frames smaller than `MIN_WIDTH` x `MIN_HEIGHT`, or not 2:1 within one pixel (`require_equirect`:
+  the height within one pixel of half the width, |width - 2 height| <= 2): an error with the size
+  and what is expected. An off-by-one width or height (3841x1920, 3840x1921, as some stitchers and
+  crops produce) is accepted as it is and mapped over the whole sphere (a distortion under 0.1°).
+- a video that ends before the length its index states (an MP4 written with its index first and
+  cut off): handled, its last frame holds; `VideoSource.truncated_at` and an :class:`InputWarning`.
+- corrupt frames in a video (a packet the decoder rejects, a frame it flags as corrupt): handled,
+  the previous good frame stays on screen; they are counted in `VideoSource.replaced_frames` and
+  reported by one :class:`InputWarning` when the source is closed.
+- NaN and Inf in an HDR still: handled, NaN and -Inf become 0, +Inf the largest finite value (at
+  most `HDR_MAX`); counted in `VideoSource.non_finite_values` and reported by one
+  :class:`InputWarning`. Then every value is clamped to [0, `HDR_MAX`] (the largest half float, what
+  the GPU textures hold; negative light is 0), counted in `VideoSource.clamped_values` without a
+  warning, since the sun of a real HDRI can be brighter (quarry_01_1k.hdr: 86528).
 """
 
 from __future__ import annotations
@@ -24,6 +49,54 @@ VIDEO_EXTENSIONS = {".mp4", ".mov", ".mkv", ".webm", ".m4v", ".avi"}
 HDR_EXTENSIONS = {".hdr", ".exr"}
 LAYOUTS = ("mono", "top-bottom", "left-right")
 EYES = ("left", "right")
+
+#: The smallest frame (one eye, pixels) that is rendered; below it a source is refused.
+MIN_WIDTH, MIN_HEIGHT = 16, 8
+#: The largest value of a linear HDR still: the largest finite half float (the GPU texture format).
+HDR_MAX = 65504.0
+
+# What the first bytes say a file is, and the extensions for each kind.
+_KIND_NAMES = {"image": "a JPEG or PNG image", "hdr": "a Radiance HDR image", "exr": "an OpenEXR image",
+               "video": "a video"}
+_KIND_SUFFIX = {"image": ".jpg or .png", "hdr": ".hdr", "exr": ".exr", "video": ".mp4 (or .mov/.mkv/.webm)"}
+_SUFFIX_KIND = {".jpg": "image", ".jpeg": "image", ".png": "image", ".hdr": "hdr", ".exr": "exr",
+                **{s: "video" for s in VIDEO_EXTENSIONS}}
+_QUICKTIME_ATOMS = (b"ftyp", b"moov", b"mdat", b"wide", b"free", b"skip", b"pnot")
+
+
+class InputWarning(UserWarning):
+    """A problem in an input file that was worked around, as one line starting with the path.
+
+    Attributes
+    ----------
+    kind : str
+        "corrupt_frames" (frames replaced by the previous one), "truncated" (a video that ends
+        before its stated length), "non_finite" (NaN/Inf values replaced in an HDR still) or
+        "missing_textures" (texture images left out of a model).
+    path : pathlib.Path
+        The file.
+    count : int
+        How many frames, values or texture images were affected.
+    """
+
+    def __init__(self, message: str, path=None, count: int = 0, kind: str = ""):
+        super().__init__(message)
+        self.path, self.count, self.kind = path, count, kind
+
+
+def sniff(head: bytes):
+    """The kind of file its first bytes show: "image" (JPEG, PNG), "hdr", "exr", "video" or None."""
+    if head.startswith(b"\xff\xd8\xff") or head.startswith(b"\x89PNG\r\n\x1a\n"):
+        return "image"
+    if head.startswith((b"#?RADIANCE", b"#?RGBE")):
+        return "hdr"
+    if head.startswith(b"\x76\x2f\x31\x01"):
+        return "exr"
+    if head[4:8] in _QUICKTIME_ATOMS or head.startswith(b"\x1a\x45\xdf\xa3") or \
+            (head.startswith(b"RIFF") and head[8:12] == b"AVI "):
+        return "video"
+    return None
+
 
 # Decoding forward through this many seconds is cheaper than a seek to a keyframe and decoding from there.
 _MAX_FORWARD_DECODE_S = 2.0
@@ -52,7 +125,9 @@ class VideoSource:
     loop : bool
         If True, times wrap around at `duration`; if False they clamp to the first and last frame.
     require_equirect : bool
-        If True, reject frames that are not 2:1 (after eye selection) instead of stretching them.
+        If True, reject frames that are not 2:1 within one pixel (after eye selection: the height
+        within one pixel of half the width) instead of stretching them. Frames smaller than
+        `MIN_WIDTH` x `MIN_HEIGHT` are always rejected.
 
     Attributes
     ----------
@@ -71,12 +146,26 @@ class VideoSource:
     has_audio : bool
     seek_count : int
         How many times the demuxer was repositioned; sequential reading does not seek.
+    truncated_at : float or None
+        The time of the last frame when the video ended well before the length its index states
+        (a cut-off MP4 with its index at the front); the last frame holds for the rest. Reported by
+        an :class:`InputWarning` at `close`.
+    replaced_frames : int
+        How many video frames could not be decoded (or were flagged corrupt by the decoder) and were
+        replaced by the previous good frame, so far; each frame is counted once, also when a seek
+        decodes it again. Reported by an :class:`InputWarning` at `close`.
+    non_finite_values : int
+        For an HDR still: how many NaN/Inf channel values were replaced (reported by an
+        :class:`InputWarning` when the file is opened).
+    clamped_values : int
+        For an HDR still: how many channel values outside [0, `HDR_MAX`] were clamped (no warning).
 
     Raises
     ------
     uwmr.errors.InputError
-        For a bad layout or eye, or a file that is missing, empty, of an unknown type, unreadable,
-        without a decodable video frame, or not 2:1 equirectangular.
+        For a bad layout or eye, or a file that is missing, empty, of an unknown type, named for
+        another kind of content, unreadable, without a decodable video frame, too small, or not 2:1
+        equirectangular.
 
     Notes
     -----
@@ -93,7 +182,12 @@ class VideoSource:
         self.seek_count = 0
         self.has_audio = False
         self._container = None
-        self._corrupt_frames = 0
+        self._corrupt = set()   # ids (pts or packet position) of frames replaced by the previous one
+        self._warned = False
+        self._shown = None      # the last frame converted to RGBA, shown again when one fails to convert
+        self.non_finite_values = self.clamped_values = 0
+        self.truncated_at = None
+        self._pending = None    # a warning about the still, issued when it has passed the checks
 
         suffix = self._check_file()
         self.is_still = suffix in STILL_EXTENSIONS
@@ -104,13 +198,21 @@ class VideoSource:
         else:
             frame = self._open_video()
         self.height, self.width = frame.shape[:2]
-        if require_equirect and self.width != 2 * self.height:
-            self.close()
+        if self.width < MIN_WIDTH or self.height < MIN_HEIGHT:
+            self._refuse()
+            raise InputError(
+                f"{self.path}: frame is {self.width}x{self.height} after layout {layout!r}, too small: "
+                f"expected at least {MIN_WIDTH}x{MIN_HEIGHT} pixels (a 2:1 equirectangular frame)"
+            )
+        if require_equirect and abs(self.width - 2 * self.height) > 2:  # height within 1 px of width/2
+            self._refuse()
             raise InputError(
                 f"{self.path}: frame is {self.width}x{self.height} after layout {layout!r}, "
                 "expected a 2:1 equirectangular frame (width = 2 x height); "
                 "set video.layout if it is a stereo video"
             )
+        if self._pending is not None:
+            warnings.warn(self._pending, stacklevel=2)
 
     # ----------------------------------------------------------------------------------- opening
     def _check_file(self) -> str:
@@ -120,21 +222,38 @@ class VideoSource:
         if self.path.is_dir():
             raise InputError(f"{self.path}: is a folder, expected a video file or still image")
         suffix = self.path.suffix.lower()
+        try:
+            with open(self.path, "rb") as f:
+                head = f.read(16)
+        except OSError as exc:
+            raise InputError(f"{self.path}: cannot be opened: {_reason(exc)}") from None
+        kind = sniff(head)
         if suffix not in STILL_EXTENSIONS | VIDEO_EXTENSIONS:
             supported = " ".join(sorted(STILL_EXTENSIONS | VIDEO_EXTENSIONS))
-            raise InputError(f"{self.path}: unsupported file type {suffix or '(none)'!r}, expected one of {supported}")
-        if self.path.stat().st_size == 0:
+            hint = f"; the content looks like {_KIND_NAMES[kind]}: rename it to {_KIND_SUFFIX[kind]}" if kind else ""
+            raise InputError(f"{self.path}: unsupported file type {suffix or '(none)'!r}, expected one of "
+                             f"{supported}{hint}")
+        if not head:
             raise InputError(f"{self.path}: file is empty (0 bytes)")
+        expected = _SUFFIX_KIND[suffix]
+        if kind is not None and kind != expected:
+            raise InputError(f"{self.path}: the content is {_KIND_NAMES[kind]}, but the name ends in {suffix}, "
+                             f"which is for {_KIND_NAMES[expected].split(' ', 1)[1]}s; "
+                             f"rename it to {_KIND_SUFFIX[kind]}")
+        self._png = head.startswith(b"\x89PNG")
         return suffix
 
     def _read_still(self, suffix: str) -> np.ndarray:
-        if suffix in HDR_EXTENSIONS or (suffix == ".png" and self._png_bit_depth() == 16):
+        if suffix in HDR_EXTENSIONS or (self._png and self._png_bit_depth() == 16):
             frame = self._read_still_ffmpeg()
         else:
             try:
-                with Image.open(self.path) as image:
-                    frame = np.array(ImageOps.exif_transpose(image).convert("RGBA"))
-            except (OSError, ValueError, Image.DecompressionBombError) as exc:
+                # A 16K panorama is a photo, not a decompression bomb: no warning below Pillow's limit.
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                    with Image.open(self.path) as image:
+                        frame = np.array(ImageOps.exif_transpose(image).convert("RGBA"))
+            except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
                 raise InputError(f"{self.path}: cannot be read as an image: {_reason(exc)}") from None
             frame[..., 3] = 255
         self._still = self._select_eye(frame)
@@ -177,16 +296,22 @@ class VideoSource:
         return self._replace_non_finite(rgba)
 
     def _replace_non_finite(self, rgba: np.ndarray) -> np.ndarray:
-        """Replace NaN by 0 and ±Inf by the largest finite value / 0, warning once."""
-        bad = ~np.isfinite(rgba)
-        if bad.any():
-            finite = rgba[~bad]
-            peak = float(finite.max()) if finite.size else 0.0
-            np.nan_to_num(rgba, copy=False, nan=0.0, posinf=peak, neginf=0.0)
-            warnings.warn(
-                f"{self.path}: {int(bad.sum())} NaN/Inf values replaced (NaN and -Inf by 0, +Inf by {peak:g})",
-                stacklevel=5,
-            )
+        """Replace NaN and -Inf by 0 and +Inf by the largest finite value (warning once), then clamp
+        to [0, `HDR_MAX`] (silently: a real sun may be brighter than a half float holds)."""
+        rgb = rgba[..., :3]
+        bad = ~np.isfinite(rgb)
+        self.non_finite_values = int(np.count_nonzero(bad))
+        if self.non_finite_values:
+            finite = rgb[~bad]
+            peak = min(float(finite.max()), HDR_MAX) if finite.size else 0.0
+            np.nan_to_num(rgb, copy=False, nan=0.0, posinf=peak, neginf=0.0)
+            self._pending = InputWarning(  # issued once the frame has passed the checks
+                f"{self.path}: {self.non_finite_values} NaN/Inf values replaced (NaN and -Inf by 0, +Inf by {peak:g})",
+                self.path, self.non_finite_values, "non_finite")
+        del bad
+        self.clamped_values = int(np.count_nonzero((rgb < 0.0) | (rgb > HDR_MAX)))
+        if self.clamped_values:
+            np.clip(rgb, 0.0, HDR_MAX, out=rgb)
         return rgba
 
     def _open_video(self) -> np.ndarray:
@@ -196,7 +321,7 @@ class VideoSource:
             raise InputError(f"{self.path}: cannot be read as a video: {_reason(exc)}") from None
         container = self._container
         if not container.streams.video:
-            self.close()
+            self._refuse()
             raise InputError(f"{self.path}: has no video stream")
         self.has_audio = bool(container.streams.audio)
         self._stream = stream = container.streams.video[0]
@@ -204,6 +329,8 @@ class VideoSource:
         self._time_base = stream.time_base
         rate = stream.average_rate or stream.guessed_rate
         self.fps = float(rate) if rate else 30.0
+        # The length the stream's index states (exact in MP4/MOV), to notice a cut-off file.
+        self._stated_duration = float(stream.duration * stream.time_base) if stream.duration else None
         if stream.duration:
             self.duration = float(stream.duration * stream.time_base)
         elif container.duration:
@@ -217,10 +344,11 @@ class VideoSource:
         self._restart_decoding()
         self._cur = self._peek()
         if self._cur is None:
-            self.close()
+            self._refuse()
             raise InputError(f"{self.path}: no video frame could be decoded (truncated or corrupt file?)")
         self._next = None
-        self._cur_array = None
+        self._cur_array = self._shown = None
+        self._frame_size = (self._cur[1].width, self._cur[1].height)
         return self._current_array()
 
     # ----------------------------------------------------------------------------------- decoding
@@ -230,23 +358,29 @@ class VideoSource:
         self._eof = False
 
     def _decode(self):
-        """Yield (time in seconds, av.VideoFrame), counting and skipping packets that fail to decode."""
+        """Yield (time in seconds, av.VideoFrame) of the good frames: packets that fail to decode and
+        frames the decoder flags as corrupt are counted and skipped, so the previous frame stays."""
         packets = self._container.demux(self._stream)
         last_time = None
         while True:
             try:
                 packet = next(packets)
             except StopIteration:
+                self._check_end(last_time)
                 return
-            except av.FFmpegError:  # an unreadable rest of the file ends the video
-                self._corrupt_frames += 1
+            except (av.FFmpegError, OSError):  # an unreadable rest of the file ends the video
+                self._corrupt.add(("end of file",))
+                self._check_end(last_time)
                 return
             try:
                 frames = packet.decode()
-            except av.FFmpegError:  # the previous frame stays current over the gap
-                self._corrupt_frames += 1
+            except (av.FFmpegError, OSError):  # the previous frame stays current over the gap
+                self._corrupt.add(self._frame_id(packet.pts, packet.pos))
                 continue
             for frame in frames:
+                if frame.is_corrupt:
+                    self._corrupt.add(self._frame_id(frame.pts, None))
+                    continue
                 if frame.pts is None:
                     time = 0.0 if last_time is None else last_time + 1.0 / self.fps
                 else:
@@ -255,6 +389,23 @@ class VideoSource:
                     time = float((frame.pts - self._origin) * self._time_base)
                 last_time = time
                 yield time, frame
+
+    def _check_end(self, last_time) -> None:
+        """Note a video that ends well before the length its index states (a cut-off file)."""
+        stated = self._stated_duration
+        if last_time is not None and stated and last_time < stated - 2.5 / self.fps:
+            self.truncated_at = max(self.truncated_at or 0.0, last_time)
+
+    def _frame_id(self, pts, pos):
+        """What identifies a corrupt frame, so a seek that decodes it again does not count it twice."""
+        if pts is not None:
+            return pts
+        return ("pos", pos) if pos is not None and pos >= 0 else ("unknown", len(self._corrupt))
+
+    @property
+    def replaced_frames(self) -> int:
+        """Video frames replaced by the previous good frame so far (see the class docstring)."""
+        return len(self._corrupt)
 
     def _peek(self):
         """The next decoded (time, frame) without consuming it, or None at the end of the video."""
@@ -285,16 +436,29 @@ class VideoSource:
     def _current_array(self) -> np.ndarray:
         if self._cur_array is None:
             frame = self._cur[1]
+            fw, fh = self._frame_size
             kwargs = {}
             if self.decode_width and self.decode_width < self.width:
                 # Decode straight to the size the view needs (swscale's area filter): for a 4K
                 # source shown at 720p this is 2.6x cheaper than full size and the GPU gets a
                 # texture it does not have to minify.
                 s = self.decode_width / self.width
-                kwargs = dict(width=max(2, int(round(frame.width * s / 2)) * 2),
-                              height=max(2, int(round(frame.height * s / 2)) * 2), interpolation="AREA")
-            self._cur_array = self._select_eye(frame.to_ndarray(format="rgba", **kwargs))
+                kwargs = dict(width=max(2, int(round(fw * s / 2)) * 2),
+                              height=max(2, int(round(fh * s / 2)) * 2), interpolation="AREA")
+            elif (frame.width, frame.height) != (fw, fh):
+                kwargs = dict(width=fw, height=fh)  # a size change mid-stream keeps the first size
+            try:
+                array = frame.to_ndarray(format="rgba", **kwargs)
+            except (av.FFmpegError, OSError, ValueError) as exc:
+                if self._shown is None:
+                    raise InputError(f"{self.path}: the frame at {self._cur[0]:.3f} s cannot be converted "
+                                     f"to RGBA: {_reason(exc)}") from None
+                self._corrupt.add(self._frame_id(frame.pts, None))
+                self._cur_array = self._shown
+                return self._cur_array
+            self._cur_array = self._select_eye(array)
             self._cur_array.flags.writeable = False
+            self._shown = self._cur_array
         return self._cur_array
 
     @property
@@ -355,15 +519,32 @@ class VideoSource:
             self._cur, self._next, self._cur_array = nxt, None, None
         return self._current_array()
 
+    def _refuse(self) -> None:
+        """Close a source that is being refused with an error: that one line says it all, so the
+        problems worked around while opening it are not reported too."""
+        self._warned = True
+        self.close()
+
     def close(self) -> None:
-        """Close the file; warn once if corrupt frames were replaced by the previous frame."""
+        """Close the file; warn once (an :class:`InputWarning`) if corrupt frames were replaced."""
         if self._container is not None:
             self._container.close()
             self._container = None
             self._frames = None
-            if self._corrupt_frames:
+            if self._warned:
+                return
+            self._warned = True
+            if self.replaced_frames:
                 warnings.warn(
-                    f"{self.path}: {self._corrupt_frames} corrupt frames replaced by the previous frame",
+                    InputWarning(f"{self.path}: {self.replaced_frames} corrupt frames replaced by the previous frame",
+                                 self.path, self.replaced_frames, "corrupt_frames"),
+                    stacklevel=2,
+                )
+            if self.truncated_at is not None:
+                warnings.warn(
+                    InputWarning(f"{self.path}: the video ends at {self.truncated_at:.2f} s, before the "
+                                 f"{self._stated_duration:.2f} s its index states (a cut-off file?); its last "
+                                 "frame is shown for the rest", self.path, 1, "truncated"),
                     stacklevel=2,
                 )
 
