@@ -8,19 +8,16 @@ JSON: RSS at 10 s and at the end of the output (peak so far), and the growth bet
 """
 
 import argparse
-import json
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from _report import report
 
-def rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
+from uwmr.procinfo import rss_mb
+
+
 
 
 def main() -> int:
@@ -65,11 +62,7 @@ def main() -> int:
         "rss_every_10s_mb": [round(max(r for t, r, _ in samples if k - 10 < t <= k), 1)
                              for k in range(10, int(args.duration) + 1, 10)],
     }
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.output:
-        args.output.write_text(text + "\n")
-    return 0
+    return report(result, args.output)
 
 
 if __name__ == "__main__":

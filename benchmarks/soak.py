@@ -21,13 +21,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from _report import report
 
-def rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
+from uwmr.procinfo import rss_mb
+
+
 
 
 def summary(samples, kind: str) -> dict:
@@ -103,11 +101,7 @@ def main() -> int:
     ap.add_argument("-o", "--output", type=Path)
     args = ap.parse_args()
     result = soak_export(args.minutes) if args.kind == "export" else soak_viewer(args.minutes)
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.output:
-        args.output.write_text(text + "\n")
-    return 0
+    return report(result, args.output)
 
 
 if __name__ == "__main__":

@@ -7,10 +7,8 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
 
-from uwmr import api
 from uwmr.cli import main
 
 

@@ -1,13 +1,11 @@
 """The parameter schema: TOML scene files, --set overrides and their checks."""
 
-import math
-import re
 from pathlib import Path
 
 import pytest
 
 from uwmr.errors import InputError, ParameterError
-from uwmr.scene import (SECTIONS, Scene, apply_override, describe, dump_scene, load_scene,
+from uwmr.scene import (SECTIONS, apply_override, describe, dump_scene, load_scene,
                         scene_from_dict)
 
 DESIGN_EXAMPLE = '''

@@ -204,7 +204,7 @@ def _decode_encode_only(path: Path, size) -> float:
 def run_export_bench(ctx, frames: int = 90, size=(1280, 720), overrides=()) -> dict:
     """Export throughput and its split, against decode + encode alone of the same video
     (``overrides``: ``section.key=value`` for the exported scene, e.g. to time one mode)."""
-    from .video import FramePrefetcher, VideoSource, VideoWriter
+    from .video import FramePrefetcher, VideoWriter
     cache = Path(tempfile.gettempdir()) / f"uwmr-bench-{BENCH_VIDEO[0]}x{BENCH_VIDEO[1]}-{frames}.mp4"
     video = bench_video(cache, frames)
     floor_fps = _decode_encode_only(video, size)

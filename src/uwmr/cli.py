@@ -231,7 +231,7 @@ def cmd_bench(args) -> int:
     print(f"  {'frame':<14}" + "".join(f"{r['frame_ms']:11.2f}" for r in runs) + "    (unprofiled)")
     print(f"  {'fps':<14}" + "".join(f"{r['fps']:11.1f}" for r in runs))
     if runs[0]["gpu_timer_ms"]:
-        print(f"  GL timer query (ms):")
+        print("  GL timer query (ms):")
         for name in runs[0]["gpu_timer_ms"]:
             print(f"  {name:<14}" + "".join(f"{r['gpu_timer_ms'].get(name, 0.0):11.2f}" for r in runs))
     if "export" in result:

@@ -387,7 +387,7 @@ class Renderer:
         """
         user_scene = self.scene
         # The frame renders the scene within the software budget (a copy), where that applies.
-        self.scene = scene = budgeted(user_scene, self.software)
+        self.scene = budgeted(user_scene, self.software)
         try:
             return self._render(image, t, index, readback)
         finally:

@@ -86,7 +86,6 @@ class Panel:
 
     # -- the whole window ---------------------------------------------------------------------
     def draw(self, debug) -> None:
-        st = self.state
         vp = imgui.get_main_viewport()
         imgui.set_next_window_pos(vp.pos)
         imgui.set_next_window_size(vp.size)

@@ -4,28 +4,15 @@ moderngl drawing the preview into the window's own GL context."""
 from __future__ import annotations
 
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import GLUnavailableError, UwmrError
+from ..procinfo import rss_mb
 from ..scene import Scene
 
 WINDOW_SIZE = (1600, 900)
-
-
-def rss_mb() -> float:
-    """Resident memory of this process (MB), from /proc (NaN where there is none)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float("nan")
 
 
 def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = None, drop=(),
