@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import GLUnavailableError, InputError, ParameterError
-from .scene import ObjectParams, Scene, apply_override, check_scene, load_scene
+from .scene import EQUIRECT_ASPECT, ObjectParams, Scene, apply_override, check_scene, load_scene
 
 ASSETS = Path(str(resources.files("uwmr").joinpath("assets")))
 DEMO_SCENE = ASSETS / "demo.toml"
@@ -80,13 +80,14 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
 def _fit_equirect_size(scene: Scene) -> None:
     """An equirect output with no size given: the source's own size per eye (its pixels are kept)."""
     c, o = scene.camera, scene.output
-    want = {"mono": 2, "top-bottom": 1, "left-right": 4}[c.stereo]
+    want = EQUIRECT_ASPECT[c.stereo]
     if o.width == want * o.height or not scene.video.path:
         return
     with open_video(scene) as source:
         w = source.width
     w -= w % 2
-    o.width, o.height = {"mono": (w, w // 2), "top-bottom": (w, w), "left-right": (2 * w, w // 2)}[c.stereo]
+    o.height = w // 2 if c.stereo != "top-bottom" else w  # each eye 2:1 at the source's width
+    o.width = want * o.height
 
 
 def needs_packed_source(scene: Scene) -> bool:
@@ -174,20 +175,27 @@ def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
     return [scene.video.start + i / fps for i in range(frames)]
 
 
-def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
-    """Render one frame at time ``t`` to a PNG (written atomically); returns the RGBA array."""
-    from PIL import Image
-
-    out = check_output(out, (".png",)) if out is not None else None
+def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
+    """One frame at ``scene.video.start + t``: (RGBA image, the frame's textures or None)."""
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         ctx = ctx or _context()
         with _gl_errors():
             renderer = make_renderer(ctx, scene)
         try:
             with _gl_errors():
-                image = renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
+                t = scene.video.start + t
+                image = renderer.render(source.frame_at(t), t)
+                return image, (renderer.textures() if textures else None)
         finally:
             renderer.release()
+
+
+def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
+    """Render one frame at time ``t`` to a PNG (written atomically); returns the RGBA array."""
+    from PIL import Image
+
+    out = check_output(out, (".png",)) if out is not None else None
+    image, _ = _render_one(scene, t, ctx)
     if out is not None:
         fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part.png", dir=out.resolve().parent)
         os.close(fd)
@@ -228,22 +236,12 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
 
     from PIL import Image
 
-    from .render.pipeline import Renderer
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: exists and is not a folder")
     if not out_dir.resolve().parent.is_dir():
         raise InputError(f"{out_dir}: the folder {out_dir.resolve().parent} does not exist")
-    with open_video(scene) as source:
-        ctx = ctx or _context()
-        with _gl_errors():
-            renderer = Renderer(ctx, scene)
-        try:
-            with _gl_errors():
-                renderer.render(source.frame_at(scene.video.start + t), scene.video.start + t)
-                textures = renderer.textures()
-        finally:
-            renderer.release()
+    _, textures = _render_one(scene, t, ctx, textures=True)
     out_dir.mkdir(exist_ok=True)
     if not os.access(out_dir, os.W_OK):
         raise InputError(f"{out_dir}: the folder is not writable")

@@ -18,6 +18,15 @@ from typing import Any, get_type_hints
 from .errors import InputError, ParameterError
 
 MODES = ("naive", "mr360", "underwater")
+#: Stereo layouts of an equirect output: width : height of the whole frame, and the code the
+#: shaders use (lib/equirect.glsl ``u_stereo``).
+EQUIRECT_ASPECT = {"mono": 2, "top-bottom": 1, "left-right": 4}
+STEREO_CODES = {"mono": 0, "top-bottom": 1, "left-right": 2}
+
+
+def eye_width(stereo: str, width: int) -> int:
+    """Width (px) of one eye's image in a frame ``width`` px wide packed as ``stereo``."""
+    return width // 2 if stereo == "left-right" else width
 
 
 def param(default, doc, *, unit="", lo=None, hi=None, choices=None, rebuild=False, length=None):
@@ -301,7 +310,7 @@ def _check(scene: Scene) -> Scene:
         raise ParameterError(f"fog.end: {scene.fog.end} must be greater than fog.start ({scene.fog.start})")
     c, o = scene.camera, scene.output
     if c.projection == "equirect":
-        want = {"mono": 2, "top-bottom": 1, "left-right": 4}[c.stereo]
+        want = EQUIRECT_ASPECT[c.stereo]
         if o.width != want * o.height:
             raise ParameterError(f"output.width/height: {o.width}x{o.height} is not {want}:1, as an equirect "
                                  f"{c.stereo} frame must be (e.g. {want * 960}x960)")

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from ..scene import STEREO_CODES
 from .camera import Camera
 from .gl_utils import LINEAR, NEAREST, set_uniform
 from .godrays import GodrayPass
@@ -27,7 +28,6 @@ from .passes import BackgroundPass, OutputPass
 FACES = ((0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (-90.0, 0.0), (0.0, 90.0), (0.0, -90.0))
 #: Texels of margin on each side of a face, so bilinear lookups near its edge stay on it.
 MARGIN = 2
-STEREO = {"mono": 0, "top-bottom": 1, "left-right": 2}
 
 
 def face_size(width: int) -> int:
@@ -121,59 +121,58 @@ class EquirectView:
         self.output = OutputPass(ctx, defines)
         self.size = None
 
-    def resize(self, width: int, height: int) -> None:
-        if self.size == (width, height):
+    def resize(self, hdr_tex) -> None:
+        """Targets for the renderer's HDR texture: its framebuffer with the distances beside it."""
+        if self.size == hdr_tex.glo:
             return
         if self.size is not None:
             for o in (self.fbo, self.distance):
                 o.release()
-        self.size = (width, height)
-        self.distance = self.ctx.texture((width, height), 1, dtype="f4")
+        self.size = hdr_tex.glo
+        self.distance = self.ctx.texture(hdr_tex.size, 1, dtype="f4")
         self.distance.filter = (LINEAR, LINEAR)
         self.distance.repeat_x = self.distance.repeat_y = False
+        self.fbo = self.ctx.framebuffer([hdr_tex, self.distance])
 
     def render(self, renderer, frame, draws, hdr_tex, out_fbo) -> None:
         """Render ``frame`` (the renderer's prepared frame) as an equirect image into ``out_fbo``."""
-        ctx, scene = self.ctx, frame.scene
+        scene = frame.scene
         w, h = hdr_tex.size
-        self.resize(w, h)
+        self.resize(hdr_tex)
         stereo = scene.camera.stereo
-        fbo = ctx.framebuffer([hdr_tex, self.distance])
-        try:
-            viewports = eye_viewports(stereo, w, h)
-            eye_w = viewports[0][2]
-            self.layers.resize(face_size(eye_w))
-            for eye, (offset, vp) in enumerate(zip(eye_offsets(stereo, scene.camera.ipd), viewports)):
-                cams = self.layers.cameras(offset, frame.camera.near, frame.camera.far)
-                with renderer._timed("objects"):
-                    self.layers.fbo.use()
-                    self.layers.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-                    for i, cam in enumerate(cams):
-                        self.layers.fbo.viewport = self.layers.viewport(i)
-                        face = renderer.frame_with_camera(frame, cam)
-                        renderer.objects.render(face, draws, renderer.shadow.depth, renderer.specular_tex)
-                        if frame.effects.particles:
-                            renderer.particles.render(face)
-                    self.layers.fbo.viewport = (0, 0) + self.layers.fbo.size
-                with renderer._timed("background"):
-                    fbo.use()
-                    fbo.viewport = vp
-                    self._composite(renderer, frame, cams, eye, (w, h))
-            fbo.viewport = (0, 0, w, h)
-            godray_tex = None
-            with renderer._timed("godrays"):
-                if frame.effects.godrays:
-                    self._bind_stereo(self.godrays.prog, stereo)
-                    godray_tex = self.godrays.render(frame, self.distance, (w, h))
-            with renderer._timed("output"):
-                out_fbo.use()
-                self.output.render(frame, hdr_tex, self.distance, godray_tex)
-        finally:
-            fbo.release()
+        fbo = self.fbo
+        viewports = eye_viewports(stereo, w, h)
+        eye_w = viewports[0][2]
+        self.layers.resize(face_size(eye_w))
+        for eye, (offset, vp) in enumerate(zip(eye_offsets(stereo, scene.camera.ipd), viewports)):
+            cams = self.layers.cameras(offset, frame.camera.near, frame.camera.far)
+            with renderer._timed("objects"):
+                self.layers.fbo.use()
+                self.layers.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+                for i, cam in enumerate(cams):
+                    self.layers.fbo.viewport = self.layers.viewport(i)
+                    face = renderer.frame_with_camera(frame, cam)
+                    renderer.objects.render(face, draws, renderer.shadow.depth, renderer.specular_tex)
+                    if frame.effects.particles:
+                        renderer.particles.render(face)
+                self.layers.fbo.viewport = (0, 0) + self.layers.fbo.size
+            with renderer._timed("background"):
+                fbo.use()
+                fbo.viewport = vp
+                self._composite(renderer, frame, cams, eye, (w, h))
+        fbo.viewport = (0, 0, w, h)
+        godray_tex = None
+        with renderer._timed("godrays"):
+            if frame.effects.godrays:
+                self._bind_stereo(self.godrays.prog, stereo)
+                godray_tex = self.godrays.render(frame, self.distance, (w, h))
+        with renderer._timed("output"):
+            out_fbo.use()
+            self.output.render(frame, hdr_tex, self.distance, godray_tex)
 
     @staticmethod
     def _bind_stereo(prog, stereo: str) -> None:
-        set_uniform(prog, "u_stereo", STEREO[stereo])
+        set_uniform(prog, "u_stereo", STEREO_CODES[stereo])
 
     def _composite(self, renderer, frame, cams, eye: int, out_size) -> None:
         bg = self.background
@@ -190,4 +189,5 @@ class EquirectView:
         for p in (self.layers, self.background, self.godrays, self.output):
             p.release()
         if self.size is not None:
+            self.fbo.release()
             self.distance.release()

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from ..scene import STEREO_CODES
 from . import shaders
 from .camera import look_at
 from .gl_utils import LINEAR, set_uniform
@@ -273,7 +274,7 @@ class OutputPass:
             bind_view(p, frame.camera)
         set_uniform(p, "u_exposure", frame.scene.output.exposure)
         set_uniform(p, "u_tonemap", self.TONEMAPS[frame.scene.output.tonemap])
-        set_uniform(p, "u_stereo", {"mono": 0, "top-bottom": 1, "left-right": 2}[frame.scene.camera.stereo]
+        set_uniform(p, "u_stereo", STEREO_CODES[frame.scene.camera.stereo]
                     if frame.scene.camera.projection == "equirect" else 0)
         if self.srgb_store:
             self.ctx.enable_direct(self.GL_FRAMEBUFFER_SRGB)

@@ -18,7 +18,7 @@ from ..analysis import SunTracker, analyse_frame, inverse_tone_map
 from ..analysis.fog import fog_texture
 from ..errors import InputError
 from ..animation import ObjectPose, euler_xyz, object_pose
-from ..scene import Scene
+from ..scene import Scene, eye_width
 from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
 from .camera import Camera
@@ -176,7 +176,7 @@ class Renderer:
         self._water_key = None
         self.fog_tex = ctx.texture((16, 8), 3, dtype="f4")
         self.fog_tex.repeat_x, self.fog_tex.repeat_y = True, False
-        self.fog = None
+        self._fog, self._fog_input = None, None
         self.tracker = SunTracker(smoothing=scene.lighting.sun_smoothing)
         self.video_tex = None
         self.specular_tex = None
@@ -231,6 +231,13 @@ class Renderer:
                                         internal_format=GL_SRGB8_ALPHA8 if self.srgb_target else None)
         self.out_fbo = self.ctx.framebuffer([self.out_tex])
 
+    @property
+    def fog(self):
+        """The last frame's 16×8 fog texture (eq. 2), made when the frame or a caller needs it."""
+        if self._fog is None and self._fog_input is not None:
+            self._fog = fog_texture(*self._fog_input)
+        return self._fog
+
     def _side_by_side(self) -> bool:
         c = self.scene.camera
         return c.projection == "perspective" and c.stereo != "mono"
@@ -282,7 +289,7 @@ class Renderer:
         c, o = scene.camera, scene.output
         w, h = self.size_override or (o.width, o.height)
         if c.projection == "equirect":
-            need = {"mono": w, "top-bottom": w, "left-right": w // 2}[c.stereo]
+            need = eye_width(c.stereo, w)
         else:
             eh = h
             need = 2.0 * np.pi * (eh / 2.0) / np.tan(np.radians(c.fov) / 2.0)
@@ -296,7 +303,7 @@ class Renderer:
         src = self.video_tex.width * region[2] / (2.0 * np.pi)  # texels per radian
         ew, eh = self._eye_size
         if c.projection == "equirect":
-            out = {"mono": ew, "top-bottom": ew, "left-right": ew / 2}[c.stereo] / (2.0 * np.pi)
+            out = eye_width(c.stereo, ew) / (2.0 * np.pi)
         else:
             out = (eh / 2.0) / np.tan(np.radians(c.fov) / 2.0)
         return float(src / out)
@@ -467,7 +474,8 @@ class Renderer:
         with self._timed("fog"):
             # The fog colour comes from the frame as filmed (before inverse tone mapping): §3.2 eq. 2
             # with its over-exposure threshold reads display-referred [0, 1] values.
-            self.fog = fog_texture(linear_small, scene.fog.darken, scene.fog.overexposure)
+            self._fog_input = (linear_small, scene.fog.darken, scene.fog.overexposure)
+            self._fog = None
             if effects.fog:
                 self.fog_tex.write(np.ascontiguousarray(self.fog).tobytes())
         update = effects.water and self._water_due(scene, t)

@@ -104,7 +104,7 @@ class Panel:
     def draw_panel(self, debug) -> None:
         st = self.state
         imgui.text(f"uwmr toolkit - {self.renderer_name}")
-        imgui.text(f"frame {self.frame_ms:6.1f} ms   render {st.renderer_ms():6.1f} ms")
+        imgui.text(f"frame {self.frame_ms:6.1f} ms   render {st.render_ms:6.1f} ms")
         for msg in st.errors[:3]:
             imgui.text_colored(RED, msg)
         if st.status and (not st.errors or st.status != st.errors[0]):

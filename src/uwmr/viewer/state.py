@@ -14,7 +14,8 @@ from ..errors import UwmrError
 from ..render.camera import Camera
 from ..render.model import MODEL_EXTENSIONS, load_model
 from ..render.pipeline import Renderer
-from ..scene import SECTIONS, ObjectParams, Scene, coerce, load_scene, relocated, save_scene
+from ..scene import (SECTIONS, ObjectParams, Scene, check_scene, coerce, load_scene, relocated,
+                     save_scene)
 from ..video import STILL_EXTENSIONS, VIDEO_EXTENSIONS, VideoSource
 from .export import ExportJob
 from .interaction import Interaction
@@ -124,17 +125,17 @@ class ViewerState:
         if section not in SECTIONS:
             self.error(f"{key}: unknown section")
             return False
+        old = getattr(getattr(self.scene, section), name)
         try:
             v = coerce(SECTIONS[section], name, value, key)
-            if key == "fog.end" and v <= self.scene.fog.start or key == "fog.start" and v >= self.scene.fog.end:
-                raise UwmrError(f"{key}: fog.end must stay greater than fog.start")
             if section == "output" and name in ("width", "height") and v % 2:
-                v += 1
+                v += 1  # a slider's odd value: the next even size (H.264 needs even sizes)
+            setattr(getattr(self.scene, section), name, v)
+            check_scene(self.scene)  # the checks across fields, as for a scene file or --set
         except UwmrError as exc:
+            setattr(getattr(self.scene, section), name, old)
             self.error(str(exc))
             return False
-        old = getattr(getattr(self.scene, section), name)
-        setattr(getattr(self.scene, section), name, v)
         if key in VIDEO_KEYS and v != old:
             try:
                 source = self._open(self.scene)
@@ -300,9 +301,6 @@ class ViewerState:
             out = None
         self.render_ms = (time.perf_counter() - start) * 1000.0
         return out
-
-    def renderer_ms(self) -> float:
-        return self.render_ms
 
     # -- export ------------------------------------------------------------------------------
     def start_export(self, path, duration: float | None = None) -> bool:
