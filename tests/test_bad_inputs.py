@@ -428,7 +428,7 @@ def test_missing_texture_renders_with_the_base_colour(capsys, tmp_path):
     assert loaded.primitives[0].material.base_color == pytest.approx((1.0, 0.5, 0.25, 1.0), abs=1 / 255)
     out = tmp_path / "out.png"
     code, _, err, notes = run(capsys, "still", "--video", grey_png(tmp_path / "pano.png"), "--model", model,
-                               "-o", out, "--size", "160x90", "--mode", "naive")
+                               "-o", out, "--size", "160x90", "--mode", "naive", "--yaw", "0", "--pitch", "0")
     assert code == 0, err
     assert notes == [f"{model}: 1 texture image(s) missing or unreadable, rendered with the base colour: "
                       "tex.png (no such file)"]

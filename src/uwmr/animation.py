@@ -76,27 +76,51 @@ def heading(velocity) -> np.ndarray:
 
 @dataclass
 class ObjectPose:
-    """Where an object is at one instant, and its undulation phase."""
+    """Where an object is at one instant: model -> world is T(position) · rotation · scale · T(-center).
 
-    model_matrix: np.ndarray   # (4, 4) float64, model -> world
-    swim_phase: float          # radians; 0 for static objects
+    ``center`` is the model-space point placed at ``position`` (the rest-pose box centre when the
+    object has ``fit``, else the model's origin); ``rotation`` includes the swim heading.
+    """
+
+    position: np.ndarray       # (3,) world position of ``center``
+    rotation: np.ndarray       # (3, 3)
+    scale: float               # uniform: the object's scale times its fit factor
+    center: np.ndarray         # (3,) model space
+    swim_phase: float = 0.0    # radians of the body undulation; 0 for static objects
+
+    @property
+    def model_matrix(self) -> np.ndarray:
+        """(4, 4) float64, model -> world."""
+        m = np.eye(4)
+        m[:3, :3] = self.rotation * self.scale
+        m[:3, 3] = np.asarray(self.position, float) - m[:3, :3] @ np.asarray(self.center, float)
+        return m
 
 
-def object_pose(obj: ObjectParams, t: float, scene_seed: int = 0) -> ObjectPose:
-    """The model matrix of ``obj`` at time ``t`` (T · heading · R(rotation) · S(scale))."""
+def fit_transform(obj: ObjectParams, bounds) -> tuple:
+    """(scale factor, model-space centre) of ``obj.fit``: the longest side of the rest-pose box
+    ``bounds`` becomes ``fit`` metres and its centre goes to the object's position; (1, origin)
+    when ``fit`` is 0 or no bounds are known."""
+    if obj.fit <= 0 or bounds is None:
+        return 1.0, np.zeros(3)
+    b = np.asarray(bounds, float)
+    longest = float(np.max(b[1] - b[0]))
+    return (obj.fit / longest if longest > 1e-12 else 1.0), (b[0] + b[1]) / 2.0
+
+
+def object_pose(obj: ObjectParams, t: float, scene_seed: int = 0, bounds=None) -> ObjectPose:
+    """The pose of ``obj`` at time ``t``: T · heading · R(rotation) · S(scale · fit) · T(-centre).
+
+    ``bounds`` is the model's rest-pose box (2, 3), needed for ``obj.fit``.
+    """
     rot = euler_xyz(obj.rotation)
-    m = np.eye(4)
+    factor, center = fit_transform(obj, bounds)
+    scale = obj.scale * factor
     if obj.animation == "swim":
         path = SwimPath(np.asarray(obj.position, float), np.asarray(obj.swim_extent, float),
                         obj.swim_speed, obj.seed * 7919 + scene_seed)
-        pos = path.position(t)
-        vel = path.velocity(t)
-        m[:3, :3] = heading(vel) @ rot * obj.scale
-        m[:3, 3] = pos
         # Tail beats faster for a faster swimmer: 1 Hz plus ~2 beats per body length travelled.
         # A constant frequency keeps the phase smooth in t.
         phase = 2 * np.pi * t * (1.0 + 2.0 * obj.swim_speed / max(obj.scale, 1e-6))
-        return ObjectPose(m, phase)
-    m[:3, :3] = rot * obj.scale
-    m[:3, 3] = obj.position
-    return ObjectPose(m, 0.0)
+        return ObjectPose(path.position(t), heading(path.velocity(t)) @ rot, scale, center, phase)
+    return ObjectPose(np.asarray(obj.position, float), rot, scale, center, 0.0)

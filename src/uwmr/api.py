@@ -56,8 +56,7 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
         scene.video.path = str(Path(video).resolve())
         scene.video.layout = "mono"
     for i, m in enumerate(models):
-        scene.objects.append(ObjectParams(model=str(Path(m).resolve()),
-                                          position=[0.8 * (i - (len(models) - 1) / 2), 0.0, -2.5]))
+        scene.objects.append(placed_model(m, [0.8 * (i - (len(models) - 1) / 2), 0.0, -2.5]))
     for text in overrides:
         apply_override(scene, text, check=False)
     if camera:
@@ -75,6 +74,24 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
     if fps is not None:
         apply_override(scene, f"output.fps={float(fps)!r}", check=False)
     return check_scene(scene)
+
+
+#: Longest side (m) of a model added with ``--model`` or the window's *Add model*.
+ADDED_MODEL_FIT = 0.5
+
+
+def placed_model(path, position) -> ObjectParams:
+    """An object for a model the user adds: ``fit`` 0.5 m (its rest pose's longest side), centred
+    on ``position``, turned side-on to a camera looking along -Z (its longest horizontal side along
+    X; a model whose nose points along +Z is turned by 90° about Y). A model that fails to load
+    raises its one-line InputError here."""
+    from .render.model import load_model
+
+    full = Path(path).resolve()
+    b = load_model(full, textures=False).bounds
+    ext = b[1] - b[0]
+    rotation = [0.0, 90.0, 0.0] if ext[2] > ext[0] else [0.0, 0.0, 0.0]
+    return ObjectParams(model=str(full), position=list(position), rotation=rotation, fit=ADDED_MODEL_FIT)
 
 
 def _fit_equirect_size(scene: Scene) -> None:

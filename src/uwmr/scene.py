@@ -179,7 +179,16 @@ class ObjectParams:
     swim_extent: list = param([1.0, 0.4, 0.6], "half-size of the swim volume around position", unit="m",
                               lo=0.0, hi=100.0, length=3)
     swim_speed: float = param(0.3, "typical swim speed", unit="m/s", lo=0.0, hi=10.0)
-    undulation: float = param(0.06, "body undulation amplitude relative to body length", lo=0.0, hi=0.5)
+    undulation: float = param(0.06, "body undulation amplitude relative to body length (off while a "
+                              "clip plays)", lo=0.0, hi=0.5)
+    clip: str = param("", 'animation clip of a rigged glTF: "" auto (a clip named *swim*, else the first), '
+                      '"none" the rest pose, a clip name or its index')
+    clip_speed: float = param(1.0, "playback speed of the clip", lo=0.0, hi=100.0)
+    clip_offset: float = param(0.0, "the clip plays at t * clip_speed + clip_offset, looping", unit="s",
+                               lo=-86400.0, hi=86400.0)
+    fit: float = param(0.0, "> 0: scaled so the longest side of the rest pose is fit m, centred on "
+                       "position (scale multiplies on top); 0: the model's own units", unit="m",
+                       lo=0.0, hi=1000.0)
     seed: int = param(0, "seed of this object's swim path", lo=0, hi=2**31 - 1)
     visible: bool = param(True, "draw this object")
 
@@ -280,7 +289,8 @@ def coerce(cls, name: str, value: Any, where: str):
         if meta["choices"] and value not in meta["choices"]:
             raise ParameterError(f"{where}: {value!r} is not one of {', '.join(meta['choices'])}")
         if not meta["choices"] and "\0" in value:  # a file name; no system has NUL in one
-            raise ParameterError(f"{where}: expected a file name, got {value!r} (with a NUL character)")
+            what = "a clip name" if name == "clip" else "a file name"
+            raise ParameterError(f"{where}: expected {what}, got {value!r} (with a NUL character)")
         if cls is ObjectParams and name == "model" and not value.strip():
             raise ParameterError(f"{where}: every object needs a model file")
         return value

@@ -14,13 +14,10 @@ Bad input, and what happens to it (messages are one line and start with the path
 
 from __future__ import annotations
 
-import json
 import logging
-import struct
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from urllib.parse import unquote
 
 import numpy as np
 from PIL import Image
@@ -46,11 +43,18 @@ class Material:
     alpha_mode: str = "OPAQUE"                             # OPAQUE | MASK | BLEND
     alpha_cutoff: float = 0.5
     double_sided: bool = False
+    emissive: tuple = (0.0, 0.0, 0.0)                      # linear RGB, added to the lit colour
+    emissive_texture: np.ndarray | None = None             # sRGB, multiplies ``emissive``
 
 
 @dataclass
 class Primitive:
-    """One draw: interleaved-ready vertex arrays in model space and its material."""
+    """One draw: interleaved-ready vertex arrays and its material.
+
+    In a static model the arrays are in model space. In a rigged model (``Model.rig``) they are in
+    the primitive's own (bind) space, and ``joints``/``weights`` place each vertex by the rig's
+    matrix palette (:mod:`uwmr.gltf.rig`): slot ``offset + joints[:, i]`` with weight ``weights[:, i]``.
+    """
 
     positions: np.ndarray   # (n, 3) float32
     normals: np.ndarray     # (n, 3) float32
@@ -58,20 +62,32 @@ class Primitive:
     tangents: np.ndarray    # (n, 4) float32, w = handedness
     indices: np.ndarray     # (m*3,) uint32
     material: Material = field(default_factory=Material)
+    colors: np.ndarray | None = None    # (n, 4) float32 linear COLOR_0, multiplies the base colour
+    joints: np.ndarray | None = None    # (n, 4) float32 palette indices relative to ``offset``
+    weights: np.ndarray | None = None   # (n, 4) float32, summing to 1
+    offset: int = 0                     # first palette slot of this primitive's skin (or its node's)
+    node: int | None = None             # the glTF node that draws it (its morph weights)
+    targets: list = field(default_factory=list)  # morph targets: (Δpos, Δnormal, Δtangent) or None
 
 
 @dataclass
 class Model:
     path: Path
     primitives: list
-    bounds: np.ndarray      # (2, 3) model-space box over all primitives
+    bounds: np.ndarray      # (2, 3) model-space box over all primitives (rigged: in the rest pose)
     #: Texture images the model refers to that are missing or could not be decoded (as written in
     #: the file); the materials that use them render with their base colour factor.
     missing_textures: list = field(default_factory=list)
+    #: Skins, node animation and morph targets (:class:`uwmr.gltf.rig.Rig`); None for a static model.
+    rig: object = None
 
     @property
     def triangle_count(self) -> int:
         return sum(len(p.indices) // 3 for p in self.primitives)
+
+    @property
+    def clip_names(self) -> list:
+        return self.rig.clip_names if self.rig is not None else []
 
 
 def _texture(img, max_size: int) -> np.ndarray | None:
@@ -182,48 +198,10 @@ def compute_tangents(pos, nrm, uv, idx) -> np.ndarray:
     return np.concatenate([tan, w[:, None]], axis=1).astype(np.float32)
 
 
-def _gltf_json(path: Path):
-    """The JSON document of a .gltf or .glb file, or None when it cannot be parsed (trimesh then
-    reports why)."""
-    try:
-        data = path.read_bytes()
-        if path.suffix.lower() == ".glb":
-            if len(data) < 20 or data[:4] != b"glTF" or data[16:20] != b"JSON":
-                return None
-            (length,) = struct.unpack_from("<I", data, 12)
-            data = data[20:20 + length]
-        doc = json.loads(data)
-    except (OSError, ValueError, struct.error):
-        return None
-    return doc if isinstance(doc, dict) else None
-
-
-def _external_files(doc: dict, key: str) -> list:
-    """The external (not data:) URIs of ``doc[key]`` entries, percent-decoded."""
-    entries = doc.get(key)
-    if not isinstance(entries, list):
-        return []
-    return [unquote(e["uri"]) for e in entries
-            if isinstance(e, dict) and isinstance(e.get("uri"), str) and not e["uri"].startswith("data:")]
-
-
-def _check_references(path: Path, missing_textures: list) -> None:
-    """Fail on a missing glTF buffer file; note missing texture images (the material's base colour
-    stands in for them)."""
-    doc = _gltf_json(path)
-    if doc is None:
-        return
-    for uri in _external_files(doc, "buffers"):
-        full = path.parent / uri
-        if not full.is_file():
-            raise InputError(f"{path}: its buffer file {uri!r} is missing (expected {full})")
-    for uri in _external_files(doc, "images"):
-        if not (path.parent / uri).is_file():
-            missing_textures.append(f"{uri} (no such file)")
-
-
-def load_model(path, max_texture: int = 1024) -> Model:
-    """Load a model file into primitives in model space (the scene graph's transforms applied).
+def load_model(path, max_texture: int = 1024, textures: bool = True) -> Model:
+    """Load a model file: glTF/GLB through :func:`uwmr.gltf.loader.load_gltf` (skins, animations and
+    morph targets kept), OBJ/PLY/STL/OFF through trimesh (the scene graph's transforms applied).
+    ``textures=False`` leaves the images out (for a caller that needs the shape only).
 
     A texture image that is missing or cannot be decoded is left out (its material's base colour
     factor stands in), listed in `Model.missing_textures`, and reported by one `InputWarning`.
@@ -249,7 +227,11 @@ def load_model(path, max_texture: int = 1024) -> Model:
         raise InputError(f"{path}: file is empty (0 bytes), expected a {_KIND[suffix]} model")
     missing: list = []
     if suffix in (".gltf", ".glb"):
-        _check_references(path, missing)
+        from ..gltf.loader import load_gltf
+
+        model = load_gltf(path, max_texture, textures)
+        _warn_missing(path, model.missing_textures)
+        return model
     logging.getLogger("trimesh").setLevel(logging.ERROR)
     try:
         with warnings.catch_warnings():
@@ -279,12 +261,16 @@ def load_model(path, max_texture: int = 1024) -> Model:
     if not np.all(np.isfinite(allpos)):
         raise InputError(f"{path}: the model has non-finite vertex positions")
     missing = list(dict.fromkeys(missing))  # once each, in order
+    _warn_missing(path, missing)
+    return Model(path, prims, np.stack([allpos.min(0), allpos.max(0)]), missing)
+
+
+def _warn_missing(path: Path, missing: list) -> None:
     if missing:
         warnings.warn(InputWarning(f"{path}: {len(missing)} texture image(s) missing or unreadable, "
                                    f"rendered with the base colour: {', '.join(missing)}", path, len(missing),
                                    "missing_textures"),
-                      stacklevel=2)
-    return Model(path, prims, np.stack([allpos.min(0), allpos.max(0)]), missing)
+                      stacklevel=3)
 
 
 def _primitive(geom, transform, texture) -> Primitive:

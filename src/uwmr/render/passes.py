@@ -98,7 +98,7 @@ class ShadowPass:
 
     def __init__(self, ctx, size: int):
         self.ctx = ctx
-        self.prog = shaders.program(ctx, "shadow.vert", "shadow.frag")
+        self.variants = shaders.Variants(ctx, "shadow.vert", "shadow.frag")
         self.resize(size)
 
     def resize(self, size: int):
@@ -130,23 +130,25 @@ class ShadowPass:
         ctx = self.ctx
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.CULL_FACE | ctx.BLEND)
-        set_uniform(self.prog, "u_light_vp", frame.light_vp)
         for draw in draws:
-            draw.bind_object(self.prog)
-            for prim in draw.gpu.primitives:
+            prog = self.variants.get(SKINNED=draw.skinned)
+            set_uniform(prog, "u_light_vp", frame.light_vp)
+            draw.bind_object(prog)
+            for k, prim in enumerate(draw.gpu.primitives):
                 m = prim.material
                 mask = m.alpha_mode == "MASK" and prim.base_tex is not None
-                set_uniform(self.prog, "u_alpha_mask", int(mask))
-                set_uniform(self.prog, "u_alpha_cutoff", m.alpha_cutoff)
-                set_uniform(self.prog, "u_base_alpha", m.base_color[3])
+                set_uniform(prog, "u_alpha_mask", int(mask))
+                set_uniform(prog, "u_alpha_cutoff", m.alpha_cutoff)
+                set_uniform(prog, "u_base_alpha", m.base_color[3])
                 if mask:
                     prim.base_tex.use(0)
-                    set_uniform(self.prog, "u_base_tex", 0)
-                prim.vao(ctx, self.prog).render()
+                    set_uniform(prog, "u_base_tex", 0)
+                draw.vao(ctx, prog, k).render()
 
     def release(self):
-        for o in (self.fbo, self.depth, self.prog):
-            o.release()
+        self.fbo.release()
+        self.depth.release()
+        self.variants.release()
 
 
 class BackgroundPass:
@@ -188,38 +190,53 @@ class BackgroundPass:
 class ObjectPass:
     """The virtual objects, PBR-lit by the frame's IBL and sun (or the naive constant ambient)."""
 
+    #: Texture unit of a material's emissive texture (1-7 hold the frame's and the material's others).
+    EMISSIVE_UNIT = 9
+
     def __init__(self, ctx):
         self.ctx = ctx
         self.variants = shaders.Variants(ctx, "object.vert", "object.frag")
 
-    def render(self, frame, draws, shadow_depth, specular_tex) -> None:
-        ctx = self.ctx
+    def _program(self, frame, bound: set, **flags):
+        """The variant for this frame and ``flags`` (per draw and primitive), with the frame's
+        uniforms set the first time it is used in this pass."""
         naive = frame.scene.lighting.mode == "naive"
         p = self.variants.get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
                               FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
-                              SOFT_SHADOWS=frame.soft_shadows)
+                              SOFT_SHADOWS=frame.soft_shadows, **flags)
+        if p.glo not in bound:
+            bound.add(p.glo)
+            set_uniform(p, "u_shadow_map", 1)
+            set_uniform(p, "u_specular", 2)
+            set_uniform(p, "u_specular_lods", frame.specular_lods)
+            set_uniform(p, "u_view_proj", frame.camera.view_proj())
+            set_uniform(p, "u_cam_pos", frame.camera.position)
+            set_uniform(p, "u_naive_ambient", frame.scene.lighting.naive_ambient)
+            bind_lighting(p, frame)
+            bind_fog(p, frame, 6)
+            if frame.effects.caustics:
+                bind_caustics(p, frame, 7)
+                set_uniform(p, "u_caustic_intensity", frame.scene.caustics.intensity)
+        return p
+
+    def render(self, frame, draws, shadow_depth, specular_tex) -> None:
+        ctx = self.ctx
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.BLEND)
         shadow_depth.use(1)
         specular_tex.use(2)
-        set_uniform(p, "u_shadow_map", 1)
-        set_uniform(p, "u_specular", 2)
-        set_uniform(p, "u_specular_lods", frame.specular_lods)
-        set_uniform(p, "u_view_proj", frame.camera.view_proj())
-        set_uniform(p, "u_cam_pos", frame.camera.position)
-        set_uniform(p, "u_naive_ambient", frame.scene.lighting.naive_ambient)
-        bind_lighting(p, frame)
-        bind_fog(p, frame, 6)
-        if frame.effects.caustics:
-            bind_caustics(p, frame, 7)
-            set_uniform(p, "u_caustic_intensity", frame.scene.caustics.intensity)
+        bound: set = set()
         for draw in draws:
-            draw.bind_object(p)
-            for prim in draw.gpu.primitives:
+            for k, prim in enumerate(draw.gpu.primitives):
                 m = prim.material
+                p = self._program(frame, bound, SKINNED=draw.skinned,
+                                  VERTEX_COLORS=prim.color_vbo is not None,
+                                  EMISSIVE_TEX=prim.emissive_tex is not None)
+                draw.bind_object(p)
                 set_uniform(p, "u_base_color", m.base_color)
                 set_uniform(p, "u_metallic", m.metallic)
                 set_uniform(p, "u_roughness", m.roughness)
+                set_uniform(p, "u_emissive", m.emissive)
                 set_uniform(p, "u_alpha_mask", int(m.alpha_mode == "MASK"))
                 set_uniform(p, "u_alpha_cutoff", m.alpha_cutoff)
                 for unit, name, tex in ((3, "base", prim.base_tex), (4, "mr", prim.mr_tex),
@@ -228,11 +245,14 @@ class ObjectPass:
                     if tex is not None:
                         tex.use(unit)
                         set_uniform(p, f"u_{name}_tex", unit)
+                if prim.emissive_tex is not None:
+                    prim.emissive_tex.use(self.EMISSIVE_UNIT)
+                    set_uniform(p, "u_emissive_tex", self.EMISSIVE_UNIT)
                 if m.double_sided:
                     ctx.disable(ctx.CULL_FACE)
                 else:
                     ctx.enable(ctx.CULL_FACE)
-                prim.vao(ctx, p).render()
+                draw.vao(ctx, p, k).render()
         ctx.disable(ctx.CULL_FACE)
 
     def release(self):

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..analysis import SunTracker, analyse_frame, inverse_tone_map
 from ..analysis.fog import fog_texture
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 from ..animation import ObjectPose, euler_xyz, object_pose
 from ..scene import Scene, eye_width
 from ..water.caustics import CausticPass
@@ -31,24 +31,35 @@ from .gl_utils import GL_SRGB8_ALPHA8, LINEAR, NEAREST, build_mipmaps, set_unifo
 
 #: Build the video's mip chain only when the view shrinks it by more than this.
 MIPMAP_MINIFICATION = 1.4
-from .meshes import GpuModel
+from .meshes import JOINT_UNIT, GpuModel, GpuPose
 from .model import load_model
 from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
 
 
 @dataclass
 class Draw:
-    """One object to draw this frame: its GPU model, pose and swim settings."""
+    """One object to draw this frame: its GPU model, pose, parameters and, for a rigged model, the
+    pose of its skeleton and morph targets (``skin``) and whether a clip animates it."""
 
     gpu: GpuModel
     pose: ObjectPose
     params: object
+    skin: GpuPose | None = None
+    clip_playing: bool = False
+
+    @property
+    def skinned(self) -> bool:
+        return self.skin is not None
 
     def bind_object(self, prog) -> None:
         m = self.pose.model_matrix
         set_uniform(prog, "u_model", m)
         set_uniform(prog, "u_normal_matrix", np.linalg.inv(m[:3, :3]).T)
-        swim = self.params.animation == "swim"
+        if self.skin is not None:
+            self.skin.joints.use(JOINT_UNIT)
+            set_uniform(prog, "u_joints", JOINT_UNIT)
+        # While a clip plays it animates the body; the procedural undulation is for static meshes.
+        swim = self.params.animation == "swim" and not self.clip_playing
         set_uniform(prog, "u_swim", int(swim))
         if swim:
             rot = euler_xyz(self.params.rotation)
@@ -61,6 +72,13 @@ class Draw:
             set_uniform(prog, "u_swim_body", (float(along.max()), float(max(np.ptp(along), 1e-6))))
             set_uniform(prog, "u_swim_phase", self.pose.swim_phase)
             set_uniform(prog, "u_swim_amp", self.params.undulation)
+
+    def vao(self, ctx, prog, k: int, indexed: bool = True):
+        """Primitive ``k``'s vertex array for ``prog`` (the object's morphed copy where it has one),
+        with its first palette slot set."""
+        prim = self.gpu.primitives[k]
+        set_uniform(prog, "u_joint_offset", prim.offset)
+        return prim.vao(ctx, prog, self.skin.vertices(k) if self.skin is not None else None, indexed)
 
 
 @dataclass(frozen=True)
@@ -152,6 +170,8 @@ class Renderer:
         self.profile = profile
         self.times = PassTimes()
         self.models: dict = {}
+        #: Per object index, the pose buffers of its rigged model (made on first use).
+        self.poses: dict = {}
         for i, obj in enumerate(scene.objects):
             try:
                 self._gpu_model(obj.model)
@@ -159,6 +179,7 @@ class Renderer:
                 if getattr(scene, "source_file", None) is None:
                     raise
                 raise InputError(f"{scene.where(f'objects[{i}].model')}: {exc}") from None
+            self.clip_of(i)
         self.analysis = AnalysisPass(ctx)
         self.shadow = ShadowPass(ctx, scene.lighting.shadow_map_size)
         self.background = BackgroundPass(ctx)
@@ -203,6 +224,30 @@ class Renderer:
         if path not in self.models:
             self.models[path] = GpuModel(self.ctx, load_model(self.scene.resolve(path)))
         return self.models[path]
+
+    def clip_of(self, i: int, obj=None):
+        """The clip index that object ``i`` plays (None: the rest pose or a static model); raises
+        ParameterError naming ``objects[i].clip`` and the model's clips for one it does not have."""
+        obj = obj or self.scene.objects[i]
+        model = self._gpu_model(obj.model).model
+        where = self.scene.where(f"objects[{i}].clip")
+        if model.rig is None:
+            if obj.clip.strip() and obj.clip.strip().lower() != "none":
+                raise ParameterError(f"{where}: {obj.clip!r} is not a clip of {model.path.name}: it has no "
+                                     "animation clips")
+            return None
+        try:
+            return model.rig.clip_index(obj.clip, where)
+        except ValueError as exc:
+            raise ParameterError(str(exc).replace("of the model", f"of {model.path.name}", 1)) from None
+
+    def _pose_buffers(self, i: int, gpu: GpuModel) -> GpuPose:
+        pose = self.poses.get(i)
+        if pose is None or pose.gpu is not gpu:
+            if pose is not None:
+                pose.release()
+            pose = self.poses[i] = GpuPose(self.ctx, gpu)
+        return pose
 
     def resize(self, width: int, height: int) -> None:
         """Targets for an output of ``width`` × ``height``; a side-by-side perspective stereo output
@@ -353,18 +398,32 @@ class Renderer:
         for i, o in enumerate(self.scene.objects):
             if not o.visible:
                 continue
-            pose = object_pose(o, t, seed)
+            gpu = self._gpu_model(o.model)
+            pose = object_pose(o, t, seed, gpu.model.bounds)
             if self.pose_hook is not None:
                 pose = self.pose_hook(i, o, pose, t)
-            draws.append(Draw(self._gpu_model(o.model), pose, o))
+            draw = Draw(gpu, pose, o)
+            if gpu.rigged:
+                clip = self.clip_of(i, o)
+                palette, weights = gpu.model.rig.pose(clip, self.clip_time(i, t, o))
+                draw.skin = self._pose_buffers(i, gpu)
+                draw.skin.update(palette, weights)
+                draw.clip_playing = clip is not None
+            draws.append(draw)
         return draws
+
+    def clip_time(self, i: int, t: float, obj=None) -> float:
+        """Object ``i``'s time within its clip at scene time ``t`` (0 with no clip)."""
+        obj = obj or self.scene.objects[i]
+        rig = self._gpu_model(obj.model).model.rig
+        return 0.0 if rig is None else rig.clip_time(self.clip_of(i, obj), t, obj.clip_speed, obj.clip_offset)
 
     def _shadow_bounds(self, draws) -> tuple:
         """Centre and radius that hold every object over its whole swim (a fixed fit, no shimmer)."""
         spheres = []
         for d in draws:
-            b = d.gpu.model.bounds
-            r_body = 0.5 * float(np.linalg.norm(b[1] - b[0])) * d.params.scale
+            b = d.gpu.model.bounds  # the rest pose; a clip moves the body within a margin of it
+            r_body = 0.5 * float(np.linalg.norm(b[1] - b[0])) * d.pose.scale * (1.25 if d.skinned else 1.0)
             if d.params.animation == "swim":
                 c = np.asarray(d.params.position, float)
                 r = r_body + float(np.linalg.norm(d.params.swim_extent))
@@ -563,6 +622,9 @@ class Renderer:
             if p is not None:
                 p.release()
         self.fog_tex.release()
+        for p in self.poses.values():
+            p.release()
+        self.poses.clear()
         for m in self.models.values():
             m.release()
         for o in (self.video_tex, self.specular_tex, self.hdr_fbo, self.bg_fbo, self.hdr_tex,

@@ -8,6 +8,9 @@ in vec3 v_world;
 in vec3 v_normal;
 in vec4 v_tangent;
 in vec2 v_uv;
+#if VERTEX_COLORS == 1
+in vec4 v_color;   // glTF COLOR_0 (linear), multiplies the base colour
+#endif
 out vec4 f_color;
 
 uniform vec3 u_cam_pos;
@@ -17,7 +20,10 @@ uniform sampler2D u_base_tex, u_mr_tex, u_normal_tex;
 uniform int u_has_base_tex, u_has_mr_tex, u_has_normal_tex;
 uniform int u_alpha_mask;
 uniform float u_alpha_cutoff;
-// Compile-time flags (uwmr.render.shaders.Variants): NAIVE, CAUSTICS_ON, FOG_ON, SHADOWS_ON.
+uniform vec3 u_emissive;            // glTF emissiveFactor (linear), light the surface gives off
+uniform sampler2D u_emissive_tex;   // sRGB, multiplies u_emissive (EMISSIVE_TEX)
+// Compile-time flags (uwmr.render.shaders.Variants): NAIVE, CAUSTICS_ON, FOG_ON, SHADOWS_ON,
+// EMISSIVE_TEX, SKINNED and VERTEX_COLORS (the vertex stage).
 uniform float u_naive_ambient;
 uniform sampler2D u_specular;   // radiance of the frame (linear, with mips) for glossy reflections
 uniform float u_specular_lods;
@@ -42,10 +48,16 @@ void main() {
         vec4 t = texture(u_base_tex, v_uv);  // sRGB texture: decoded to linear by the sampler
         base *= t;
     }
+#if VERTEX_COLORS == 1
+    base *= v_color;
+#endif
     // Alpha is tested at the full-resolution level: averaged mips would erode a MASK texture's
     // UV islands (the demo fish's cutoff is 1.0) and punch holes in distant objects.
     if (u_alpha_mask == 1) {
         float a = u_base_color.a * (u_has_base_tex == 1 ? textureLod(u_base_tex, v_uv, 0.0).a : 1.0);
+#if VERTEX_COLORS == 1
+        a *= v_color.a;
+#endif
         if (a < u_alpha_cutoff) discard;
     }
 
@@ -67,8 +79,13 @@ void main() {
         n = normalize(mat3(t, b, n) * tn);
     }
 
+    vec3 emissive = u_emissive;
+#if EMISSIVE_TEX == 1
+    emissive *= texture(u_emissive_tex, v_uv).rgb;
+#endif
+
 #if NAIVE == 1
-    f_color = vec4(base.rgb * u_naive_ambient, 1.0);
+    f_color = vec4(base.rgb * u_naive_ambient + emissive, 1.0);
     return;
 #endif
 
@@ -100,6 +117,7 @@ void main() {
 #endif
         color += brdf * u_sun_irradiance * ndl * vis * caustic;
     }
+    color += emissive;
 #if FOG_ON == 1
     {
         // Linear fog towards the video's colour in this view direction (§3.2, Fig. 5): far objects

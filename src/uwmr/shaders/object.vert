@@ -1,13 +1,16 @@
-// Objects: model -> world, with the swim undulation; outputs world position and tangent frame.
+// Objects: model -> world (skinned, undulated); outputs world position and tangent frame.
 #include "lib/common.glsl"
-#include "lib/swim.glsl"
+#include "lib/object_vertex.glsl"
 
 in vec3 in_pos;
 in vec3 in_normal;
 in vec2 in_uv;
 in vec4 in_tangent;
+#if VERTEX_COLORS == 1
+in vec4 in_color;
+out vec4 v_color;
+#endif
 
-uniform mat4 u_model;
 uniform mat3 u_normal_matrix;
 uniform mat4 u_view_proj;
 
@@ -17,10 +20,14 @@ out vec4 v_tangent;
 out vec2 v_uv;
 
 void main() {
-    vec4 w = u_model * vec4(swim_offset(in_pos), 1.0);
+    mat4 skin = skin_matrix();
+    vec4 w = vec4(object_world_position(skin, in_pos), 1.0);
     v_world = w.xyz;
-    v_normal = normalize(u_normal_matrix * in_normal);
-    v_tangent = vec4(normalize(u_normal_matrix * in_tangent.xyz), in_tangent.w);
+    v_normal = normalize(u_normal_matrix * skin_normal(skin, in_normal));
+    v_tangent = vec4(normalize(u_normal_matrix * skin_tangent(skin, in_tangent.xyz)), in_tangent.w);
     v_uv = in_uv;
+#if VERTEX_COLORS == 1
+    v_color = in_color;
+#endif
     gl_Position = u_view_proj * w;
 }

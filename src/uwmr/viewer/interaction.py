@@ -3,6 +3,7 @@ food dropped in the water draws the swimming fish to it; a fish can be grabbed a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -47,17 +48,16 @@ class Interaction:
         # Each fish keeps its own place around the food so they do not overlap.
         a = index * 2.39996  # golden angle
         target = food + FOOD_SPACING * np.array([math.cos(a), 0.3 * math.sin(2 * a), math.sin(a)])
-        pos = pose.model_matrix[:3, 3]
+        pos = np.asarray(pose.position, float)
         new = pos + FOOD_PULL * w * (target - pos)
-        m = pose.model_matrix.copy()
-        m[:3, 3] = new
+        rotation = pose.rotation
         to_food = food - new
         dist = float(np.linalg.norm(to_food))
         if dist > 1e-3:
             # Turn from the path's heading (the model's +X after its rotation) towards the food.
             rot = euler_xyz(obj.rotation)
-            forward = (m[:3, :3] / obj.scale @ rot.T)[:, 0]
+            forward = (rotation @ rot.T)[:, 0]
             direction = (1.0 - w) * forward + w * to_food / dist
             if np.linalg.norm(direction) > 1e-6:
-                m[:3, :3] = heading(direction) @ rot * obj.scale
-        return ObjectPose(m, pose.swim_phase)
+                rotation = heading(direction) @ rot
+        return dataclasses.replace(pose, position=new, rotation=rotation)

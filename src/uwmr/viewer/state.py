@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import UwmrError
 from ..render.camera import Camera
-from ..render.model import MODEL_EXTENSIONS, load_model
+from ..render.model import MODEL_EXTENSIONS
 from ..render.pipeline import Renderer
 from ..scene import (SECTIONS, ObjectParams, Scene, check_scene, coerce, load_scene, relocated,
                      save_scene)
@@ -158,15 +158,12 @@ class ViewerState:
 
     # -- objects -----------------------------------------------------------------------------
     def add_model(self, path) -> bool:
-        """Add ``path`` in front of the camera, scaled to about 1 m if it is far from that size."""
+        """Add ``path`` 2 m in front of the camera, 0.5 m long and side-on (:func:`uwmr.api.placed_model`)."""
         def add():
-            full = str(Path(path).resolve())
-            model = load_model(full)  # a broken file fails here, before it joins the scene
-            size = float(np.linalg.norm(model.bounds[1] - model.bounds[0]))
-            scale = 1.0 if 0.2 < size < 3.0 else 1.0 / max(size, 1e-6)
-            cam = self.camera()
-            pos = (cam.forward * 2.0).tolist()
-            self.scene.objects.append(ObjectParams(model=full, position=pos, scale=scale))
+            from ..api import placed_model
+
+            obj = placed_model(path, (self.camera().forward * 2.0).tolist())  # a broken file fails here
+            self.scene.objects.append(obj)
             self.selected = len(self.scene.objects) - 1
             self.status = f"added {Path(path).name}"
         return self._try(add)

@@ -1,0 +1,183 @@
+"""glTF loading, clip sampling and skinning (issue 10): generated files with known answers, the
+Quaternius fish, the GPU's posed vertices against the numpy reference, static models unchanged."""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+import gltf_factory as gf  # noqa: E402
+
+from uwmr.animation import object_pose  # noqa: E402
+from uwmr.gltf.loader import posed_primitives  # noqa: E402
+from uwmr.gltf.rig import auto_clip  # noqa: E402
+from uwmr.render.model import load_model  # noqa: E402
+from uwmr.scene import ObjectParams, Scene  # noqa: E402
+
+QUATERNIUS = ["BlueTang", "Clownfish", "Koi", "Manta_ray"]
+CASES = {
+    "two_bone": lambda: gf.make_two_bone(np.uint8),
+    "two_bone_ushort_two_sets": lambda: gf.make_two_bone(np.uint16, extra_set=True),
+    "morph_cube": lambda: gf.make_morph_cube()[:2],
+    "step_cubic": gf.make_step_cubic,
+    "two_skins": gf.make_two_skins,
+    "scaled_hierarchy": gf.make_scaled_hierarchy,
+}
+TIMES = {"two_bone": (0.25, 0.5, 0.8), "two_bone_ushort_two_sets": (0.1, 0.45, 0.9),
+         "morph_cube": (0.3, 1.0, 1.7), "step_cubic": (0.35, 0.8, 1.95),
+         "two_skins": (0.2, 0.5, 0.75), "scaled_hierarchy": (0.15, 0.5, 0.95)}
+
+
+def _diag(arrays) -> float:
+    p = np.concatenate(arrays)
+    return float(np.linalg.norm(p.max(0) - p.min(0)))
+
+
+@pytest.fixture(params=sorted(CASES))
+def case(request, tmp_path):
+    builder, truth = CASES[request.param]()
+    suffix = ".glb" if request.param.endswith(("bone", "skins")) else ".gltf"
+    return request.param, builder.write(tmp_path / f"{request.param}{suffix}"), truth
+
+
+def test_numpy_reference_matches_the_specification(case):
+    """The sampler, hierarchy, skinning and morph maths against each file's answer from first
+    principles (LINEAR/slerp, STEP, CUBICSPLINE, two skins, a scaled parent, morph weights)."""
+    name, path, truth = case
+    model = load_model(path)
+    rig = model.rig
+    assert rig is not None and len(rig.clips) == 1
+    for t in TIMES[name]:
+        ours = [p for p, _ in posed_primitives(model, 0, rig.clip_time(0, t))]
+        want = truth(t)
+        tol = 1e-5 * _diag(want)
+        for a, b in zip(ours, want):
+            np.testing.assert_allclose(a, b, atol=tol, err_msg=f"{name} at t={t}")
+
+
+@pytest.fixture(scope="module")
+def posed_gpu(ctx):
+    """``read(model_path, t, **object fields)`` -> (GPU world positions, numpy reference) per
+    primitive, for an object at the origin (identity placement unless fields say otherwise)."""
+    from uwmr.render.pipeline import Renderer
+    from uwmr.render.readback import PosedReadback
+
+    readback = PosedReadback(ctx)
+    made = []
+
+    def read(path, t, **fields):
+        scene = Scene()
+        scene.output.width, scene.output.height = 64, 32
+        scene.objects = [ObjectParams(model=str(path), position=[0.0, 0.0, 0.0], **fields)]
+        r = Renderer(ctx, scene)
+        made.append(r)
+        draw = r.draws(t)[0]
+        gpu = readback.read(draw)
+        model = draw.gpu.model
+        clip = r.clip_of(0)
+        m = draw.pose.model_matrix
+        ref = [p @ m[:3, :3].T + m[:3, 3] for p, _ in posed_primitives(model, clip, r.clip_time(0, t))]
+        return gpu, ref
+
+    yield read
+    for r in made:
+        r.release()
+    readback.release()
+
+
+def test_gpu_posed_vertices_equal_the_reference_on_generated_files(case, posed_gpu):
+    name, path, _ = case
+    for t in TIMES[name]:
+        gpu, ref = posed_gpu(path, t)
+        tol = 1e-4 * _diag(ref)
+        for a, b in zip(gpu, ref):
+            np.testing.assert_allclose(a, b, atol=tol, err_msg=f"{name} at t={t}")
+
+
+@pytest.mark.parametrize("fish", QUATERNIUS)
+def test_gpu_posed_vertices_equal_the_reference_on_quaternius_fish(fish, shared_data, posed_gpu):
+    path = shared_data / "models" / "quaternius" / f"{fish}.glb"
+    moved = []
+    for t in (0.1, 0.55, 1.3):
+        gpu, ref = posed_gpu(path, t, fit=0.5, rotation=[0.0, 90.0, 0.0])
+        tol = 1e-4 * _diag(ref)
+        for a, b in zip(gpu, ref):
+            np.testing.assert_allclose(a, b, atol=tol, err_msg=f"{fish} at t={t}")
+        moved.append(np.concatenate(gpu))
+    # The swim clip moves the body: the vertices differ between times by a visible share of its size.
+    assert np.abs(moved[0] - moved[1]).max() > 0.01 * _diag([moved[0]])
+
+
+def test_quaternius_fish_load_with_their_clips(shared_data):
+    for fish in QUATERNIUS:
+        model = load_model(shared_data / "models" / "quaternius" / f"{fish}.glb")
+        names = model.clip_names
+        assert model.rig is not None and names, fish
+        chosen = names[model.rig.clip_index("")]
+        assert chosen == ("Armature|Swim" if fish == "Manta_ray" else "Fish_Armature|Swimming_Normal")
+        assert model.rig.clip_index("none") is None
+        assert model.rig.clip_index("0") == 0
+
+
+def test_static_gltf_loads_as_the_trimesh_path_did():
+    """The demo fish (no skin, no animation): baked into model space as trimesh flattened it."""
+    import trimesh
+
+    from uwmr.api import ASSETS
+
+    path = ASSETS / "red_finned_fish" / "scene.gltf"
+    model = load_model(path)
+    assert model.rig is None and len(model.primitives) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = trimesh.load(str(path), force="scene", process=False)
+    node = scene.graph.nodes_geometry[0]
+    transform, geom_name = scene.graph[node]
+    geom = scene.geometry[geom_name]
+    prim = model.primitives[0]
+    np.testing.assert_array_equal(prim.positions,
+                                  trimesh.transform_points(geom.vertices, transform).astype(np.float32))
+    np.testing.assert_array_equal(prim.indices, np.asarray(geom.faces, np.uint32).ravel())
+    np.testing.assert_array_equal(prim.uvs, np.asarray(geom.visual.uv, np.float32))
+
+
+def test_auto_clip_rules():
+    assert auto_clip(["Attack", "Swim_Fast", "Swimming_Normal"]) == 2
+    assert auto_clip(["Idle", "swim slow", "Swim"]) == 1
+    assert auto_clip(["Idle", "Swim"]) == 1
+    assert auto_clip(["Idle", "Run"]) == 0
+    assert auto_clip([]) is None
+
+
+def test_clip_time_loops_over_the_clip_with_speed_and_offset(tmp_path):
+    builder, _, _ = gf.make_morph_cube()  # one clip from 0 to 2 s
+    rig = load_model(builder.write(tmp_path / "c.gltf")).rig
+    assert rig.clip_time(0, 0.5) == pytest.approx(0.5)
+    assert rig.clip_time(0, 2.5) == pytest.approx(0.5)
+    assert rig.clip_time(0, 1.0, speed=2.0) == pytest.approx(0.0)
+    assert rig.clip_time(0, 1.0, speed=0.5, offset=1.25) == pytest.approx(1.75)
+    assert rig.clip_time(None, 3.0) == 0.0
+
+
+def test_rest_pose_uses_default_morph_weights(tmp_path):
+    builder, _, rest = gf.make_morph_cube()
+    model = load_model(builder.write(tmp_path / "c.gltf"))
+    np.testing.assert_allclose(posed_primitives(model, None)[0][0], rest()[0], atol=1e-6)
+    np.testing.assert_allclose(model.bounds, [[-0.5, -0.5, -0.5], [0.5, 1.0, 0.5]], atol=1e-6)
+
+
+def test_fit_scales_the_rest_pose_longest_side_and_centres_it(tmp_path):
+    builder, _, _ = gf.make_morph_cube()  # rest box 1 x 1.5 x 1, centre (0, 0.25, 0)
+    model = load_model(builder.write(tmp_path / "c.gltf"))
+    obj = ObjectParams(model="c.gltf", position=[1.0, 2.0, -3.0], fit=0.6, scale=2.0)
+    m = object_pose(obj, 0.0, bounds=model.bounds).model_matrix
+    corners = np.array([[x, y, z] for x in model.bounds[:, 0] for y in model.bounds[:, 1]
+                        for z in model.bounds[:, 2]])
+    world = corners @ m[:3, :3].T + m[:3, 3]
+    np.testing.assert_allclose(world.max(0) - world.min(0), [0.8, 1.2, 0.8], atol=1e-9)  # 0.6 x scale 2
+    np.testing.assert_allclose((world.max(0) + world.min(0)) / 2, [1.0, 2.0, -3.0], atol=1e-9)
