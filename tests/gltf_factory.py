@@ -47,6 +47,13 @@ class Builder:
         self.doc["accessors"].append(acc)
         return len(self.doc["accessors"]) - 1
 
+    def overwrite(self, index: int, array) -> None:
+        """Replace the bytes of accessor ``index`` with ``array`` (same size): damaged files."""
+        view = self.doc["bufferViews"][self.doc["accessors"][index]["bufferView"]]
+        data = np.ascontiguousarray(array).tobytes()
+        assert len(data) == view["byteLength"], (len(data), view["byteLength"])
+        self.blob[view["byteOffset"]:view["byteOffset"] + len(data)] = data
+
     def node(self, root: bool = False, **fields) -> int:
         self.doc["nodes"].append(fields)
         i = len(self.doc["nodes"]) - 1

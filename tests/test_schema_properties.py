@@ -127,8 +127,10 @@ def out_of_range(row):
         return st.one_of(st.sampled_from(wrong_type + ["0", "1", "2.5", '"true"', "yes", "[true]"]),
                          st.integers().map(toml))
     if t is str:
-        bad = [st.sampled_from(["1", "2.5", "true", "[1]", '["a"]', "{ a = 1 }", "1979-05-27", "nan",
-                                '"a\\qb"', "'unclosed"])]
+        not_strings = ["2.5", "true", "[1]", '["a"]', "{ a = 1 }", "1979-05-27", "nan", '"a\\qb"', "'unclosed"]
+        if (section, name) != ("objects", "clip"):  # a clip may be given by its index
+            not_strings.append("1")
+        bad = [st.sampled_from(not_strings)]
         if meta["choices"]:
             bad.append(st.text(FREE_TEXT).filter(lambda s: s not in meta["choices"]).map(toml))
         if not meta["choices"]:  # a file name

@@ -284,6 +284,8 @@ def coerce(cls, name: str, value: Any, where: str):
     if typ in (int, float):
         return number(value, typ)
     if typ is str:
+        if cls is ObjectParams and name == "clip" and isinstance(value, int) and not isinstance(value, bool):
+            value = str(value)  # a clip by its index: clip = 2 or --set objects.0.clip=2
         if not isinstance(value, str):
             raise ParameterError(f"{where}: expected a string, got {value!r}")
         if meta["choices"] and value not in meta["choices"]:
