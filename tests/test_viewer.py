@@ -227,3 +227,41 @@ def test_preset_round_trip_in_the_window(state, tmp_path):
     bad.write_text("[fog]\nend = -3\n")
     assert not state.load_preset(bad)
     assert "fog.end" in state.errors[0] and state.scene.water.direction == 45.0
+
+
+def test_clip_controls_and_picking_follow_the_posed_mesh(state, tmp_path):
+    """A rigged model added in the window: its clips are listed, a wrong clip is refused and rolled
+    back, the clip time is shown, and picking finds the bent tip where the posed mesh is."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).parent))
+    import gltf_factory as gf
+
+    builder, _ = gf.make_two_bone(np.uint8)
+    path = builder.write(tmp_path / "strip.glb")
+    state.scene.objects = []
+    state.scene.camera.yaw, state.scene.camera.pitch, state.scene.camera.fov = 0.0, 0.0, 60.0
+    assert state.add_model(path)
+    i = state.selected
+    obj = state.scene.objects[i]
+    assert obj.fit == 0.5 and obj.rotation == [0.0, 0.0, 0.0]  # the strip's longest side is along X
+    obj.position = [0.0, 0.0, -1.5]
+    assert state.clip_names(i) == ["bend"]
+    assert not state.set_object(i, "clip", "Nope")
+    assert "'Nope' is not a clip of strip.glb; its clips: 'bend'" in state.errors[-1]
+    assert obj.clip == ""
+    state.t = 0.9
+    assert state.clip_status(i) == "bend  0.90 / 1.00 s"
+    # The strip (0.5 m, centred on its position) bends its right half up by 81° at t = 0.9.
+    cam = state.camera()
+    vp = cam.view_proj()
+    draw = state.renderer.draws(state.t)[0]
+    tip = np.concatenate(state.renderer.posed_vertices(draw)).max(axis=0)  # the raised tip, top right
+    straight_tip = np.array([0.25, 0.0, -1.5])  # where the tip is in the rest pose
+    ndc = lambda p: (vp @ np.append(p, 1.0))[:2] / (vp @ np.append(p, 1.0))[3]
+    assert tip[1] > 0.15
+    assert state.pick(*ndc(tip), radius=0.03) == i
+    assert state.pick(*ndc(straight_tip), radius=0.03) is None
+    assert state.set_object(i, "clip", "none")
+    assert state.clip_status(i) == "rest pose"
+    assert state.pick(*ndc(straight_tip), radius=0.03) == i

@@ -172,6 +172,7 @@ class Renderer:
         self.models: dict = {}
         #: Per object index, the pose buffers of its rigged model (made on first use).
         self.poses: dict = {}
+        self._readback = None
         for i, obj in enumerate(scene.objects):
             try:
                 self._gpu_model(obj.model)
@@ -418,6 +419,14 @@ class Renderer:
         rig = self._gpu_model(obj.model).model.rig
         return 0.0 if rig is None else rig.clip_time(self.clip_of(i, obj), t, obj.clip_speed, obj.clip_offset)
 
+    def posed_vertices(self, draw) -> list:
+        """Per primitive of ``draw``, its vertices' world positions as the GPU draws them this frame
+        (transform feedback of the same vertex code; the window's picking)."""
+        if self._readback is None:
+            from .readback import PosedReadback
+            self._readback = PosedReadback(self.ctx)
+        return self._readback.read(draw)
+
     def _shadow_bounds(self, draws) -> tuple:
         """Centre and radius that hold every object over its whole swim (a fixed fit, no shimmer)."""
         spheres = []
@@ -625,6 +634,9 @@ class Renderer:
         for p in self.poses.values():
             p.release()
         self.poses.clear()
+        if self._readback is not None:
+            self._readback.release()
+            self._readback = None
         for m in self.models.values():
             m.release()
         for o in (self.video_tex, self.specular_tex, self.hdr_fbo, self.bg_fbo, self.hdr_tex,

@@ -42,6 +42,8 @@ class PosedReadback:
                 out.append(np.frombuffer(buf.read(), np.float32).reshape(n, 3).copy())
             finally:
                 buf.release()
+        if self.ctx.screen is not None:
+            self.ctx.screen.use()  # the default framebuffer again (the window's, when picking)
         return out
 
     def release(self) -> None:

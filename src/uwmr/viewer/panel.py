@@ -186,6 +186,9 @@ class Panel:
             for f in dataclasses.fields(ObjectParams):
                 if f.name == "model":
                     continue
+                if f.name == "clip":
+                    self.draw_clip(i)
+                    continue
                 changed, v = _field_widget(f.name, getattr(st.scene.objects[i], f.name), f.metadata,
                                            hints[f.name])
                 if changed:
@@ -194,6 +197,25 @@ class Panel:
                 st.remove_object(i)
             imgui.pop_id()
         imgui.text_disabled("click the view to drop food; drag a fish to move it")
+
+    def draw_clip(self, i: int) -> None:
+        """The clip drop-down of object ``i``: auto, none, then the model's clip names."""
+        st = self.state
+        names = st.clip_names(i)
+        if not names:
+            imgui.text_disabled("clip: static model (no clips)")
+            return
+        current = st.scene.objects[i].clip
+        options = ["", "none"] + names
+        labels = ["auto (a swim clip)", "none (rest pose)"] + names
+        pos = options.index(current) if current in options else (
+            2 + int(current) if current.isdigit() and int(current) < len(names) else 0)
+        changed, pos = imgui.combo("clip", pos, labels)
+        if imgui.is_item_hovered():
+            imgui.set_tooltip(next(f for f in dataclasses.fields(ObjectParams) if f.name == "clip").metadata["doc"])
+        if changed:
+            st.set_object(i, "clip", options[pos])
+        imgui.text_disabled(st.clip_status(i))
 
     def draw_export(self) -> None:
         st = self.state

@@ -149,12 +149,39 @@ class ViewerState:
         return True
 
     def set_object(self, index: int, name: str, value) -> bool:
+        obj = self.scene.objects[index]
+        old = getattr(obj, name)
         try:
-            setattr(self.scene.objects[index], name, coerce(ObjectParams, name, value, f"objects.{index}.{name}"))
+            setattr(obj, name, coerce(ObjectParams, name, value, f"objects.{index}.{name}"))
+            if name == "clip":
+                self.renderer.clip_of(index)  # a clip the model does not have is refused now
             return True
         except UwmrError as exc:
+            setattr(obj, name, old)
             self.error(str(exc))
             return False
+
+    def clip_names(self, index: int) -> list:
+        """The animation clips of object ``index``'s model (empty for a static model)."""
+        try:
+            return self.renderer._gpu_model(self.scene.objects[index].model).model.clip_names
+        except UwmrError:
+            return []
+
+    def clip_status(self, index: int) -> str:
+        """What object ``index`` plays at the current time: "NAME 0.42 / 2.29 s", or "rest pose"."""
+        names = self.clip_names(index)
+        if not names:
+            return "static model (no clips)"
+        try:
+            clip = self.renderer.clip_of(index)
+        except UwmrError as exc:
+            return str(exc)
+        if clip is None:
+            return "rest pose"
+        rig = self.renderer._gpu_model(self.scene.objects[index].model).model.rig
+        return (f"{names[clip]}  {self.renderer.clip_time(index, self.t) - rig.clips[clip].start:.2f} / "
+                f"{rig.clips[clip].duration:.2f} s")
 
     # -- objects -----------------------------------------------------------------------------
     def add_model(self, path) -> bool:
@@ -243,15 +270,18 @@ class ViewerState:
         self.status = "food dropped"
 
     def pick(self, ndc_x: float, ndc_y: float, radius: float = 0.12):
-        """The object drawn nearest to the click (within ``radius`` in NDC), or ``None``."""
+        """The object whose posed mesh (as drawn this frame, skinned and undulated) comes nearest
+        to the click, within ``radius`` in NDC, or ``None``."""
         cam = self.camera()
         vp = cam.view_proj()
         best, best_d = None, radius
         for draw_index, draw in enumerate(self.renderer.draws(self.t)):
-            p = vp @ np.append(draw.pose.model_matrix[:3, 3], 1.0)
-            if p[3] <= 0:
+            pts = np.concatenate(self.renderer.posed_vertices(draw))
+            h = np.concatenate([pts, np.ones((len(pts), 1))], axis=1) @ vp.T
+            h = h[h[:, 3] > 1e-6]
+            if not len(h):
                 continue
-            d = math.hypot(p[0] / p[3] - ndc_x, p[1] / p[3] - ndc_y)
+            d = float(np.min(np.hypot(h[:, 0] / h[:, 3] - ndc_x, h[:, 1] / h[:, 3] - ndc_y)))
             if d < best_d:
                 best, best_d = draw_index, d
         if best is None:
