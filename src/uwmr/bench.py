@@ -80,6 +80,64 @@ def bench_model(triangles: int = 14000) -> Model:
     return Model(Path(BENCH_MODEL), [prim], np.array([pos.min(0), pos.max(0)]))
 
 
+def skinned_bench_model(triangles: int = 14000, joints: int = 24) -> Model:
+    """The bench fish skinned to a chain of ``joints`` bones along its length, with a clip
+    ("Swim", 1 s) that sends a travelling wave of turns about +Y down the chain: the same mesh as
+    :func:`bench_model`, so the two differ only by skinning."""
+    from .gltf.loader import posed_primitives
+    from .gltf.rig import Clip, Node, Rig, Skin
+    from .gltf.sampling import Channel
+
+    model = bench_model(triangles)
+    prim = model.primitives[0]
+    x = prim.positions[:, 0].astype(np.float64)
+    xs = np.linspace(x.min(), x.max(), joints)
+    seg = np.clip((x - xs[0]) / (xs[1] - xs[0]), 0.0, joints - 1 - 1e-6)
+    k = np.floor(seg)
+    f = seg - k
+    zero = np.zeros_like(k)
+    prim.joints = np.stack([k, np.minimum(k + 1, joints - 1), zero, zero], axis=1).astype(np.float32)
+    prim.weights = np.stack([1.0 - f, f, zero, zero], axis=1).astype(np.float32)
+    nodes = [Node(f"joint{i}", parent=i - 1 if i else None,
+                  translation=np.array([xs[0] if i == 0 else xs[1] - xs[0], 0.0, 0.0])) for i in range(joints)]
+    nodes.append(Node("fish", mesh=0, skin=0))
+    ibm = np.tile(np.eye(4), (joints, 1, 1))
+    ibm[:, 0, 3] = -xs
+    times = np.linspace(0.0, 1.0, 9)
+    channels = []
+    for i in range(joints):
+        angle = np.radians(6.0) * np.sin(2 * np.pi * (times - i / joints))
+        q = np.stack([np.zeros_like(angle), np.sin(angle / 2), np.zeros_like(angle), np.cos(angle / 2)], axis=1)
+        channels.append(Channel(i, "rotation", times, q, "LINEAR"))
+    prim.offset, prim.node = 0, joints
+    model.rig = Rig(nodes, [Skin("chain", np.arange(joints), ibm)], [Clip("Swim", channels)])
+    pos = np.concatenate([p for p, _ in posed_primitives(model)])
+    model.bounds = np.stack([pos.min(0), pos.max(0)])
+    return model
+
+
+def run_skinning_bench(size: str = "3840x1920", models: int = 20, frames: int = 10, warmup: int = 2,
+                       triangles: int = 14000, joints: int = 24) -> dict:
+    """The object and shadow passes with ``models`` skinned fish against the same mesh static (issue
+    10: skinning should cost at most 1.3x)."""
+    ctx = create_context()
+    image = bench_frame()
+    out = {"renderer": renderer_name(ctx), "size": size, "models": models, "joints": joints, "runs": {}}
+    for name, model in (("static", bench_model(triangles)), ("skinned", skinned_bench_model(triangles, joints))):
+        scene, objects = bench_scene(size, models, 128, triangles)
+        for o in objects:
+            o.clip = "" if model.rig is not None else "none"
+        run = _time_scene(ctx, scene, objects, model, image, frames, warmup)
+        out["runs"][name] = {"objects_ms": run["passes_ms"].get("objects", 0.0),
+                             "shadow_ms": run["passes_ms"].get("shadow", 0.0), "frame_ms": run["frame_ms"],
+                             "gpu_timer_ms": {k: run["gpu_timer_ms"][k] for k in ("objects", "shadow")
+                                              if k in run["gpu_timer_ms"]}}
+        out["triangles_per_model"] = model.triangle_count
+    s, k = out["runs"]["static"], out["runs"]["skinned"]
+    out["ratio"] = {p: k[f"{p}_ms"] / max(s[f"{p}_ms"], 1e-9) for p in ("objects", "shadow")}
+    return out
+
+
 def bench_frame() -> np.ndarray:
     """The demo photo upscaled to 3840×1920 RGBA (the paper's 4K video)."""
     from PIL import Image

@@ -201,6 +201,8 @@ def cmd_bench(args) -> int:
     from .api import parse_size
     from .bench import run_bench
     grids = _int_list(args.grids, "--grids")
+    if args.size is None:
+        args.size = "3840x1920" if args.skinning else "1280x720"
     models = [args.models] if args.models is not None else [4, 20]
     if args.frames < 1:
         raise ParameterError(f"--frames {args.frames}: expected at least 1")
@@ -209,6 +211,8 @@ def cmd_bench(args) -> int:
     if not 100 <= args.triangles <= 2_000_000:
         raise ParameterError(f"--triangles {args.triangles}: expected 100 to 2000000")
     parse_size(args.size)
+    if args.skinning:
+        return _bench_skinning(args)
     result = run_bench(size=args.size, frames=args.frames, grids=grids, models=models,
                        triangles=args.triangles, export=args.export, export_frames=args.export_frames)
     if args.json:
@@ -240,6 +244,25 @@ def cmd_bench(args) -> int:
         print(f"  export {e['export_fps']:.1f} fps, decode + encode alone {e['decode_encode_only_fps']:.1f} fps, "
               f"ratio {e['ratio']:.2f}")
         print("  per frame: " + ", ".join(f"{k} {v:.1f} ms" for k, v in e["split_ms_per_frame"].items()))
+    return 0
+
+
+def _bench_skinning(args) -> int:
+    from .bench import run_skinning_bench
+    result = run_skinning_bench(size=args.size, models=args.models if args.models is not None else 20,
+                                frames=args.frames, triangles=args.triangles)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"renderer: {result['renderer']}")
+    print(f"{result['models']} fish of {result['triangles_per_model']} triangles at {result['size']}, "
+          f"skinned to {result['joints']} joints vs static, {args.frames} frames")
+    print(f"  {'pass (ms)':<12}{'static':>10}{'skinned':>10}{'ratio':>8}")
+    for p in ("objects", "shadow"):
+        st, sk = result["runs"]["static"][f"{p}_ms"], result["runs"]["skinned"][f"{p}_ms"]
+        print(f"  {p:<12}{st:10.2f}{sk:10.2f}{result['ratio'][p]:8.2f}")
+    print(f"  {'frame':<12}{result['runs']['static']['frame_ms']:10.2f}"
+          f"{result['runs']['skinned']['frame_ms']:10.2f}")
     return 0
 
 
@@ -333,7 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "total) beside its GTX 1070 figures, and the unprofiled frame rate: the "
                                    "demo's look over a 3840x1920 frame with 4 and 20 models of about 14k "
                                    "triangles, once per caustic grid; --export adds export throughput.")
-    p.add_argument("--size", default="1280x720", metavar="WxH", help="output size (default 1280x720)")
+    p.add_argument("--size", metavar="WxH", help="output size (default 1280x720; 3840x1920 with --skinning)")
     p.add_argument("--frames", type=int, default=10, help="frames to time in each run (default 10)")
     p.add_argument("--grids", default="256,128", metavar="G[,G...]",
                    help="caustic ray grids to time, one run each (default 256,128)")
@@ -343,6 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also time a real export of a 3840x1920 H.264 video to 1280x720, against "
                         "decoding and encoding it alone")
     p.add_argument("--export-frames", type=int, default=90, help="frames of the export run (default 90)")
+    p.add_argument("--skinning", action="store_true",
+                   help="instead, time the object and shadow passes with 20 fish (--models) skinned to "
+                        "24 joints against the same mesh static, at 3840x1920 unless --size is given")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_bench)
     return parser

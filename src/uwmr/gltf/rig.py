@@ -38,6 +38,19 @@ def quat_matrix(q) -> np.ndarray:
     ])
 
 
+def trs_matrices(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(n, 4, 4) T · R · S of n translations, unit quaternions (x, y, z, w) and scales."""
+    x, y, z, w = r[:, 0], r[:, 1], r[:, 2], r[:, 3]
+    m = np.zeros((len(t), 4, 4))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    m[:, :3, :3] *= s[:, None, :]
+    m[:, :3, 3] = t
+    m[:, 3, 3] = 1.0
+    return m
+
+
 def trs_matrix(t, r, s) -> np.ndarray:
     """T · R · S as a 4×4 matrix (glTF's local transform of a node)."""
     m = np.eye(4)
@@ -187,11 +200,14 @@ class Rig:
         return self._globals(trs)
 
     def _globals(self, trs) -> np.ndarray:
+        if not self.nodes:
+            return np.zeros((0, 4, 4))
+        local = trs_matrices(*(np.array([v[k] for v in trs], np.float64) for k in range(3)))
         out = np.zeros((len(self.nodes), 4, 4))
         for i in self.order:
             node = self.nodes[i]
-            local = node.matrix if node.matrix is not None else trs_matrix(*trs[i])
-            out[i] = local if node.parent is None else out[node.parent] @ local
+            m = node.matrix if node.matrix is not None else local[i]
+            out[i] = m if node.parent is None else out[node.parent] @ m
         return out
 
     def pose(self, clip: int | None = None, time: float = 0.0):
