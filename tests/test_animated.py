@@ -159,3 +159,30 @@ def test_both_eyes_of_an_equirect_stereo_export_are_posed(strip_model, tmp_path)
             assert _iou(got, want) > 0.7, (t, eye, _iou(got, want))
         masks.append(diff)
     assert _iou(masks[0], masks[1]) < 0.7
+
+
+@pytest.mark.parametrize("fish", ["BlueTang", "Manta_ray"])
+def test_a_quaternius_fish_with_model_is_half_a_metre_in_view_and_posed(fish, shared_data, tmp_path, capsys):
+    """``uwmr still --model FISH.glb``: about 0.5 m long, in the middle of the view, posed by its swim
+    clip (``--set objects.0.clip=none`` shows another, the rest, pose)."""
+    from uwmr.cli import main
+
+    path = shared_data / "models" / "quaternius" / f"{fish}.glb"
+    Image.new("RGB", (256, 128), (200, 200, 200)).save(tmp_path / "light.png")  # dark fish on light water
+    common = ["--video", str(tmp_path / "light.png"), "--model", str(path), "--size", "320x180", "--time", "0.4",
+              "--set", "lighting.mode=naive"]
+    assert main(["still", "-o", str(tmp_path / "empty.png"), *common, "--set", "objects.0.visible=false"]) == 0
+    assert main(["still", "-o", str(tmp_path / "clip.png"), *common]) == 0
+    assert main(["still", "-o", str(tmp_path / "rest.png"), *common, "--set", "objects.0.clip=none"]) == 0
+    capsys.readouterr()
+    empty, clip, rest = (np.asarray(Image.open(tmp_path / f"{n}.png")).astype(int) for n in ("empty", "clip", "rest"))
+    scene = api.build_scene(models=[path], size="320x180")
+    obj = scene.objects[0]
+    assert obj.fit == 0.5 and obj.rotation == [0.0, 90.0, 0.0]  # nose along +Z turned side-on
+    mask = np.abs(clip - empty).max(axis=2) > 25
+    ys, xs = np.nonzero(mask)
+    # 0.5 m at 2 m with a 90° vertical fov at 16:9 (horizontal tan 1.78): 320 / (2·2·1.78) · 0.5 = 22 px.
+    assert 15 < xs.max() - xs.min() < 30, (xs.min(), xs.max())
+    assert abs(xs.mean() - 160) < 25 and abs(ys.mean() - 90) < 25, (xs.mean(), ys.mean())
+    pose_change = (np.abs(clip - rest).max(axis=2) > 25).sum()
+    assert pose_change > 0.1 * mask.sum(), (pose_change, mask.sum())

@@ -55,8 +55,10 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
     if video is not None:
         scene.video.path = str(Path(video).resolve())
         scene.video.layout = "mono"
-    for i, m in enumerate(models):
-        scene.objects.append(placed_model(m, [0.8 * (i - (len(models) - 1) / 2), 0.0, -2.5]))
+    added = []
+    for m in models:
+        scene.objects.append(placed_model(m, [0.0, 0.0, 0.0]))
+        added.append(scene.objects[-1])
     for text in overrides:
         apply_override(scene, text, check=False)
     if camera:
@@ -73,7 +75,21 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
         _fit_equirect_size(scene)
     if fps is not None:
         apply_override(scene, f"output.fps={float(fps)!r}", check=False)
+    _place_in_view(scene, added)
     return check_scene(scene)
+
+
+def _place_in_view(scene: Scene, objects: list, distance: float = 2.0, spacing: float = 0.7) -> None:
+    """Models added with ``--model``: in a row across the view, ``distance`` m along the camera's
+    forward direction (the final camera, after --set and the view flags), unless --set gave their
+    position."""
+    from .render.camera import Camera
+
+    mine = [o for o in objects if o.position == [0.0, 0.0, 0.0]]
+    cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov)
+    for i, o in enumerate(mine):
+        p = cam.forward * distance + cam.right * spacing * (i - (len(mine) - 1) / 2)
+        o.position = [round(float(v), 4) for v in p]
 
 
 #: Longest side (m) of a model added with ``--model`` or the window's *Add model*.
