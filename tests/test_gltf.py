@@ -181,3 +181,30 @@ def test_fit_scales_the_rest_pose_longest_side_and_centres_it(tmp_path):
     world = corners @ m[:3, :3].T + m[:3, 3]
     np.testing.assert_allclose(world.max(0) - world.min(0), [0.8, 1.2, 0.8], atol=1e-9)  # 0.6 x scale 2
     np.testing.assert_allclose((world.max(0) + world.min(0)) / 2, [1.0, 2.0, -3.0], atol=1e-9)
+
+
+def test_vertex_colours_and_emissive_follow_the_gltf_material_model(tmp_path):
+    """A quad with COLOR_0 and an emissive factor, in the naive mode: the pixel is
+    baseColorFactor · COLOR_0 · naive_ambient + emissiveFactor (linear), then sRGB."""
+    from PIL import Image
+
+    from uwmr import api
+    from uwmr.analysis.color import linear_to_srgb
+
+    b = gf.Builder()
+    pos = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float32)
+    colors = np.tile(np.array([[0.2, 0.6, 0.2, 1.0]], np.float32), (4, 1))
+    b.doc["materials"] = [{"pbrMetallicRoughness": {"baseColorFactor": [1.0, 0.5, 1.0, 1.0], "metallicFactor": 0.0},
+                           "emissiveFactor": [0.3, 0.0, 0.05]}]
+    mesh = b.mesh(pos, [0, 1, 2, 0, 2, 3], normals=np.tile([0, 0, 1.0], (4, 1)),
+                  extra={"COLOR_0": b.accessor(colors)}, material=0)
+    b.node(root=True, mesh=mesh)
+    model = b.write(tmp_path / "quad.glb")
+    Image.new("RGB", (128, 64), (40, 40, 40)).save(tmp_path / "bg.png")
+    scene = api.build_scene(video=tmp_path / "bg.png", size="64x36",
+                            overrides=["lighting.mode=naive", "camera.yaw=0", "camera.pitch=0",
+                                       "lighting.naive_ambient=0.8"])
+    scene.objects = [ObjectParams(model=str(model), position=[0.0, 0.0, -2.0])]
+    image = api.render_still(scene, None)
+    want = linear_to_srgb(np.array([0.2, 0.3, 0.2]) * 0.8 + [0.3, 0.0, 0.05]) * 255
+    np.testing.assert_allclose(image[18, 32, :3], want, atol=1.5)

@@ -117,23 +117,30 @@ def skinned_bench_model(triangles: int = 14000, joints: int = 24) -> Model:
 
 
 def run_skinning_bench(size: str = "3840x1920", models: int = 20, frames: int = 10, warmup: int = 2,
-                       triangles: int = 14000, joints: int = 24) -> dict:
+                       triangles: int = 14000, joints: int = 24, rounds: int = 3) -> dict:
     """The object and shadow passes with ``models`` skinned fish against the same mesh static (issue
-    10: skinning should cost at most 1.3x)."""
+    10: skinning should cost at most 1.3x). The two alternate ``rounds`` times and each keeps its
+    fastest round, so that load from elsewhere on a shared machine does not decide the ratio."""
     ctx = create_context()
     image = bench_frame()
-    out = {"renderer": renderer_name(ctx), "size": size, "models": models, "joints": joints, "runs": {}}
-    for name, model in (("static", bench_model(triangles)), ("skinned", skinned_bench_model(triangles, joints))):
-        scene, objects = bench_scene(size, models, 128, triangles)
-        for o in objects:
-            o.clip = "" if model.rig is not None else "none"
-        run = _time_scene(ctx, scene, objects, model, image, frames, warmup)
-        out["runs"][name] = {"objects_ms": run["passes_ms"].get("objects", 0.0),
-                             "shadow_ms": run["passes_ms"].get("shadow", 0.0), "frame_ms": run["frame_ms"],
-                             "gpu_timer_ms": {k: run["gpu_timer_ms"][k] for k in ("objects", "shadow")
-                                              if k in run["gpu_timer_ms"]}}
-        out["triangles_per_model"] = model.triangle_count
-    s, k = out["runs"]["static"], out["runs"]["skinned"]
+    out = {"renderer": renderer_name(ctx), "size": size, "models": models, "joints": joints,
+           "rounds": rounds, "runs": {}}
+    variants = (("static", bench_model(triangles)), ("skinned", skinned_bench_model(triangles, joints)))
+    best: dict = {}
+    for _ in range(rounds):
+        for name, model in variants:
+            scene, objects = bench_scene(size, models, 128, triangles)
+            for o in objects:
+                o.clip = "" if model.rig is not None else "none"
+            run = _time_scene(ctx, scene, objects, model, image, frames, warmup)
+            row = {"objects_ms": run["passes_ms"].get("objects", 0.0),
+                   "shadow_ms": run["passes_ms"].get("shadow", 0.0), "frame_ms": run["frame_ms"]}
+            keep = best.setdefault(name, row)
+            for k, v in row.items():
+                keep[k] = min(keep[k], v)
+            out["triangles_per_model"] = model.triangle_count
+    out["runs"] = best
+    s, k = best["static"], best["skinned"]
     out["ratio"] = {p: k[f"{p}_ms"] / max(s[f"{p}_ms"], 1e-9) for p in ("objects", "shadow")}
     return out
 

@@ -97,14 +97,15 @@ class GpuModel:
 
 class GpuPose:
     """One object's pose of a rigged model: its palette in a joint texture (RGBA32F, one row per
-    matrix, the four columns as texels) and, for primitives with morph targets, a morphed copy of
+    matrix holding its top three rows as three texels: the bottom row of an affine matrix is
+    0 0 0 1) and, for primitives with morph targets, a morphed copy of
     their vertices (blended on the CPU: the meshes that carry targets are small)."""
 
     def __init__(self, ctx, gpu_model: GpuModel):
         self.ctx = ctx
         self.gpu = gpu_model
         rig = gpu_model.model.rig
-        self.joints = ctx.texture((4, max(rig.slot_count, 1)), 4, dtype="f4")
+        self.joints = ctx.texture((3, max(rig.slot_count, 1)), 4, dtype="f4")
         self.joints.filter = (NEAREST, NEAREST)
         self.morphed = {k: ctx.buffer(reserve=g.vbo.size)
                         for k, g in enumerate(gpu_model.primitives) if g.source.targets}
@@ -112,7 +113,7 @@ class GpuPose:
 
     def update(self, palette: np.ndarray, weights: dict) -> None:
         """Upload the palette (slots, 4, 4) and re-blend the morph targets whose weights changed."""
-        data = np.ascontiguousarray(np.asarray(palette, np.float32).transpose(0, 2, 1))
+        data = np.ascontiguousarray(np.asarray(palette, np.float32)[:, :3, :])
         self.joints.write(data.tobytes())
         for k, buf in self.morphed.items():
             prim = self.gpu.primitives[k].source

@@ -20,7 +20,7 @@ out vec4 v_tangent;
 out vec2 v_uv;
 
 void main() {
-    mat4 skin = skin_matrix();
+    Skin skin = skin_matrix();
     vec4 w = vec4(object_world_position(skin, in_pos), 1.0);
     v_world = w.xyz;
     v_normal = normalize(u_normal_matrix * skin_normal(skin, in_normal));

@@ -6,6 +6,6 @@
 
 uniform mat4 u_model;
 
-vec3 object_world_position(mat4 skin, vec3 p) {
+vec3 object_world_position(Skin skin, vec3 p) {
     return (u_model * vec4(swim_offset(skin_position(skin, p)), 1.0)).xyz;
 }
