@@ -70,6 +70,13 @@ REFUSED = [
 ]
 
 
+def _quiet_load(path):
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_model(path)
+
+
 def _cli(capsys, tmp_path, model, *extra):
     out = tmp_path / "out" / "o.png"
     out.parent.mkdir(exist_ok=True)
@@ -95,24 +102,20 @@ def test_bad_rig_is_one_line(capsys, tmp_path, name, damage, phrases):
 def test_all_zero_weights_keep_the_rest_position(capsys, tmp_path):
     b, _ = gf.make_two_bone(np.uint16)  # float weights
     acc = _weights_accessor(b)
-    n = b.doc["accessors"][acc]["count"]
-    w = np.zeros((n, 4), np.float32)
-    w[:, 0] = 1.0
-    w[-2:] = 0.0  # the two vertices at the far end of the strip (on bone 1) have no weights
+    x = gf.strip()[0][:, 0]
+    w1 = np.clip(x - 0.75, 0.0, 0.5) / 0.5
+    w = np.stack([1 - w1, w1, 0 * x, 0 * x], axis=1).astype(np.float32)
+    w[-2:] = 0.0  # the two vertices at the far end of the strip (on the bending bone) have no weights
     b.overwrite(acc, w)
     path = b.write(tmp_path / "fish.glb")
     code, err, notes, out = _cli(capsys, tmp_path, path)
     assert code == 0 and out.exists(), err
     assert notes == [f"{path}: 2 vertices of mesh 0 primitive 0 have all-zero skin weights; they keep their "
                      "rest position"]
-    import warnings
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        model = load_model(path)
-    bent = posed_primitives(model, 0, 0.9)[0][0]
-    source = model.primitives[0].positions
+    bent = posed_primitives(_quiet_load(path), 0, 0.9)[0][0]
+    source = gf.strip()[0]
     np.testing.assert_allclose(bent[-2:], source[-2:], atol=1e-6)  # the strip's node is at the origin
-    assert np.abs(bent[-4:-2] - source[-4:-2]).max() < 1e-6  # weight 1 on bone 0, which does not move
+    assert np.abs(bent[-4:-2] - source[-4:-2]).max() > 0.1  # their neighbours on bone 1 bend up
 
 
 def test_channel_on_a_missing_node_is_ignored_with_a_warning(capsys, tmp_path):
@@ -123,11 +126,7 @@ def test_channel_on_a_missing_node_is_ignored_with_a_warning(capsys, tmp_path):
     assert code == 0 and out.exists(), err
     assert notes == [f"{path}: animation 'move' channel 0 targets node 42, which does not exist (the file has "
                      "1 nodes); the channel is ignored"]
-    import warnings
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        model = load_model(path)
-    assert [c.path for c in model.rig.clips[0].channels] == ["rotation"]
+    assert [c.path for c in _quiet_load(path).rig.clips[0].channels] == ["rotation"]
 
 
 @pytest.mark.parametrize("clip,phrase", [
