@@ -340,3 +340,45 @@ def make_scaled_hierarchy():
         return [pos @ m[:3, :3].T + m[:3, 3]]
 
     return b, truth
+
+
+def make_long_chain(joints: int = 300):
+    """A strip along +X bound to a chain of ``joints`` bones (more than the 256 a uniform array
+    would hold), vertex k on bone k; the clip turns every bone by 0.3° about +Z over 1 s, so the
+    strip curls. Truth: bone k's global transform is the product of k turns and unit steps."""
+    b = Builder()
+    n = joints - 1
+    pos, idx = strip(n, float(n) * 0.01)
+    x = pos[:, 0].astype(np.float64)
+    seg = np.rint(x / 0.01).astype(int)
+    jw = np.zeros((len(pos), 4))
+    jw[:, 0] = seg
+    ww = np.zeros((len(pos), 4))
+    ww[:, 0] = 1.0
+    mesh = b.mesh(pos, idx, extra={"JOINTS_0": b.accessor(jw.astype(np.uint16)),
+                                   "WEIGHTS_0": b.accessor(ww.astype(np.float32))})
+    for k in range(joints):
+        fields = {"name": f"j{k}", "translation": [0.0 if k == 0 else 0.01, 0.0, 0.0]}
+        if k + 1 < joints:
+            fields["children"] = [k + 1]
+        b.node(root=(k == 0), **fields)
+    b.node(root=True, name="strip", mesh=mesh, skin=0)
+    ibm = np.tile(np.eye(4), (joints, 1, 1))
+    ibm[:, 0, 3] = -0.01 * np.arange(joints)
+    b.doc["skins"] = [{"joints": list(range(joints)),
+                       "inverseBindMatrices": b.accessor(ibm.transpose(0, 2, 1).reshape(joints, 16).astype(np.float32))}]
+    b.animation("curl", [(k, "rotation", [0.0, 1.0], [quat_z(0), quat_z(0.3)], "LINEAR") for k in range(joints)])
+
+    def truth(t):
+        a = math.radians(0.3 * min(max(t, 0.0), 1.0))
+        # Bone k is turned by (k + 1)·a in all and stands at the end of k steps of 0.01, step i
+        # turned by i·a (its parent's turn); the vertex sits at (x − 0.01 k, y) in the bone's frame.
+        steps = 0.01 * np.stack([np.cos(a * np.arange(1, joints)), np.sin(a * np.arange(1, joints))], 1)
+        origins = np.concatenate([[[0.0, 0.0]], np.cumsum(steps, axis=0)])
+        turn = a * (seg + 1)
+        local = pos[:, :2] - np.stack([0.01 * seg, 0 * seg], 1)
+        c, s_ = np.cos(turn), np.sin(turn)
+        xy = origins[seg] + np.stack([c * local[:, 0] - s_ * local[:, 1], s_ * local[:, 0] + c * local[:, 1]], 1)
+        return [np.concatenate([xy, pos[:, 2:3]], axis=1)]
+
+    return b, truth

@@ -27,10 +27,12 @@ CASES = {
     "step_cubic": gf.make_step_cubic,
     "two_skins": gf.make_two_skins,
     "scaled_hierarchy": gf.make_scaled_hierarchy,
+    "chain_of_300_joints": gf.make_long_chain,
 }
 TIMES = {"two_bone": (0.25, 0.5, 0.8), "two_bone_ushort_two_sets": (0.1, 0.45, 0.9),
          "morph_cube": (0.3, 1.0, 1.7), "step_cubic": (0.35, 0.8, 1.95),
-         "two_skins": (0.2, 0.5, 0.75), "scaled_hierarchy": (0.15, 0.5, 0.95)}
+         "two_skins": (0.2, 0.5, 0.75), "scaled_hierarchy": (0.15, 0.5, 0.95),
+         "chain_of_300_joints": (0.2, 0.6, 0.9)}
 
 
 def _diag(arrays) -> float:
