@@ -187,7 +187,8 @@ def test_non_equirect_frame_is_rejected(tmp_path):
         VideoSource(path)
     assert str(info.value) == (
         f"{path}: frame is 96x64 after layout 'mono', expected a 2:1 equirectangular frame "
-        "(width = 2 x height); set video.layout if it is a stereo video"
+        "(width = 2 x height); set video.layout (--set video.layout=top-bottom or left-right) if it is a "
+        "stereo video"
     )
     with VideoSource(path, require_equirect=False) as source:
         assert (source.width, source.height) == (96, 64)

@@ -227,3 +227,38 @@ def test_preset_round_trip_in_the_window(state, tmp_path):
     bad.write_text("[fog]\nend = -3\n")
     assert not state.load_preset(bad)
     assert "fog.end" in state.errors[0] and state.scene.water.direction == 45.0
+
+
+def _startup_cases(tmp_path):
+    """(arguments, the file or key the one error line must name) for bad start-up inputs."""
+    from PIL import Image
+    flat = small_video(tmp_path / "flat.mp4", w=64, h=36)  # 16:9, not equirect
+    square = tmp_path / "square.jpg"  # a top-bottom stereo photo given without its layout
+    Image.fromarray(np.full((128, 128, 3), 90, np.uint8)).save(square)
+    scene = tmp_path / "gone.toml"
+    scene.write_text('[video]\npath = "gone.mp4"\n')
+    return [(["--video", str(tmp_path / "nosuch.mp4")], "nosuch.mp4: no such file"),
+            (["--model", str(tmp_path / "nosuch.glb")], "nosuch.glb: no such model file"),
+            (["--video", str(flat)], "flat.mp4: frame is 64x36"),
+            (["--video", str(square)], "--set video.layout=top-bottom"),
+            ([str(scene)], "gone.toml: video.path:")]
+
+
+@pytest.mark.skipif(XVFB is None, reason="xvfb-run is not installed (Debian package xvfb)")
+def test_window_start_up_errors_name_the_file(tmp_path):
+    for args, named in _startup_cases(tmp_path):
+        r = run_window(*args, "--frames", "2", timeout=120)
+        assert r.returncode == 2, (args, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("uwmr: error: "), (args, r.stderr)
+        assert named in lines[0] and "could not open the window" not in lines[0], (args, lines)
+
+
+def test_window_without_a_display_is_one_line(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run([sys.executable, "-m", "uwmr", "view", "--frames", "2"], capture_output=True,
+                       text=True, timeout=120, env=env, cwd=tmp_path)
+    assert r.returncode == 2
+    out = (r.stdout + r.stderr).strip().splitlines()
+    assert len(out) == 1, out
+    assert out[0].startswith("uwmr: error: could not open the window") and "DISPLAY" in out[0]

@@ -209,7 +209,7 @@ class VideoSource:
             raise InputError(
                 f"{self.path}: frame is {self.width}x{self.height} after layout {layout!r}, "
                 "expected a 2:1 equirectangular frame (width = 2 x height); "
-                "set video.layout if it is a stereo video"
+                "set video.layout (--set video.layout=top-bottom or left-right) if it is a stereo video"
             )
         if self._pending is not None:
             warnings.warn(self._pending, stacklevel=2)

@@ -15,6 +15,27 @@ from ..scene import Scene
 WINDOW_SIZE = (1600, 900)
 
 
+def _check_display() -> None:
+    """Fail in one line when GLFW cannot start (no display), before hello_imgui's GLFW error
+    callback prints a line of its own and asserts."""
+    try:
+        import glfw
+    except ImportError:  # hello_imgui reports it then
+        return
+    reporting = glfw.ERROR_REPORTING
+    glfw.ERROR_REPORTING = "ignore"
+    try:
+        if glfw.init():
+            glfw.terminate()
+            return
+        _, why = glfw.get_error()
+    finally:
+        glfw.ERROR_REPORTING = reporting
+    why = why.decode(errors="replace") if isinstance(why, bytes) else str(why)
+    raise GLUnavailableError(f"could not open the window ({why}); a display (or Xvfb) and OpenGL "
+                             "are needed")
+
+
 def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = None, drop=(),
         export=None, preview_scale: float | None = None, seconds: float | None = None) -> dict:
     """Open the window on ``scene`` until it is closed (or for ``frames`` frames).
@@ -110,9 +131,14 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
     rp.fps_idling.enable_idling = False  # the video plays: draw every frame
     rp.ini_folder_type = hello_imgui.IniFolderType.temp_folder  # no .ini in the user's folder
     rp.ini_filename = "uwmr-view.ini"
+    _check_display()
     try:
         hello_imgui.run(rp)
     except Exception as exc:
+        # A start-up error (a missing video or model) closes the window before its first frame;
+        # hello_imgui's teardown screenshot then asserts. The saved error is the one to report.
+        if app["error"] is not None:
+            raise app["error"] from None
         raise GLUnavailableError(f"could not open the window ({exc}); a display (or Xvfb) and OpenGL "
                                  "are needed") from None
     if app["error"] is not None:
