@@ -1,5 +1,5 @@
 """360° output: equirect stills keep the source's pixels, stereo eyes differ only by the objects'
-disparity, side-by-side perspective stereo, and exports with 360° metadata and the source's audio."""
+disparity, side-by-side and top-bottom perspective stereo, and exports with 360° metadata and the source's audio."""
 
 import numpy as np
 import pytest
@@ -138,6 +138,31 @@ def test_side_by_side_perspective_stereo(ctx, tmp_path):
     cl = np.nonzero(np.abs(left - bg[:, :320]).max(-1) > 20)[1].mean()
     cr = np.nonzero(np.abs(right - bg[:, 320:]).max(-1) > 20)[1].mean()
     assert cl - cr > 2  # the left eye sees it further right
+
+
+def test_top_bottom_perspective_stereo(ctx, tmp_path):
+    model = str(sphere_model(tmp_path / "ball.glb", radius=0.2, color=(250, 250, 250, 255)))
+    scene = scene_from_dict({"video": {"path": str(env(tmp_path / "env.png"))},
+                             "lighting": {"mode": "mr360", "shadows": False, "itm": False},
+                             "output": {"width": 320, "height": 360},
+                             "camera": {"stereo": "top-bottom"}}, base_dir=tmp_path)
+    scene.objects = [ObjectParams(model=model, position=[0.0, 0.0, -1.0])]
+    img = api.render_still(scene, None, ctx=ctx)[..., :3].astype(int)
+    # Each eye is the whole 320x180 view: the same as a mono render of that size, but for the ball.
+    mono = scene.copy()
+    mono.camera.stereo, mono.output.height = "mono", 180
+    one = api.render_still(mono, None, ctx=ctx)[..., :3].astype(int)
+    top, bottom = img[:180], img[180:]
+    for eye in (top, bottom):
+        assert (np.abs(eye - one).max(-1) > 20).mean() < 0.02  # not squeezed, not side by side
+    diff = np.abs(top - bottom).max(-1)
+    ys, xs = np.nonzero(diff > 2)
+    assert len(xs) and abs(xs.mean() - 160) < 40 and abs(ys.mean() - 90) < 40  # only around the ball
+    scene.objects = []
+    bg = api.render_still(scene, None, ctx=ctx)[..., :3].astype(int)
+    cl = np.nonzero(np.abs(top - bg[:180]).max(-1) > 20)[1].mean()
+    cr = np.nonzero(np.abs(bottom - bg[180:]).max(-1) > 20)[1].mean()
+    assert cl - cr > 2  # the left eye (on top) sees it further right
 
 
 def video_with_sound(path, w=128, h=64, seconds=1.5, fps=10):

@@ -51,7 +51,8 @@ def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--projection", choices=("perspective", "equirect"),
                    help="perspective view, or the full 360° equirect frame (default size: the source's)")
     p.add_argument("--stereo", choices=("mono", "top-bottom", "left-right"),
-                   help="stereo output: equirect top-bottom/left-right, or perspective side by side")
+                   help="stereo output: equirect top-bottom/left-right (omni-directional), or a "
+                        "perspective view per eye, packed the same way (left eye on top / on the left)")
     p.add_argument("--size", metavar="WxH", help="output size, e.g. 1280x720")
 
 

@@ -59,7 +59,7 @@ class CameraParams:
                             "360° frame (output 2:1, or 1:1 top-bottom / 4:1 left-right stereo)",
                             choices=("perspective", "equirect"))
     stereo: str = param("mono", "stereo output: equirect top-bottom/left-right (omni-directional), or "
-                        "perspective side by side (either stereo value)",
+                        "a perspective view per eye, packed the same way",
                         choices=("mono", "top-bottom", "left-right"))
     ipd: float = param(0.064, "distance between the eyes for stereo output", unit="m", lo=0.0, hi=1.0)
 

@@ -205,8 +205,8 @@ class Renderer:
         return self.models[path]
 
     def resize(self, width: int, height: int) -> None:
-        """Targets for an output of ``width`` × ``height``; a side-by-side perspective stereo output
-        renders each eye into half-width colour and depth targets."""
+        """Targets for an output of ``width`` × ``height``; a perspective stereo output renders each
+        eye into half-width (left-right) or half-height (top-bottom) colour and depth targets."""
         if self._size == (width, height):
             return
         if self._size is not None:
@@ -214,7 +214,9 @@ class Renderer:
                       self.out_fbo, self.out_tex):
                 o.release()
         self._size = (width, height)
-        self._eye_size = (width // 2, height) if self._side_by_side() else (width, height)
+        self._eye_size = (width, height)
+        if self._side_by_side():
+            self._eye_size = (width, height // 2) if self.scene.camera.stereo == "top-bottom" else (width // 2, height)
         ew, eh = self._eye_size
         self.hdr_tex = self.ctx.texture((ew, eh), 4, dtype="f2")
         self.hdr_depth = self.ctx.depth_texture((ew, eh))
@@ -291,7 +293,7 @@ class Renderer:
         if c.projection == "equirect":
             need = eye_width(c.stereo, w)
         else:
-            eh = h
+            eh = h // 2 if c.stereo == "top-bottom" else h
             need = 2.0 * np.pi * (eh / 2.0) / np.tan(np.radians(c.fov) / 2.0)
         need = int(np.ceil(need / 16.0) * 16)
         return None if need >= source_width else need
@@ -412,13 +414,15 @@ class Renderer:
             self.equirect.output.srgb_store = self.srgb_target
             self.equirect.render(self, frame, draws, self.hdr_tex, self.out_fbo)
         elif self._side_by_side():
-            w, h = self._size
+            ew, eh = self._eye_size
+            top_bottom = scene.camera.stereo == "top-bottom"
             for eye, sign in enumerate((-1.0, 1.0)):
                 cam = frame.camera
                 eye_cam = dataclasses.replace(
                     cam, position=tuple(np.asarray(cam.right) * (sign * scene.camera.ipd / 2)))
-                self._perspective(self.frame_with_camera(frame, eye_cam), draws,
-                                  viewport=(eye * (w // 2), 0, w // 2, h))
+                # The left eye on top (GL rows count from the bottom) or on the left.
+                viewport = (0, (1 - eye) * eh, ew, eh) if top_bottom else (eye * ew, 0, ew, eh)
+                self._perspective(self.frame_with_camera(frame, eye_cam), draws, viewport=viewport)
         else:
             self._perspective(frame, draws)
         self.last_frame = frame
