@@ -46,6 +46,7 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
     else:
         scene = demo_scene()
         scene.source_file = None  # built in: errors name the parameter, not the demo's file
+        scene.given = {}  # nor did the user give the demo's values (no warnings about them)
         if video is not None or models:
             # The user's video and/or models replace the demo's; its fish stay only in a user's
             # video given without models.
@@ -53,8 +54,9 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
             scene.objects = [_demo_object(o) for o in scene.objects] if keep_fish else []
             scene.base_dir = Path.cwd() if video is not None else scene.base_dir
     if video is not None:
+        # The scene file's video.layout (and eye) stay: the new video is packed as its own was.
         scene.video.path = str(Path(video).resolve())
-        scene.video.layout = "mono"
+        scene.given["video.path"] = "command line"
     for i, m in enumerate(models):
         scene.objects.append(ObjectParams(model=str(Path(m).resolve()),
                                           position=[0.8 * (i - (len(models) - 1) / 2), 0.0, -2.5]))
@@ -124,8 +126,8 @@ def open_video(scene: Scene, packed: bool = False):
         return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
                            eye=scene.video.eye, loop=scene.video.loop)
     except InputError as exc:
-        if scene.source_file is None:
-            raise
+        if scene.source_file is None or scene.given.get("video.path") == "command line":
+            raise  # the message names the video, which the scene file did not
         raise InputError(f"{scene.where('video.path')}: {exc}") from None
 
 

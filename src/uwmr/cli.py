@@ -39,7 +39,8 @@ section.key=value overrides (values are TOML: numbers, true/false, "strings", [l
 def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", nargs="?", type=Path, help="TOML scene file (default: the built-in demo)")
     p.add_argument("--video", type=Path, help="360° video or image to use instead of the scene's "
-                   "(taken as mono; --set video.layout=top-bottom for a stereo one)")
+                   "(packed as the scene file's video.layout says, mono without one; "
+                   "--set video.layout=top-bottom for a stereo one)")
     p.add_argument("--model", action="append", default=[], type=Path, metavar="PATH",
                    help="add a glTF/GLB/OBJ model in front of the camera (repeatable)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
@@ -75,10 +76,14 @@ def _scene(args):
     fps = getattr(args, "fps", None)
     if fps is not None and not (1.0 <= fps <= 240.0):
         raise ParameterError(f"--fps {fps!r}: expected 1 to 240 frames per second")
-    return build_scene(args.scene, args.video, args.model, args.overrides,
-                       camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov, projection=args.projection,
-                                   stereo=args.stereo), size=args.size,
-                       mode=args.mode, fps=getattr(args, "fps", None))
+    from .scene import overridden
+    scene = build_scene(args.scene, args.video, args.model, args.overrides,
+                        camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov, projection=args.projection,
+                                    stereo=args.stereo), size=args.size,
+                        mode=args.mode, fps=getattr(args, "fps", None))
+    for message in overridden(scene):
+        print(f"uwmr: warning: {message}", file=sys.stderr)
+    return scene
 
 
 class _Progress:

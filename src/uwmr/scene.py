@@ -214,6 +214,10 @@ class Scene:
     base_dir: Path = field(default_factory=Path.cwd, repr=False, compare=False)
     #: The TOML file this scene was read from (for error messages), or None.
     source_file: Path | None = field(default=None, repr=False, compare=False)
+    #: Parameters given explicitly, ``{"section.key" or "objects.N.key": "file" | "command line"}``:
+    #: a scene file's values that differ from the default (a preset saved from the window lists
+    #: every parameter), and every ``--set`` or flag. :func:`overridden` warns about these.
+    given: dict = field(default_factory=dict, repr=False, compare=False)
 
     def where(self, key: str) -> str:
         """``FILE: key`` for a message about parameter ``key`` (just ``key`` for a built scene)."""
@@ -292,12 +296,14 @@ def coerce(cls, name: str, value: Any, where: str):
     raise AssertionError(f"unhandled type {typ} for {where}")  # a schema bug, not a user mistake
 
 
-def _fill(cls, table: dict, where: str):
+def _fill(cls, table: dict, where: str, given: dict | None = None, prefix: str = ""):
     if not isinstance(table, dict):
         raise ParameterError(f"{where}: expected a table of parameters, got {table!r}")
-    obj = cls()
+    obj, default = cls(), cls()
     for key, value in table.items():
         setattr(obj, key, coerce(cls, key, value, f"{where}.{key}"))
+        if given is not None and getattr(obj, key) != getattr(default, key):
+            given[f"{prefix}{key}"] = "file"
     return obj
 
 
@@ -329,9 +335,10 @@ def scene_from_dict(data: dict, base_dir: Path | None = None, where: str = "scen
         if key == "objects":
             if not isinstance(table, list):
                 raise ParameterError(f"{where}: objects must be an array of tables ([[objects]])")
-            scene.objects = [_fill(ObjectParams, t, f"objects[{i}]") for i, t in enumerate(table)]
+            scene.objects = [_fill(ObjectParams, t, f"objects[{i}]", scene.given, f"objects.{i}.")
+                             for i, t in enumerate(table)]
         elif key in SECTIONS:
-            setattr(scene, key, _fill(SECTIONS[key], table, key))
+            setattr(scene, key, _fill(SECTIONS[key], table, key, scene.given, f"{key}."))
         else:
             raise ParameterError(f"{where}: unknown section [{key}]; known: "
                                  f"{', '.join(list(SECTIONS) + ['objects'])}")
@@ -470,6 +477,7 @@ def apply_override(scene: Scene, text: str, check: bool = True) -> None:
         except ParameterError:
             setattr(target, name, old)  # a refused override leaves the scene as it was
             raise
+    scene.given[".".join(parts)] = "command line"
 
 
 def check_scene(scene: Scene) -> Scene:
@@ -481,6 +489,74 @@ def check_scene(scene: Scene) -> Scene:
         if scene.source_file is None:
             raise
         raise ParameterError(f"{scene.source_file}: {exc}") from None
+
+
+#: Sections that only the underwater mode draws (paper §3.2).
+UNDERWATER_SECTIONS = ("fog", "water", "caustics", "godrays", "particles")
+
+
+def _keys(section: str, cls=None, but=()) -> list:
+    cls = cls or SECTIONS[section]
+    return [f"{section}.{f.name}" for f in dataclasses.fields(cls) if f.name not in but]
+
+
+def overridden(scene: Scene) -> list[str]:
+    """One message for each group of given parameters (:attr:`Scene.given`) that have no effect
+    because another parameter's value overrides them, e.g. ``lighting.sun_direction`` while
+    ``lighting.detect_sun = true``; the CLI prints each as a ``uwmr: warning:`` line."""
+    L, rules = scene.lighting, []  # (keys, the value that overrides them, what to set instead)
+    if L.mode == "naive":
+        rules.append((_keys("lighting", but=("mode", "naive_ambient"))
+                      + [k for s in UNDERWATER_SECTIONS for k in _keys(s)], 'lighting.mode = "naive"',
+                      "lighting.mode=mr360 or underwater uses {them}"))
+    else:
+        rules.append((["lighting.naive_ambient"], f'lighting.mode = "{L.mode}"', "it lights the naive mode"))
+        if L.detect_sun:
+            rules.append((["lighting.sun_direction", "lighting.manual_sun_irradiance"],
+                          "lighting.detect_sun = true", "set lighting.detect_sun=false to use {them}"))
+        else:
+            rules.append((["lighting.sun_threshold_sigma", "lighting.sun_smoothing"],
+                          "lighting.detect_sun = false", "only the sun detection uses {them}"))
+        if not L.shadows:
+            rules.append((["lighting.shadow_strength", "lighting.soft_shadows", "lighting.shadow_map_size",
+                           "lighting.ground_height"], "lighting.shadows = false",
+                          "set lighting.shadows=true to use {them}"))
+        if not L.itm:
+            rules.append((["lighting.itm_max_luminance"], "lighting.itm = false", "set lighting.itm=true to use {them}"))
+    if L.mode == "mr360":
+        rules.append(([k for s in UNDERWATER_SECTIONS for k in _keys(s)], 'lighting.mode = "mr360"',
+                       "lighting.mode=underwater uses {them}"))
+    if L.mode == "underwater":
+        for name in ("fog", "godrays", "particles"):
+            if not getattr(scene, name).enabled:
+                rules.append((_keys(name, but=("enabled",)), f"{name}.enabled = false",
+                              f"set {name}.enabled=true to use {{them}}"))
+        c, g = scene.caustics.enabled, scene.godrays.enabled
+        if not c and not g:  # the water and its caustic map light only these two
+            rules.append((_keys("water") + _keys("caustics", but=("enabled",)),
+                          "caustics.enabled = false and godrays.enabled = false",
+                          "the water surface and caustic map serve only these"))
+        elif not c:
+            rules.append((["caustics.intensity"], "caustics.enabled = false", "set caustics.enabled=true to use {them}"))
+    if scene.video.layout == "mono":
+        rules.append((["video.eye"], 'video.layout = "mono"', "it picks the eye of a stereo source"))
+    if scene.camera.stereo == "mono":
+        rules.append((["camera.ipd"], 'camera.stereo = "mono"', "it separates the eyes of a stereo output"))
+    if scene.camera.projection == "equirect":
+        rules.append((["camera.yaw", "camera.pitch", "camera.fov"], 'camera.projection = "equirect"',
+                      "the 360° frame has every direction"))
+    for i, o in enumerate(scene.objects):
+        if o.animation == "none":
+            rules.append(([f"objects.{i}.{k}" for k in ("swim_extent", "swim_speed", "seed")],
+                          f'objects.{i}.animation = "none"', f"set objects.{i}.animation=swim to use {{them}}"))
+    out = []
+    for keys, cause, hint in rules:
+        hit = [k for k in keys if k in scene.given]
+        if hit:
+            one = len(hit) == 1
+            hint = hint.format(them="it" if one else "them")
+            out.append(f"{', '.join(hit)} {'has' if one else 'have'} no effect while {cause} ({hint})")
+    return out
 
 
 def describe() -> list[tuple[str, str, Any, dict]]:

@@ -1,0 +1,103 @@
+"""What a new user hits first (issue 13): flags that do what they say or are refused in one line,
+a warning for a given value that another overrides, the same --time and layout rules in every
+command."""
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from uwmr import api
+from uwmr.cli import main
+from uwmr.scene import load_scene, overridden
+
+
+def stereo_png(path, w=128):
+    """A top-bottom stereo equirect (w x w): the left eye reddish above, the right eye bluish."""
+    img = np.zeros((w, w, 3), np.uint8)
+    img[: w // 2] = (170, 80, 60)
+    img[w // 2:] = (60, 80, 170)
+    Image.fromarray(img).save(path)
+    return path
+
+
+def run(capsys, *args):
+    """``uwmr ARGS`` in this process: (exit code, stdout, stderr lines)."""
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err.strip().splitlines()
+
+
+def test_video_flag_keeps_the_scene_files_layout(tmp_path, capsys):
+    scene = tmp_path / "mine.toml"
+    scene.write_text('[video]\npath = "other.png"\nlayout = "top-bottom"\n')
+    image = stereo_png(tmp_path / "coral.png")
+    built = api.build_scene(scene, video=image, size="64x32")
+    assert built.video.layout == "top-bottom"
+    code, _, err = run(capsys, "still", scene, "--video", image, "--size", "64x32", "-o", tmp_path / "a.png")
+    assert code == 0, err
+    # --set still decides: a mono layout over this 1:1 image is refused, naming the image, not the
+    # scene file (which did not name it), and how to fix it.
+    code, _, err = run(capsys, "still", scene, "--video", image, "--set", "video.layout=mono",
+                       "-o", tmp_path / "b.png")
+    assert code == 2 and len(err) == 1
+    assert err[0].startswith(f"uwmr: error: {image}: frame is 128x128 after layout 'mono'")
+    assert "mine.toml" not in err[0] and "--set video.layout=top-bottom" in err[0]
+    # Without a scene file the video is taken as mono, as before.
+    assert api.build_scene(None, video=image).video.layout == "mono"
+
+
+def scene_of(tmp_path, text, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_overridden_values_are_named_with_what_overrides_them(tmp_path):
+    # The README's example: a sun direction while the sun is detected.
+    scene = api.build_scene(None, overrides=["lighting.sun_direction=[0,1,0]"])
+    assert overridden(scene) == ["lighting.sun_direction has no effect while lighting.detect_sun = true "
+                                 "(set lighting.detect_sun=false to use it)"]
+    assert overridden(api.build_scene(None, overrides=["lighting.detect_sun=false",
+                                                        "lighting.sun_direction=[0,1,0]"])) == []
+    # The demo's own values and a preset's defaults are not the user's: no warning.
+    assert overridden(api.build_scene(None)) == []
+    assert overridden(api.build_scene(None, camera=dict(projection="equirect"), size="256x128")) == []
+    cases = [
+        ("[lighting]\ndetect_sun = false\nsun_smoothing = 0.5\n", "lighting.sun_smoothing", "lighting.detect_sun = false"),
+        ('[lighting]\nmode = "naive"\nambient_intensity = 2.0\n[fog]\nend = 30.0\n',
+         "lighting.ambient_intensity, fog.end", 'lighting.mode = "naive"'),
+        ("[lighting]\nnaive_ambient = 0.5\n", "lighting.naive_ambient", 'lighting.mode = "underwater"'),
+        ('[lighting]\nmode = "mr360"\n[godrays]\nphase_g = 0.2\n', "godrays.phase_g", 'lighting.mode = "mr360"'),
+        ("[lighting]\nshadows = false\nshadow_strength = 0.5\n", "lighting.shadow_strength",
+         "lighting.shadows = false"),
+        ("[lighting]\nitm = false\nitm_max_luminance = 5.0\n", "lighting.itm_max_luminance", "lighting.itm = false"),
+        ("[fog]\nenabled = false\nend = 30.0\n", "fog.end", "fog.enabled = false"),
+        ("[particles]\nenabled = false\ncount = 10\n", "particles.count", "particles.enabled = false"),
+        ("[caustics]\nenabled = false\nintensity = 2.0\ngrid = 64\n", "caustics.intensity",
+         "caustics.enabled = false"),
+        ("[caustics]\nenabled = false\n[godrays]\nenabled = false\n[water]\namplitude = 2.0\n",
+         "water.amplitude", "caustics.enabled = false and godrays.enabled = false"),
+        ('[video]\neye = "right"\n', "video.eye", 'video.layout = "mono"'),
+        ("[camera]\nipd = 0.1\n", "camera.ipd", 'camera.stereo = "mono"'),
+        ('[camera]\nprojection = "equirect"\nfov = 60.0\n[output]\nwidth = 256\nheight = 128\n',
+         "camera.fov", 'camera.projection = "equirect"'),
+        ('[[objects]]\nmodel = "m.glb"\nswim_speed = 1.0\n', "objects.0.swim_speed",
+         'objects.0.animation = "none"'),
+    ]
+    for text, keys, cause in cases:
+        messages = overridden(load_scene(scene_of(tmp_path, text)))
+        assert len(messages) == 1 and messages[0].startswith(f"{keys} ha"), (text, messages)
+        assert f"no effect while {cause} (" in messages[0], (text, messages)
+    # A grid still shapes the caustic map the god rays sample, with caustics off.
+    assert overridden(load_scene(scene_of(tmp_path, "[caustics]\nenabled = false\ngrid = 64\n"))) == []
+    # A value equal to the default, in a file, is not counted as given (Save preset writes them all).
+    assert overridden(load_scene(scene_of(tmp_path, "[lighting]\nsun_direction = [0.0, 1.0, 0.0]\n"))) == []
+
+
+def test_the_cli_prints_one_warning_line_and_renders(tmp_path, capsys):
+    out = tmp_path / "a.png"
+    code, _, err = run(capsys, "still", "--size", "96x54", "-o", out, "--set", "lighting.sun_direction=[1,1,0]",
+                       "--set", "lighting.manual_sun_irradiance=5")
+    assert code == 0 and out.is_file()
+    assert err == ["uwmr: warning: lighting.sun_direction, lighting.manual_sun_irradiance have no effect "
+                   "while lighting.detect_sun = true (set lighting.detect_sun=false to use them)"]
