@@ -101,3 +101,62 @@ def test_the_cli_prints_one_warning_line_and_renders(tmp_path, capsys):
     assert code == 0 and out.is_file()
     assert err == ["uwmr: warning: lighting.sun_direction, lighting.manual_sun_irradiance have no effect "
                    "while lighting.detect_sun = true (set lighting.detect_sun=false to use them)"]
+
+
+def sun_png(path, w=256, layout="mono"):
+    """An equirect with one bright sun at elevation 45°, azimuth 90° (stacked twice for top-bottom)."""
+    from uwmr.analysis.equirect import equirect_directions
+    d = equirect_directions(w, w // 2)
+    sun = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    img = np.where((d @ sun > np.cos(np.radians(4)))[..., None], 255, 40).astype(np.uint8).repeat(3, -1)
+    if layout == "top-bottom":
+        img = np.concatenate([img, img], axis=0)
+    Image.fromarray(img).save(path)
+    return path
+
+
+def tiny_video(path, seconds=1.0, fps=10, w=128, h=64):
+    import av
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("libx264", rate=fps)
+        s.width, s.height, s.pix_fmt = w, h, "yuv420p"
+        for _ in range(int(seconds * fps)):
+            for pkt in s.encode(av.VideoFrame.from_ndarray(np.full((h, w, 3), 60, np.uint8), format="rgb24")):
+                c.mux(pkt)
+        for pkt in s.encode():
+            c.mux(pkt)
+    return path
+
+
+def test_detect_sun_takes_the_same_layout_and_time_rules_as_still(tmp_path, capsys):
+    import json
+    stereo = sun_png(tmp_path / "tb.png", layout="top-bottom")
+    code, _, err = run(capsys, "detect-sun", stereo)
+    assert code == 2 and len(err) == 1 and "--set video.layout=top-bottom" in err[0]  # its own option
+    for flags in (["--set", "video.layout=top-bottom"], ["--layout", "top-bottom"]):  # --layout: an alias
+        code, out, err = run(capsys, "detect-sun", stereo, *flags, "--json")
+        assert code == 0, err
+        sun = json.loads(out)
+        assert sun["found"] and abs(sun["elevation_deg"] - 45) < 2 and abs(sun["azimuth_deg"] - 90) < 2
+    code, _, err = run(capsys, "detect-sun", stereo, "--set", "fog.end=3")
+    assert code == 2 and err == [f"uwmr: error: --set fog.end: detect-sun reads only video.layout, "
+                                 "video.eye, video.start, lighting.itm, lighting.itm_max_luminance, "
+                                 "lighting.sun_threshold_sigma"]
+    video = tiny_video(tmp_path / "v.mp4", seconds=1.0)
+    for cmd in (["detect-sun", video], ["still", "--video", video, "--size", "64x32", "-o", tmp_path / "s.png"]):
+        code, _, err = run(capsys, *cmd, "--time", "-3")
+        assert code == 2 and err == ["uwmr: error: --time -3.0: expected a number of seconds from 0 up to 86400"]
+        code, _, err = run(capsys, *cmd, "--time", "100")  # it was silently looped (or clamped)
+        assert code == 2 and err == [f"uwmr: error: --time 100: past the end of {video}, which is 1.00 s long"]
+        code, _, err = run(capsys, *cmd, "--time", "0.5")
+        assert code == 0, err
+    assert (tmp_path / "s.png").is_file()
+
+
+def test_demo_refuses_a_zero_duration_as_render_does(tmp_path, capsys):
+    for cmd in (["demo"], ["render"]):
+        out = tmp_path / "d.mp4"
+        code, _, err = run(capsys, *cmd, "--duration", "0", "-o", out)
+        assert code == 2 and err == ["uwmr: error: --duration 0.0: expected a number of seconds greater "
+                                     "than 0 up to 86400"]
+        assert not out.exists()

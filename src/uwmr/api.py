@@ -165,6 +165,16 @@ def check_output(path, suffixes) -> Path:
     return path
 
 
+def check_time(scene: Scene, source, t: float, flag: str = "--time") -> None:
+    """Refuse a frame time past the end of the video (a still has every time: waves and fish move)."""
+    if source.is_still or source.duration <= 0:
+        return
+    if scene.video.start + t >= source.duration:
+        start = f" (after video.start = {scene.video.start:g} s)" if scene.video.start else ""
+        raise ParameterError(f"{flag} {t:g}{start}: past the end of {source.path}, which is "
+                             f"{source.duration:.2f} s long")
+
+
 def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
     """Output frame times: ``frames`` or ``duration`` at ``output.fps``, else the video's length."""
     fps = scene.output.fps
@@ -180,6 +190,7 @@ def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
 def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
     """One frame at ``scene.video.start + t``: (RGBA image, the frame's textures or None)."""
     with open_video(scene, packed=needs_packed_source(scene)) as source:
+        check_time(scene, source, t)
         ctx = ctx or _context()
         with _gl_errors():
             renderer = make_renderer(ctx, scene)

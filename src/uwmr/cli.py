@@ -170,17 +170,34 @@ def cmd_view(args) -> int:
 
 def cmd_demo(args) -> int:
     from .api import demo_scene
+    _check_time("--duration", args.duration, positive=True)  # the same rule as render's
     out = _render(demo_scene(), args.output, args.quiet, "demo", duration=args.duration)
     print(f"wrote {Path(out).resolve()}")
     return 0
 
 
+#: The parameters detect-sun reads (the rest of a scene does not change what it finds).
+DETECT_SUN_KEYS = ("video.layout", "video.eye", "video.start", "lighting.itm", "lighting.itm_max_luminance",
+                   "lighting.sun_threshold_sigma")
+
+
 def cmd_detect_sun(args) -> int:
     from .analysis import detect_sun
-    from .video import VideoSource
-    with VideoSource(args.input, layout=args.layout) as source:
-        image = source.frame_at(args.time)[..., :3]
-    sun = detect_sun(image, itm=not args.no_itm)
+    from .api import build_scene, check_time, open_video
+    _check_time("--time", args.time)
+    for text in args.overrides:
+        if text.split("=", 1)[0].strip() not in DETECT_SUN_KEYS:
+            raise ParameterError(f"--set {text.split('=', 1)[0].strip()}: detect-sun reads only "
+                                 f"{', '.join(DETECT_SUN_KEYS)}")
+    # The same scene rules as still: --layout is an alias of --set video.layout=...
+    layout = [f"video.layout={args.layout}"] if args.layout else []
+    scene = build_scene(None, video=args.input, overrides=layout + args.overrides)
+    with open_video(scene) as source:
+        check_time(scene, source, args.time)
+        image = source.frame_at(scene.video.start + args.time)[..., :3]
+    L = scene.lighting
+    sun = detect_sun(image, itm=L.itm and not args.no_itm, max_luminance=L.itm_max_luminance,
+                     sigma_k=L.sun_threshold_sigma)
     if args.json:
         print(json.dumps(sun.to_dict(), indent=2))
     elif sun.found:
@@ -316,9 +333,11 @@ def build_parser() -> argparse.ArgumentParser:
                                    "region (threshold mu + 2 sigma of luminance), its direction, colour and "
                                    "intensity; 'no sun' when nothing stands out.")
     p.add_argument("input", type=Path, metavar="IMAGE_OR_VIDEO")
-    p.add_argument("--time", type=float, default=0.0, help="frame time for a video, seconds")
-    p.add_argument("--layout", default="mono", choices=("mono", "top-bottom", "left-right"),
-                   help="stereo packing (the left/top eye is used)")
+    p.add_argument("--time", type=float, default=0.0, help="frame time for a video, seconds (default 0)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="as for still: " + ", ".join(DETECT_SUN_KEYS) + ", e.g. --set video.layout=top-bottom")
+    p.add_argument("--layout", choices=("mono", "top-bottom", "left-right"),
+                   help="the same as --set video.layout=... (default mono)")
     p.add_argument("--no-itm", action="store_true", help="skip inverse tone mapping of 8-bit input")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_detect_sun)
