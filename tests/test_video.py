@@ -416,6 +416,52 @@ def test_writer_adds_audio_cut_at_video_end(tmp_path, audio_codec, out_codec):
         assert written.has_audio
 
 
+def burst_video(path, codec, seconds=1.5, burst=(0.6, 0.7), rate=48000):
+    """A video whose mono audio (``codec``) is silent but for a 440 Hz burst over ``burst`` s."""
+    with av.open(str(path), "w") as container:
+        v = container.add_stream("libx264", rate=FPS)
+        v.width, v.height, v.pix_fmt = W, H, "yuv420p"
+        a = container.add_stream(codec, rate=rate)
+        a.layout = "mono"
+        for i in range(int(seconds * FPS)):
+            container.mux(v.encode(av.VideoFrame.from_ndarray(np.full((H, W, 3), 60, np.uint8), format="rgb24")))
+        t = np.arange(int(seconds * rate)) / rate
+        tone = np.where((t >= burst[0]) & (t < burst[1]), 0.5 * np.sin(2 * np.pi * 440 * t), 0.0)
+        n = a.codec_context.frame_size or 960
+        for k in range(0, len(t), n):
+            chunk = np.zeros(n, np.float32)
+            chunk[: len(t) - k] = tone[k:k + n][:n]
+            frame = av.AudioFrame.from_ndarray(chunk[None], format="flt", layout="mono")
+            frame.sample_rate, frame.pts = rate, k
+            container.mux(a.encode(frame))
+        container.mux(a.encode(None))
+        container.mux(v.encode(None))
+    return path
+
+
+def first_sound(path):
+    """(codec, seconds from the start of the output's audio to its first sample above 0.05)."""
+    with av.open(str(path)) as container:
+        codec = container.streams.audio[0].codec_context.name
+        samples = np.concatenate([f.to_ndarray().reshape(-1) for f in container.decode(audio=0)])
+        rate = container.streams.audio[0].rate
+    return codec, int(np.argmax(np.abs(samples) > 0.05)) / rate
+
+
+@pytest.mark.parametrize("start", [0.0, 0.2])
+@pytest.mark.parametrize("audio_codec", ["libopus", "flac", "aac"])
+def test_writer_transcodes_audio_that_mp4_players_cannot_play_in_sync(tmp_path, audio_codec, start):
+    # Opus and FLAC fit in an MP4 but many players and headset apps play only AAC (or MP3) there.
+    source = burst_video(tmp_path / f"src_{audio_codec}.mkv", audio_codec)
+    out = tmp_path / "out.mp4"
+    with VideoWriter(out, W, H, FPS, audio_from=source, audio_start=start) as writer:
+        for _ in range(FPS):  # 1 s
+            writer.write(np.zeros((H, W, 4), np.uint8))
+    codec, onset = first_sound(out)
+    assert codec == "aac"
+    assert onset == pytest.approx(0.6 - start, abs=0.003)  # in sync to a few ms (the burst at 0.6 s)
+
+
 def test_writer_without_source_audio(tmp_path, video):
     with VideoWriter(tmp_path / "silent.mp4", W, H, FPS, audio_from=video) as writer:
         writer.write(np.zeros((H, W, 4), np.uint8))

@@ -19,8 +19,10 @@ from uwmr.errors import InputError, ParameterError
 from uwmr.video.reader import _reason
 from uwmr.video.spherical import STEREO_MODES, inject_spherical
 
-# Audio codecs that MP4 players accept; anything else (Vorbis, PCM, ...) is transcoded to AAC.
-_MP4_AUDIO_CODECS = {"aac", "mp3", "opus", "alac", "flac", "ac3", "eac3"}
+# Audio codecs that MP4 players play, copied as they are. Anything else is transcoded to AAC: MP4
+# can also hold Opus, FLAC, ALAC and AC-3, but many players and headset video apps play only AAC
+# (or MP3) there, and Vorbis or PCM it cannot hold at all.
+_MP4_AUDIO_CODECS = {"aac", "mp3"}
 # AVCOL_PRI_BT709, AVCOL_TRC_BT709 and AVCOL_SPC_BT709 are all 1; AVCOL_RANGE_MPEG (limited) is 1.
 _BT709 = 1
 _RANGE_MPEG = 1
