@@ -160,3 +160,20 @@ def test_demo_refuses_a_zero_duration_as_render_does(tmp_path, capsys):
         assert code == 2 and err == ["uwmr: error: --duration 0.0: expected a number of seconds greater "
                                      "than 0 up to 86400"]
         assert not out.exists()
+
+
+def test_a_misspelled_flag_shows_the_subcommands_usage_and_the_nearest_flag(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["still", "--sise", "640x360", "-o", "x.png"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: uwmr still ")
+    assert err.strip().splitlines()[-1] == ("uwmr still: error: unrecognized arguments: --sise "
+                                            "(did you mean --size?)")
+
+
+def test_textures_refuses_a_file_name_for_its_folder(tmp_path, capsys):
+    code, _, err = run(capsys, "textures", "--size", "64x32", "-o", tmp_path / "t.png")
+    assert code == 2 and err == [f"uwmr: error: {tmp_path / 't.png'}: looks like a file name; the textures "
+                                 f"are several files written into a folder, e.g. -o {tmp_path / 't'}"]
+    assert list(tmp_path.iterdir()) == []

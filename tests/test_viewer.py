@@ -1,6 +1,7 @@
 """The toolkit window: its actions on a headless context (the panel calls exactly these), and the
 real window under Xvfb (a screenshot, a dropped bad file, an export while it runs)."""
 
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -262,3 +263,55 @@ def test_window_without_a_display_is_one_line(tmp_path):
     out = (r.stdout + r.stderr).strip().splitlines()
     assert len(out) == 1, out
     assert out[0].startswith("uwmr: error: could not open the window") and "DISPLAY" in out[0]
+
+
+def test_panel_labels_fit_beside_their_widgets(monkeypatch):
+    """Every schema field's widget and label end inside the panel (a headless ImGui frame)."""
+    from imgui_bundle import imgui
+
+    from uwmr.scene import SECTIONS, ObjectParams, Scene
+    from uwmr.viewer import panel
+
+    scene = Scene(objects=[ObjectParams(model="fish.glb")])
+
+    class Fields:  # the two ViewerState calls the sections make
+        def get(self, key):
+            section, name = key.split(".")
+            return getattr(getattr(scene, section), name)
+
+        set = set_object = staticmethod(lambda *a: None)
+
+    ends = []
+    field_widget = panel._field_widget
+
+    def recorded(label, *args):
+        out = field_widget(label, *args)
+        right = imgui.get_window_pos().x + imgui.get_window_size().x - imgui.get_style().window_padding.x
+        ends.append((label, imgui.get_item_rect_max().x, right))
+        return out
+
+    monkeypatch.setattr(panel, "_field_widget", recorded)
+    context = imgui.create_context()
+    try:
+        io = imgui.get_io()
+        io.display_size = imgui.ImVec2(1600, 900)
+        io.backend_flags |= imgui.BackendFlags_.renderer_has_textures.value  # no GL: fonts stay on the CPU
+        imgui.new_frame()
+        imgui.begin("panel test", None, imgui.WindowFlags_.no_decoration.value)
+        imgui.begin_child("panel", imgui.ImVec2(panel.PANEL_WIDTH, 800), imgui.ChildFlags_.borders.value)
+        for section in SECTIONS:
+            panel._section(Fields(), section)
+        p = panel.Panel.__new__(panel.Panel)
+        p.state = Fields()
+        p.state.scene, p.state.selected = scene, 0
+        p.draw_objects()
+        imgui.end_child()
+        imgui.end()
+        imgui.end_frame()
+    finally:
+        imgui.destroy_context(context)
+    names = {f.name for cls in SECTIONS.values() for f in dataclasses.fields(cls)} | {
+        f.name for f in dataclasses.fields(ObjectParams)}
+    assert {label for label, _, _ in ends} >= names - {"mode", "path", "model"}
+    cut = [label for label, end, right in ends if end > right + 0.5]
+    assert not cut, f"labels cut off at the panel's edge: {cut}"

@@ -238,6 +238,11 @@ def _preview(name: str, a: np.ndarray) -> np.ndarray:
     return (np.sqrt(np.clip(a / 4.0, 0, 1)) * 255 + 0.5).astype(np.uint8)  # caustics: 4 = white
 
 
+#: Names that are files, not the folder write_textures makes (``-o t.png`` is a mistake).
+FILE_SUFFIXES = {".png", ".jpg", ".jpeg", ".npy", ".npz", ".json", ".exr", ".hdr", ".tif", ".tiff",
+                 ".mp4", ".toml"}
+
+
 def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
     """Write the textures generated for the frame at ``t`` to ``out_dir`` (created if missing).
 
@@ -252,6 +257,9 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: exists and is not a folder")
+    if not out_dir.exists() and out_dir.suffix.lower() in FILE_SUFFIXES:
+        raise InputError(f"{out_dir}: looks like a file name; the textures are several files written "
+                         f"into a folder, e.g. -o {out_dir.with_suffix('')}")
     if not out_dir.resolve().parent.is_dir():
         raise InputError(f"{out_dir}: the folder {out_dir.resolve().parent} does not exist")
     _, textures = _render_one(scene, t, ctx, textures=True)

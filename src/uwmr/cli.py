@@ -286,14 +286,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="output frame rate (default: output.fps)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--progress-lines", action="store_true", help=argparse.SUPPRESS)
-    p.set_defaults(func=cmd_render)
+    p.set_defaults(func=cmd_render, parser=p)
 
     p = sub.add_parser("still", help="render one frame to a PNG", epilog=SCENE_HELP, formatter_class=fmt,
                        description="Render one composited frame at --time to a PNG.")
     _scene_args(p)
     p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.png", help="output image")
     p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
-    p.set_defaults(func=cmd_still)
+    p.set_defaults(func=cmd_still, parser=p)
 
     p = sub.add_parser("view", help="open the Underwater Toolkit window", epilog=SCENE_HELP,
                        formatter_class=fmt,
@@ -314,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--export", type=Path, help=argparse.SUPPRESS)
     p.add_argument("--seconds", type=float, help=argparse.SUPPRESS)     # soak runs
     p.add_argument("--stats-json", type=Path, help=argparse.SUPPRESS)  # soak runs
-    p.set_defaults(func=cmd_view)
+    p.set_defaults(func=cmd_view, parser=p)
 
     p = sub.add_parser("textures", help="write the textures generated for one frame (.npy + PNG)",
                        epilog=SCENE_HELP, formatter_class=fmt,
@@ -326,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scene_args(p)
     p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
-    p.set_defaults(func=cmd_textures)
+    p.set_defaults(func=cmd_textures, parser=p)
 
     p = sub.add_parser("detect-sun", help="detect the sun in a 360° image or video frame",
                        description="Find the main light in an equirectangular image: the brightest distinct "
@@ -340,7 +340,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the same as --set video.layout=... (default mono)")
     p.add_argument("--no-itm", action="store_true", help="skip inverse tone mapping of 8-bit input")
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=cmd_detect_sun)
+    p.set_defaults(func=cmd_detect_sun, parser=p)
 
     p = sub.add_parser("demo", help="render the built-in demo scene to a video",
                        description="Render the built-in demo (a real underwater 360° photo of a reef cave, "
@@ -349,7 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output video (default: uwmr-demo.mp4)")
     p.add_argument("--duration", type=float, default=6.0, help="seconds (default 6)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_demo)
+    p.set_defaults(func=cmd_demo, parser=p)
 
     p = sub.add_parser("bench", help="time each pass of the pipeline on the demo scene",
                        description="Per-pass milliseconds (GPU finished after each pass, and GL timer "
@@ -369,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "decoding and encoding it alone")
     p.add_argument("--export-frames", type=int, default=90, help="frames of the export run (default 90)")
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=cmd_bench)
+    p.set_defaults(func=cmd_bench, parser=p)
     return parser
 
 
@@ -385,9 +385,21 @@ def _print_warnings(caught) -> None:
             print(f"uwmr: warning: {w.message}", file=sys.stderr)
 
 
+def _unrecognized(parser: argparse.ArgumentParser, unknown: list) -> None:
+    import difflib
+    options = [o for a in parser._actions for o in a.option_strings if a.help != argparse.SUPPRESS]
+    message = f"unrecognized arguments: {' '.join(unknown)}"
+    flag = next((u.split("=", 1)[0] for u in unknown if u.startswith("--")), None)
+    near = difflib.get_close_matches(flag, options, n=1) if flag else []
+    parser.error(message + (f" (did you mean {near[0]}?)" if near else ""))
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # The subcommand's usage, not the top level's, and the nearest option it has.
+        _unrecognized(getattr(args, "parser", parser), unknown)
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_ERROR

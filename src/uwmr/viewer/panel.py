@@ -52,21 +52,34 @@ def _field_widget(label: str, value, meta: dict, typ):
     return False, value
 
 
+def _widget_width(names) -> float:
+    """Widget width that leaves the longest of ``names`` room as a label right of the widgets (the
+    default, two thirds of the panel, cut off labels such as manual_sun_irradiance)."""
+    label = max(imgui.calc_text_size(n).x for n in names)
+    return max(imgui.get_content_region_avail().x - label - imgui.get_style().item_inner_spacing.x, 80.0)
+
+
+def _tooltip(key: str, meta: dict) -> None:
+    """The field's full name, doc and unit while its widget is hovered."""
+    if imgui.is_item_hovered():
+        unit = f" ({meta['unit']})" if meta.get("unit") else ""
+        doc = f": {meta['doc']}{unit}" if meta.get("doc") else ""
+        imgui.set_tooltip(key + doc + ("; rebuilds GPU resources" if meta.get("rebuild") else ""))
+
+
 def _section(state, section: str) -> None:
     cls = SECTIONS[section]
-    hints = {f.name: f.type for f in dataclasses.fields(cls)}
     from typing import get_type_hints
     hints = get_type_hints(cls)
-    for f in dataclasses.fields(cls):
+    fields = [f for f in dataclasses.fields(cls) if f"{section}.{f.name}" not in SKIP]
+    imgui.push_item_width(_widget_width([f.name for f in fields]))
+    for f in fields:
         key = f"{section}.{f.name}"
-        if key in SKIP:
-            continue
         changed, v = _field_widget(f.name, state.get(key), f.metadata, hints[f.name])
-        if imgui.is_item_hovered() and f.metadata.get("doc"):
-            unit = f" ({f.metadata['unit']})" if f.metadata.get("unit") else ""
-            imgui.set_tooltip(f.metadata["doc"] + unit + ("; rebuilds GPU resources" if f.metadata.get("rebuild") else ""))
+        _tooltip(key, f.metadata)
         if changed:
             state.set(key, v)
+    imgui.pop_item_width()
 
 
 class Panel:
@@ -183,13 +196,16 @@ class Panel:
             from typing import get_type_hints
             hints = get_type_hints(ObjectParams)
             imgui.push_id(f"object{i}")
+            imgui.push_item_width(_widget_width([f.name for f in dataclasses.fields(ObjectParams)]))
             for f in dataclasses.fields(ObjectParams):
                 if f.name == "model":
                     continue
                 changed, v = _field_widget(f.name, getattr(st.scene.objects[i], f.name), f.metadata,
                                            hints[f.name])
+                _tooltip(f"objects.{i}.{f.name}", f.metadata)
                 if changed:
                     st.set_object(i, f.name, v)
+            imgui.pop_item_width()
             if imgui.button("Remove object"):
                 st.remove_object(i)
             imgui.pop_id()
