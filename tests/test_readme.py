@@ -1,0 +1,240 @@
+"""Every ``uwmr`` command line the README shows runs, on the demo data at a small size, and does what
+the README says; every flag it shows is used by one of these runs (a README command or flag added
+without a run here fails :func:`test_every_readme_command_and_flag_is_run`)."""
+
+import json
+import re
+import subprocess
+import sys
+
+import av
+import numpy as np
+import pytest
+from PIL import Image
+
+from uwmr.api import ASSETS, DEMO_SCENE
+from uwmr.cli import main
+
+from .conftest import ROOT
+from .test_viewer import XVFB
+
+README = ROOT / "README.md"
+CORAL = ASSETS / "coral_top.jpg"
+FISH = ASSETS / "red_finned_fish" / "scene.gltf"
+SMALL = "96x54"
+
+
+def readme_commands() -> list[str]:
+    """The ``uwmr ...`` command lines of the README: in its sh blocks (continuation lines joined,
+    comments dropped) and in inline code."""
+    text = README.read_text()
+    commands = []
+    for block in re.findall(r"```sh\n(.*?)```", text, re.S):
+        for line in block.splitlines():
+            line = line.split("#")[0].rstrip()
+            if line.startswith("uwmr "):
+                commands.append(line)
+            elif line.startswith(" ") and commands and line.strip():
+                commands[-1] += " " + line.strip()
+    commands += re.findall(r"`(uwmr [^`]+)`", text)
+    return commands
+
+
+def readme_set_examples() -> list[list[str]]:
+    """The README's inline ``--set`` examples, each as the flags it shows."""
+    out = []
+    for span in re.findall(r"`(--set [^`]+)`", README.read_text()):
+        out.append(span.replace('"', "").split())
+    return out
+
+
+def flags(command: str) -> set:
+    return set(re.findall(r"(?<![\w-])(--[a-z][\w-]*|-o)\b", command))
+
+
+def run(capsys, *args):
+    """``uwmr ARGS`` in this process: (exit code, stdout, stderr)."""
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def image(path) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("RGB")).astype(int)
+
+
+def video_info(path):
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        frames = sum(1 for _ in c.decode(video=0))
+        return s.codec_context.name, s.codec_context.pix_fmt, (s.width, s.height), frames, float(s.average_rate)
+
+
+#: The runs of each subcommand, as argument lists (OUT is replaced by a path in tmp_path).
+RUNS = {
+    "render": [
+        [DEMO_SCENE, "--video", CORAL, "--model", FISH, "-o", "OUT.mp4", "--frames", "3", "--fps", "10",
+         "--size", SMALL, "--yaw", "20", "--pitch", "-10", "--fov", "80", "--mode", "mr360",
+         "--set", "fog.end=20", "-q"],
+        ["-o", "OUT.mp4", "--duration", "0.2", "--fps", "10", "--projection", "equirect", "--stereo", "top-bottom",
+         "--size", "128x128", "-q"],
+    ],
+    "still": [["-o", "OUT.png", "--time", "0.5", "--size", SMALL]],
+    "textures": [["-o", "OUT", "--time", "0.5", "--size", SMALL]],
+    "view": [["--preview-scale", "0.5", "--frames", "2", "--screenshot", "OUT.png"],
+             [DEMO_SCENE, "--video", CORAL, "--model", FISH, "--frames", "2", "--size", SMALL]],
+    "detect-sun": [[CORAL, "--time", "0", "--json"], ["OUT.png", "--set", "video.layout=top-bottom", "--json"]],
+    "demo": [["-o", "OUT.mp4", "--duration", "0.1", "-q"]],
+    "bench": [["--size", SMALL, "--frames", "1", "--models", "1", "--triangles", "1000", "--grids", "16",
+               "--export", "--export-frames", "2", "--json"]],
+}
+
+
+def test_every_readme_command_and_flag_is_run():
+    commands = readme_commands()
+    assert len(commands) >= 8, commands
+    for command in commands:
+        sub = command.split()[1]
+        assert sub in RUNS, f"the README shows `{command}`; no run in {__name__} covers uwmr {sub}"
+        used = set().union(*(flags(" ".join(map(str, r))) for r in RUNS[sub]))
+        if "same scene options" in command:  # as render's
+            used |= set().union(*(flags(" ".join(map(str, r))) for r in RUNS["render"]))
+        missing = flags(command) - used - {"--quiet"}
+        assert not missing, f"the README shows `{command}`; no run uses {sorted(missing)}"
+
+
+def runs(sub, tmp_path):
+    """RUNS[sub] with OUT replaced by paths in tmp_path."""
+    for i, args in enumerate(RUNS[sub]):
+        out = tmp_path / f"{sub}{i}"
+        yield [str(a).replace("OUT", str(out)) for a in args], out
+
+
+def test_render(tmp_path, capsys):
+    (a, out_a), (b, out_b) = runs("render", tmp_path)
+    code, stdout, err = run(capsys, "render", *a)
+    out_a = out_a.with_suffix(".mp4")
+    assert code == 0, err
+    assert stdout.strip() == f"wrote {out_a}"
+    # H.264 yuv420p at the size and rate asked, the frames asked, no hidden part file left.
+    assert video_info(out_a) == ("h264", "yuv420p", (96, 54), 3, 10.0)
+    assert not list(tmp_path.glob(".*part*"))
+    # The full sphere, top-bottom stereo: a 1:1 frame tagged as 360° stereo; --duration at --fps.
+    from uwmr.video.spherical import read_spherical
+    code, _, err = run(capsys, "render", *b)
+    out_b = out_b.with_suffix(".mp4")
+    assert code == 0, err
+    assert video_info(out_b)[2:] == ((128, 128), 2, 10.0)
+    meta = read_spherical(out_b)
+    assert meta["v2"]["projection"] == "equirectangular" and meta["v2"]["stereo_mode"] == "top-bottom"
+
+
+def test_still_and_the_readme_set_examples(tmp_path, capsys):
+    ((args, out),) = runs("still", tmp_path)
+    code, stdout, err = run(capsys, "still", *args)
+    out = out.with_suffix(".png")
+    assert code == 0 and err == "", err
+    base = image(out)
+    assert base.shape == (54, 96, 3)
+    # "With --video and no scene file, the demo's fish swim in your video": the demo's own photo
+    # given as --video renders the demo.
+    run(capsys, "still", "--video", CORAL, *args)
+    assert np.abs(image(out) - base).max() <= 1
+    # Each --set example of the README changes the image and gets no warning.
+    examples = readme_set_examples()
+    assert len(examples) >= 5, examples
+    for flags_ in examples:
+        if flags_[-1].endswith(".enabled=false"):
+            continue  # an effect switched off: below
+        code, _, err = run(capsys, "still", *args, *flags_)
+        assert code == 0 and err == "", (flags_, err)
+        diff = np.abs(image(out) - base).max(-1)
+        assert (diff > 2).sum() >= 3, f"{flags_} did not change the image"
+    # "Each effect can be switched off alone" (with a sun behind the camera, as in docs/effects.png,
+    # so that the caustics show on the fish; the specks of the particles are a few pixels here).
+    behind = ["--set", "lighting.detect_sun=false", "--set", "lighting.sun_direction=[0.3,1,0.6]"]
+    run(capsys, "still", *args, *behind)
+    lit = image(out)
+    for effect in ("caustics", "godrays", "fog", "particles"):
+        code, _, err = run(capsys, "still", *args, *behind, "--set", f"{effect}.enabled=false")
+        assert code == 0 and err == ""
+        assert (np.abs(image(out) - lit).max(-1) > 2).any(), f"{effect}.enabled=false changed nothing"
+    # --mode: three different images.
+    modes = {}
+    for mode in ("naive", "mr360", "underwater"):
+        run(capsys, "still", *args, "--mode", mode)
+        modes[mode] = image(out)
+    assert np.array_equal(modes["underwater"], base)
+    assert (np.abs(modes["naive"] - modes["mr360"]).max(-1) > 2).sum() >= 3
+    assert (np.abs(modes["mr360"] - base).max(-1) > 2).sum() >= 3
+    # --projection equirect with no --size: the source's size (2048x1024).
+    code, _, err = run(capsys, "still", "--projection", "equirect", "-o", out)
+    assert code == 0, err
+    assert Image.open(out).size == Image.open(CORAL).size
+    # --stereo left-right on a perspective view: a side-by-side preview, two eyes that differ.
+    run(capsys, "still", "-o", out, "--stereo", "left-right", "--size", "192x54")
+    sbs = image(out)
+    assert sbs.shape == (54, 192, 3) and (np.abs(sbs[:, :96] - sbs[:, 96:]).max(-1) > 2).any()
+
+
+def test_textures(tmp_path, capsys):
+    ((args, out),) = runs("textures", tmp_path)
+    code, _, err = run(capsys, "textures", *args)
+    assert code == 0, err
+    shapes = {"ibl_radiance": (32, 64, 3), "fog": (8, 16, 3)}
+    for name in ("ibl_radiance", "fog", "water_height", "water_normal", "caustics"):
+        a = np.load(out / f"{name}.npy")
+        assert a.dtype == np.float32 and (out / f"{name}.png").is_file()
+        if name in shapes:
+            assert a.shape == shapes[name]
+    assert "direction_used" in json.loads((out / "sun.json").read_text())
+
+
+def test_detect_sun(tmp_path, capsys):
+    (a, _), (b, stacked) = runs("detect-sun", tmp_path)
+    code, stdout, err = run(capsys, "detect-sun", *a)
+    assert code == 0, err
+    sun = json.loads(stdout)
+    # The demo photo is lit from the opening above, ahead of the camera (README "How a frame is made").
+    assert sun["found"] and sun["elevation_deg"] > 20 and abs(sun["azimuth_deg"]) < 60
+    # The same eye packed top-bottom, read with --set video.layout=top-bottom: the same sun.
+    eye = Image.open(CORAL).reduce(4)
+    pair = Image.new("RGB", (eye.width, 2 * eye.height))
+    pair.paste(eye, (0, 0))
+    pair.paste(eye, (0, eye.height))
+    pair.save(stacked.with_suffix(".png"))
+    code, stdout, err = run(capsys, "detect-sun", *b)
+    assert code == 0, err
+    again = json.loads(stdout)
+    assert again["found"] and np.degrees(np.arccos(np.clip(np.dot(again["direction"], sun["direction"]), -1, 1))) < 3
+
+
+def test_demo(tmp_path, capsys):
+    ((args, out),) = runs("demo", tmp_path)
+    code, stdout, err = run(capsys, "demo", *args)
+    out = out.with_suffix(".mp4")
+    assert code == 0, err
+    assert stdout.strip() == f"wrote {out.resolve()}"  # "prints where the MP4 is"
+    assert video_info(out) == ("h264", "yuv420p", (1280, 720), 3, 30.0)
+
+
+def test_bench(tmp_path, capsys):
+    ((args, _),) = runs("bench", tmp_path)
+    code, stdout, err = run(capsys, "bench", *args)
+    assert code == 0, err
+    result = json.loads(stdout)
+    assert [(r["models"], r["caustic_grid"]) for r in result["runs"]] == [(1, 16)]
+    assert set(result["paper_table1_ms"]) <= set(result["runs"][0]["table1_ms"])
+    assert result["export"]["export_fps"] > 0 and result["export"]["ratio"] > 0
+
+
+@pytest.mark.skipif(XVFB is None, reason="xvfb-run is not installed (Debian package xvfb)")
+def test_view(tmp_path):
+    for args, out in runs("view", tmp_path):
+        cmd = ["xvfb-run", "-a", "-s", "-screen 0 1600x900x24", sys.executable, "-m", "uwmr", "view", *args]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        assert "2 frames:" in r.stdout and r.stderr == ""
+        if "--screenshot" in args:
+            assert Image.open(out.with_suffix(".png")).size == (1600, 900)
+    assert not list(tmp_path.glob("*.ini"))  # hello_imgui's .ini is not left in the folder
