@@ -294,6 +294,7 @@ def test_panel_labels_fit_beside_their_widgets(monkeypatch):
     context = imgui.create_context()
     try:
         io = imgui.get_io()
+        io.set_ini_filename(None)  # no imgui.ini in the working folder
         io.display_size = imgui.ImVec2(1600, 900)
         io.backend_flags |= imgui.BackendFlags_.renderer_has_textures.value  # no GL: fonts stay on the CPU
         imgui.new_frame()

@@ -1,0 +1,300 @@
+"""The direction and size of the effect of schema parameters that no other test pinned down
+(issue 13, item 9): each test predicts what the parameter does from the shader's formula (in linear
+light) or its definition, so a value ignored, forced or mis-scaled in the pipeline fails here.
+
+Small renders (96x54 to 160x90) over generated environments; the scenes run ``output.quality =
+"full"`` where the software budget would otherwise cap the parameter under test. The mapping of
+every image-changing parameter to its test is in docs/PARAMETER_TESTS.md.
+"""
+
+import numpy as np
+import pytest
+
+from uwmr import api
+from uwmr.analysis import srgb_to_linear
+from uwmr.analysis.equirect import equirect_directions, solid_angles
+from uwmr.render.camera import Camera
+from uwmr.render.pipeline import Renderer
+from uwmr.scene import ObjectParams, apply_override, scene_from_dict
+
+from .test_effects import plane_model
+from .test_render import env_png, sphere_mask, sphere_model
+
+W, H = 160, 90
+
+
+def unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def angle_deg(a, b) -> float:
+    return float(np.degrees(np.arccos(np.clip(np.dot(unit(a), unit(b)), -1.0, 1.0))))
+
+
+# -- analysis: the SH9 basis and the sun's direction ------------------------------------------------
+def test_sh9_basis_is_orthonormal():
+    """∫ Y_i Y_j dΩ = δ_ij by quadrature over a fine equirect grid (exact per-pixel solid angles):
+    one normalisation constant off by 2 % makes its diagonal entry 4 % off."""
+    from uwmr.analysis.ibl import sh9_basis
+    w, h = 1024, 512
+    y = sh9_basis(equirect_directions(w, h).astype(np.float64)).reshape(-1, 9)
+    dw = solid_angles(w, h).astype(np.float64).reshape(-1)
+    gram = (y * dw[:, None]).T @ y
+    np.testing.assert_allclose(gram, np.eye(9), atol=2e-3)
+
+
+def test_sun_direction_is_the_luminance_weighted_centre_of_its_region():
+    """A sun region of two touching blobs, one 4x brighter: its direction is their luminance-weighted
+    centre, not the region's plain centroid (paper §3.1, DESIGN: luminance-weighted mean direction)."""
+    from uwmr.analysis import detect_sun
+    w, h = 512, 256
+    d = equirect_directions(w, h).astype(np.float64)
+    dw = solid_angles(w, h).astype(np.float64)
+    a, b = unit([0.30, 0.85, -0.40]), unit([0.45, 0.80, -0.35])  # about 11° apart
+    blob_a = d @ a > np.cos(np.radians(7))
+    blob_b = (d @ b > np.cos(np.radians(7))) & ~blob_a
+    lum = np.full((h, w), 0.05)
+    lum[blob_a], lum[blob_b] = 40.0, 10.0
+    sun = detect_sun(np.repeat(lum[..., None], 3, -1).astype(np.float32))
+    assert sun.found
+    region = blob_a | blob_b
+    weighted = (d[region] * (lum * dw)[region, None]).sum(0)
+    plain = (d[region] * dw[region, None]).sum(0)
+    assert angle_deg(weighted, plain) > 2.0  # the two centres are told apart
+    assert angle_deg(sun.direction, weighted) < 0.3
+    assert angle_deg(sun.direction, plain) > 1.7
+
+
+# -- lighting on a white floor seen from straight above ----------------------------------------------
+@pytest.fixture(scope="module")
+def assets(tmp_path_factory):
+    """Generated environments and models shared by this module's renders."""
+    root = tmp_path_factory.mktemp("effects")
+    return {
+        "root": root,
+        "grey": env_png(root / "grey.png", lambda d: np.full(d.shape, 80)),
+        "dark": env_png(root / "dark.png", lambda d: np.full(d.shape, 30)),
+        "floor": str(plane_model(root / "floor.glb")),
+        "ball": str(sphere_model(root / "ball.glb", radius=0.5)),
+    }
+
+
+def scene_over(assets, env="grey", objects=(), size=(W, H), **sets):
+    """An MR360 scene over environment ``env`` (no inverse tone mapping), then ``section.key`` sets."""
+    scene = scene_from_dict({"video": {"path": str(assets[env])},
+                             "output": {"width": size[0], "height": size[1], "quality": "full"},
+                             "lighting": {"mode": "mr360", "itm": False}}, base_dir=assets["root"])
+    scene.objects = list(objects)
+    for key, value in sets.items():
+        apply_override(scene, f"{key}={value}")
+    return scene
+
+
+def linear(ctx, scene, t=0.0):
+    """The rendered image in linear light, and the renderer's last frame."""
+    with api.open_video(scene) as src:
+        r = Renderer(ctx, scene)
+        try:
+            img = r.render(src.frame_at(t), t)[..., :3]
+            return srgb_to_linear(img).astype(np.float64), r.last_frame
+        finally:
+            r.release()
+
+
+def manual_sun(direction, irradiance=1.0):
+    d = unit(direction)
+    return {"lighting.detect_sun": "false", "lighting.sun_direction": f"[{d[0]},{d[1]},{d[2]}]",
+            "lighting.manual_sun_irradiance": irradiance}
+
+
+def floor_scene(assets, **sets):
+    """The floor (white, rough, facing up) 1 m below the camera, which looks straight down."""
+    floor = ObjectParams(model=assets["floor"], position=[0.0, -1.0, 0.0])
+    return scene_over(assets, objects=[floor], **{"camera.pitch": -90, "lighting.shadows": "false", **sets})
+
+
+def centre(img):
+    """Mean of the central 6x6 pixels (view rays within 2° of straight down)."""
+    h, w = img.shape[:2]
+    return img[h // 2 - 3:h // 2 + 3, w // 2 - 3:w // 2 + 3].reshape(-1, 3).mean(0)
+
+
+def sun_term(cos_l, irradiance):
+    """The shader's sun light on the white rough (roughness 1) dielectric floor seen along its normal
+    (object.frag: Lambert x (1 - Fresnel) plus GGX with a = 1, where D = 1/π and, for n.v = 1,
+    G / (4 n.l) = 1 / (4 (0.5 n.l + 0.5)))."""
+    cos_h = np.sqrt((1.0 + cos_l) / 2.0)  # v = n: h halves the angle between n and l
+    fs = 0.04 + 0.96 * (1.0 - cos_h) ** 5
+    return irradiance * cos_l * ((1.0 - fs) / np.pi + fs / (4.0 * np.pi * (0.5 * cos_l + 0.5)))
+
+
+def test_ambient_intensity_scales_the_image_based_light(ctx, assets):
+    no_sun = {"lighting.sun_intensity": 0}
+    one, _ = linear(ctx, floor_scene(assets, **no_sun, **{"lighting.ambient_intensity": 1.0}))
+    two, _ = linear(ctx, floor_scene(assets, **no_sun, **{"lighting.ambient_intensity": 2.0}))
+    zero, _ = linear(ctx, floor_scene(assets, **no_sun, **{"lighting.ambient_intensity": 0.0}))
+    # A white dielectric in a uniform environment of radiance c shows c (test_render), times the scale.
+    c = srgb_to_linear(np.array([80], np.uint8))[0]
+    np.testing.assert_allclose(centre(one), c, rtol=0.03)
+    np.testing.assert_allclose(two.mean((0, 1)), 2 * one.mean((0, 1)), rtol=0.02)
+    assert zero.max() < 1e-3
+
+
+def test_sun_light_follows_intensity_irradiance_colour_and_direction(ctx, assets):
+    def sun_light(direction=(0, 1, 0), irradiance=1.0, **sets):
+        lit, _ = linear(ctx, floor_scene(assets, **manual_sun(direction, irradiance), **sets))
+        dark, _ = linear(ctx, floor_scene(assets, **manual_sun(direction, irradiance),
+                                          **{**sets, "lighting.sun_intensity": 0}))
+        return centre(lit) - centre(dark)
+
+    overhead = sun_light()
+    np.testing.assert_allclose(overhead, sun_term(1.0, 1.0), rtol=0.03)
+    np.testing.assert_allclose(sun_light(**{"lighting.sun_intensity": 2.0}), 2 * overhead, rtol=0.03)
+    np.testing.assert_allclose(sun_light(irradiance=2.0), 2 * overhead, rtol=0.03)
+    np.testing.assert_allclose(sun_light(**{"lighting.sun_color": "[1.0, 0.5, 0.25]"}),
+                               overhead * [1.0, 0.5, 0.25], rtol=0.04, atol=2e-3)
+    # 60° from the zenith: the cosine law (and the BRDF's small change with the angle).
+    np.testing.assert_allclose(sun_light(direction=(np.sin(np.radians(60)), np.cos(np.radians(60)), 0)),
+                               sun_term(0.5, 1.0), rtol=0.04)
+    # Below the floor's horizon: no sun light at all.
+    assert np.abs(sun_light(direction=(1.0, -0.2, 0.0))).max() < 2e-3
+
+
+def test_naive_ambient_is_the_naive_modes_constant_light(ctx, assets):
+    for value in (0.4, 0.8):
+        img, _ = linear(ctx, floor_scene(assets, **{"lighting.mode": '"naive"', "lighting.naive_ambient": value}))
+        np.testing.assert_allclose(centre(img), value, rtol=0.02)  # white base colour x the constant
+
+
+# -- shadows on the ground plane (differential rendering) ------------------------------------------
+SUN = unit([0.3, 1.0, 0.2])
+BALL_AT = [0.0, -0.7, -2.2]
+
+
+def shadow_scene(assets, with_ball=True, **sets):
+    ball = [ObjectParams(model=assets["ball"], position=BALL_AT)] if with_ball else []
+    return scene_over(assets, "grey", ball, **{"camera.pitch": -30, **manual_sun(SUN, 3.0),
+                                               "lighting.ground_height": -1.5, **sets})
+
+
+def view_dirs(cam, w=W, h=H):
+    ys, xs = np.mgrid[0:h, 0:w]
+    ndc_x, ndc_y = (xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2
+    tx, ty = cam.tan_half()
+    d = cam.forward + ndc_x[..., None] * tx * cam.right + ndc_y[..., None] * ty * cam.up
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def predicted_shadow(ground_height, cam=None):
+    """Ground pixels whose ray towards the sun meets the ball (as test_render's prediction)."""
+    d = view_dirs(cam or Camera(0.0, -30.0, 90.0, W / H))
+    ground = d * (ground_height / np.minimum(d[..., 1:2], -1e-6))
+    oc = ground - np.asarray(BALL_AT)
+    b = oc @ SUN
+    return (d[..., 1] < 0) & (b < 0) & ((oc * oc).sum(-1) - b * b < 0.5 ** 2)
+
+
+@pytest.fixture(scope="module")
+def shadow_renders(ctx, assets):
+    """The ground without the ball, and with it at several shadow settings (linear light)."""
+    out = {"none": linear(ctx, shadow_scene(assets, with_ball=False))[0]}
+    for name, sets in {"1": {}, "0.5": {"lighting.shadow_strength": 0.5}, "0": {"lighting.shadow_strength": 0},
+                       "off": {"lighting.shadows": "false"}}.items():
+        out[name] = linear(ctx, shadow_scene(assets, **sets))[0]
+    return out
+
+
+def ground_only():
+    return ~sphere_mask(Camera(0.0, -30.0, 90.0, W / H), BALL_AT, 0.5, shrink=1.05)
+
+
+def test_shadow_strength_scales_the_darkening_of_the_ground(shadow_renders):
+    r, ground = shadow_renders, ground_only()
+    full = (r["none"] - r["1"])[ground].sum(-1)
+    half = (r["none"] - r["0.5"])[ground].sum(-1)
+    shade = full > 0.05
+    assert shade.sum() > 100
+    # c x mix(1, ratio, strength): half the strength darkens by half as much, in linear light.
+    np.testing.assert_allclose(half[shade].sum() / full[shade].sum(), 0.5, atol=0.02)
+    assert np.abs(half[shade] / full[shade] - 0.5).max() < 0.1
+    # Strength 0, or shadows off, leaves the ground as it is without the ball.
+    for name in ("0", "off"):
+        assert np.abs(r[name] - r["none"])[ground].max() < 2e-3, name
+
+
+def test_soft_shadows_and_the_shadow_map_size_set_the_width_of_the_edge(ctx, assets):
+    # A close view (fov 20°) of the shadow, from a 256² map whose texels are larger than a pixel.
+    c = np.asarray(BALL_AT)
+    d = unit(c - SUN * (c[1] + 1.5) / SUN[1])  # towards the shadow's centre on the ground
+    look = {"camera.yaw": np.degrees(np.arctan2(d[0], -d[2])), "camera.pitch": np.degrees(np.arcsin(d[1])),
+            "camera.fov": 20, "lighting.shadow_map_size": 256}
+    bg, _ = linear(ctx, shadow_scene(assets, with_ball=False, **look))
+    edge = {}
+    for name, sets in {"soft": {}, "hard": {"lighting.soft_shadows": "false"},
+                       "1024": {"lighting.shadow_map_size": 1024}}.items():
+        dark = (bg - linear(ctx, shadow_scene(assets, **{**look, **sets}))[0]).sum(-1)
+        dark /= dark.max()
+        edge[name] = int(((dark > 0.1) & (dark < 0.9)).sum())  # pixels partly in shadow
+    # A 3x3 filter blurs the edge over more pixels than 2x2; the edge is about a texel wide, so
+    # four times finer texels make it about four times narrower.
+    assert edge["soft"] > 1.3 * edge["hard"], edge
+    assert 2.5 < edge["soft"] / edge["1024"] < 6.0, edge
+
+
+def test_ground_height_moves_the_shadow_where_the_geometry_says(ctx, assets):
+    none = {}
+    for height in (-1.2, -2.0):
+        sets = {"lighting.ground_height": height}
+        bg, _ = linear(ctx, shadow_scene(assets, with_ball=False, **sets))
+        img, _ = linear(ctx, shadow_scene(assets, **sets))
+        dark = ((bg - img).sum(-1) > 0.05) & ground_only()
+        want = predicted_shadow(height) & ground_only()
+        assert want.sum() > 50
+        ys, xs = np.nonzero(dark)
+        wy, wx = np.nonzero(want)
+        assert abs(ys.mean() - wy.mean()) < 2 and abs(xs.mean() - wx.mean()) < 2, height
+        assert abs(dark.sum() / want.sum() - 1) < 0.25
+        none[height] = (ys.mean(), xs.mean())
+    assert abs(none[-1.2][0] - none[-2.0][0]) > 5  # it did move
+
+
+# -- the sun: detected or manual, and the detection's threshold ----------------------------------------
+@pytest.fixture(scope="module")
+def sun_envs(assets):
+    root = assets["root"]
+    right = unit([1.0, 0.6, 0.0])  # 31° up, to the right (+X)
+    big = unit([0.0, 0.5, -1.0])
+    return {
+        "right": right,
+        "small": env_png(root / "sun_right.png", lambda d: np.where((d @ right > np.cos(np.radians(6)))[..., None],
+                                                                    255, 40) * np.ones(3)),
+        # A bright cap of 26° radius: 5 % of the sphere, above mu + 2 sigma but below mu + 6 sigma.
+        "big": env_png(root / "sun_big.png", lambda d: np.where((d @ big > np.cos(np.radians(26)))[..., None],
+                                                                250, 40) * np.ones(3)),
+    }
+
+
+def test_detect_sun_finds_the_frames_sun_and_false_uses_sun_direction(ctx, assets, sun_envs):
+    assets = {**assets, "sun": sun_envs["small"]}
+    ball = [ObjectParams(model=assets["ball"], position=[0.0, 0.0, -2.0])]
+    mask = sphere_mask(Camera(aspect=W / H), [0, 0, -2], 0.5)
+    right_half = mask & (np.mgrid[0:H, 0:W][1] >= W // 2)
+    left_half = mask & ~right_half
+
+    # The small sun's irradiance is its luminance x its solid angle (0.03 sr): scaled up to show.
+    img, frame = linear(ctx, scene_over(assets, "sun", ball, **{"lighting.shadows": "false",
+                                                               "lighting.sun_intensity": 20}))
+    assert frame.sun.found and angle_deg(frame.sun_dir, sun_envs["right"]) < 3
+    assert img[right_half].mean() > 1.5 * img[left_half].mean()
+    left = unit([-1.0, 0.6, 0.0])
+    img, frame = linear(ctx, scene_over(assets, "sun", ball, **{"lighting.shadows": "false", **manual_sun(left, 3.0)}))
+    assert angle_deg(frame.sun_dir, left) < 1e-3
+    assert img[left_half].mean() > 1.5 * img[right_half].mean()
+
+
+def test_sun_threshold_sigma_is_the_k_of_mu_plus_k_sigma(ctx, assets, sun_envs):
+    assets = {**assets, "sun": sun_envs["big"]}
+    for k, found in ((2.0, True), (6.0, False)):
+        _, frame = linear(ctx, scene_over(assets, "sun", size=(96, 54), **{"lighting.sun_threshold_sigma": k}))
+        assert frame.sun.found is found, k
