@@ -298,3 +298,147 @@ def test_sun_threshold_sigma_is_the_k_of_mu_plus_k_sigma(ctx, assets, sun_envs):
     for k, found in ((2.0, True), (6.0, False)):
         _, frame = linear(ctx, scene_over(assets, "sun", size=(96, 54), **{"lighting.sun_threshold_sigma": k}))
         assert frame.sun.found is found, k
+
+
+# -- inverse tone mapping of the IBL ------------------------------------------------------------------
+def textures(ctx, scene, t=0.0):
+    with api.open_video(scene) as src:
+        r = Renderer(ctx, scene)
+        try:
+            r.render(src.frame_at(t), t)
+            return r.textures()
+        finally:
+            r.release()
+
+
+def test_itm_maps_an_8bit_white_to_itm_max_luminance_above_the_horizon(ctx, assets):
+    env = env_png(assets["root"] / "white_sky.png", lambda d: np.where(d[..., 1:2] > 0, 255, 100) * np.ones(3))
+    scene = {**assets, "sky": env}
+    grey = srgb_to_linear(np.array([100], np.uint8))[0]
+    rows = np.degrees(np.pi * (0.5 - (np.arange(32) + 0.5) / 32))  # latitude of the 32 IBL rows
+    sky, ground = rows > 10, rows < -10  # clear of the ±5° blend and the area averaging
+    for itm, lmax, want in ((False, 20.0, 1.0), (True, 20.0, 20.0), (True, 5.0, 5.0)):
+        ibl = textures(ctx, scene_over(scene, "sky", size=(96, 54), **{"lighting.itm": str(itm).lower(),
+                                                                       "lighting.itm_max_luminance": lmax}))
+        ibl = ibl["ibl_radiance"]
+        np.testing.assert_allclose(ibl[sky], want, rtol=0.02)
+        np.testing.assert_allclose(ibl[ground], grey, rtol=0.02)  # the floor is never expanded
+
+
+# -- fog -----------------------------------------------------------------------------------------------
+def test_fog_start_and_end_mix_linearly_with_distance(ctx, assets):
+    from uwmr.analysis.fog import fog_color, fog_texture
+    from uwmr.video import VideoSource
+
+    from .test_effects import smooth_water_env
+    root = assets["root"]
+    env = env_png(root / "water.png", smooth_water_env, 512, 256)
+    wall = ObjectParams(model=str(plane_model(root / "wall.glb", size=20.0)), position=[0.0, 0.0, -3.0],
+                        rotation=[90.0, 0.0, 0.0])  # facing the camera, 3 m ahead
+    with VideoSource(env) as src:
+        fog_ref = fog_texture(src.frame_at(0.0))
+    d = view_dirs(Camera(aspect=W / H))
+    dist = 3.0 / -d[..., 2]  # along each view ray to the wall
+    base = {**assets, "water": env}
+    flags = {"lighting.mode": '"underwater"', "caustics.enabled": "false", "godrays.enabled": "false",
+             "particles.enabled": "false", "lighting.sun_intensity": 0}
+    off, _ = linear(ctx, scene_over(base, "water", [wall], **flags, **{"fog.enabled": "false"}))
+    for start, end in ((2.0, 6.0), (3.2, 4.0)):
+        on, _ = linear(ctx, scene_over(base, "water", [wall], **flags, **{"fog.start": start, "fog.end": end}))
+        f = np.clip((dist - start) / (end - start), 0.0, 1.0)[..., None]
+        want = (1 - f) * off + f * fog_color(fog_ref, d.reshape(-1, 3)).reshape(H, W, 3)
+        assert np.abs(on - want).max() < 0.01, (start, end)
+        assert f.min() < 0.3 and f.max() > 0.6  # the mix varies across the view
+
+
+def test_fog_darken_and_overexposure_make_the_fog_texture_of_eq2(ctx):
+    from uwmr.analysis.fog import fog_texture
+    for darken, over in ((3.4, 0.5), (1.7, 0.2)):
+        scene = api.build_scene(size="96x54", overrides=[f"fog.darken={darken}", f"fog.overexposure={over}"])
+        fog = textures(ctx, scene)["fog"]
+        with api.open_video(scene) as src:
+            ref = fog_texture(src.frame_at(0.0), darken=darken, overexposure=over)
+        assert np.abs(fog - ref).max() <= 1 / 255
+
+
+# -- caustics on objects ---------------------------------------------------------------------------
+def test_caustic_intensity_scales_the_deviation_from_one(ctx, assets):
+    floor = [ObjectParams(model=assets["floor"], position=[0.0, -1.0, 0.0])]
+    sun = unit([0.3, 0.9, 0.2])
+    base = {"lighting.mode": '"underwater"', "godrays.enabled": "false", "fog.enabled": "false",
+            "particles.enabled": "false", "camera.pitch": -90, "lighting.ambient_intensity": 0,
+            "lighting.shadows": "false", "output.exposure": 0.3, **manual_sun(sun, 1.0)}
+    black = {**assets, "black": env_png(assets["root"] / "black.png", lambda d: np.zeros(d.shape))}
+    off, _ = linear(ctx, scene_over(black, "black", floor, **base, **{"caustics.enabled": "false"}))
+    ratio = {}
+    for k in (0.0, 1.0, 2.0):
+        img, _ = linear(ctx, scene_over(black, "black", floor, **base, **{"caustics.intensity": k}))
+        ratio[k] = img[..., 1] / np.maximum(off[..., 1], 1e-6)
+    lit = off[..., 1] > 0.02
+    assert lit.mean() > 0.9
+    # Intensity 0 is caustics off; 2 doubles the deviation of the light from 1 (where 1 + 2 (c - 1)
+    # is not clamped at 0 and nothing clips).
+    assert np.abs(ratio[0.0][lit] - 1).max() < 0.02
+    ok = lit & (ratio[1.0] > 0.6) & (ratio[1.0] < 1.6)
+    assert ok.sum() > 500 and ratio[1.0][ok].std() > 0.1
+    dev1, dev2 = ratio[1.0][ok] - 1, ratio[2.0][ok] - 1
+    np.testing.assert_allclose((dev2 * dev1).sum() / (dev1 * dev1).sum(), 2.0, rtol=0.05)
+    assert np.abs(dev2 - 2 * dev1).mean() < 0.03
+
+
+# -- god rays over flat water (a caustic map of exactly 1) ---------------------------------------------
+GODRAY_SUN = unit([0.0, 0.8, -0.6])  # up and ahead
+
+
+def godray_scene(assets, on=True, **sets):
+    flat = {"water.amplitude": 0, "water.detail_strength": 0, "water.depth": 20.0}  # every sample under water
+    return scene_over(assets, "dark", **{"lighting.mode": '"underwater"', "caustics.enabled": "false",
+                                         "fog.enabled": "false", "particles.enabled": "false",
+                                         "godrays.enabled": str(on).lower(), **manual_sun(GODRAY_SUN, 2.0),
+                                         **flat, **sets})
+
+
+@pytest.fixture(scope="module")
+def godray_off(ctx, assets):
+    return linear(ctx, godray_scene(assets, on=False))[0]
+
+
+def test_godrays_are_irradiance_x_phase_x_scattering_x_distance(ctx, assets, godray_off):
+    """godrays.frag: L = E_sun p_HG(d.s, g) (0.03/m x intensity) x the marched length, for a map of 1;
+    a negative phase_g scatters backwards, brighter away from the sun; the step count only divides
+    the same length (a Riemann sum of a constant)."""
+    from uwmr.render.godrays import SCATTERING
+    from uwmr.water.phase import henyey_greenstein
+    cos = view_dirs(Camera(aspect=W / H)) @ GODRAY_SUN
+    cases = [dict(), {"godrays.phase_g": -0.5}, {"godrays.phase_g": 0.0}, {"godrays.distance": 4.0},
+             {"godrays.intensity": 2.5}, {"godrays.steps": 3}]
+    light = {}
+    for sets in cases:
+        g = sets.get("godrays.phase_g", 0.6)
+        want = 2.0 * henyey_greenstein(cos, g) * SCATTERING * sets.get("godrays.intensity", 1.0) \
+            * sets.get("godrays.distance", 10.0)
+        img, _ = linear(ctx, godray_scene(assets, **sets))
+        got = (img - godray_off).mean(-1)
+        ok = img.max(-1) < 0.98  # not clipped
+        assert ok.mean() > 0.8
+        assert np.abs(got - want)[ok].max() < 0.05 * want.max() + 0.004, sets
+        light[g if "godrays.phase_g" in sets else None] = got
+    rows = light[None].shape[0]
+    top, bottom = slice(0, rows // 4), slice(-rows // 4, None)  # nearer the sun / further from it
+    assert light[None][top].mean() > 1.5 * light[None][bottom].mean()   # g = 0.6: towards the sun
+    assert light[-0.5][bottom].mean() > 1.2 * light[-0.5][top].mean()   # g < 0: away from it
+
+
+def test_godray_scale_sets_the_buffer_and_keeps_the_light(ctx, assets, godray_off):
+    means = {}
+    for scale in (0.25, 0.5):
+        scene = godray_scene(assets, **{"godrays.scale": scale})
+        with api.open_video(scene) as src:
+            r = Renderer(ctx, scene)
+            try:
+                img = srgb_to_linear(r.render(src.frame_at(0.0), 0.0)[..., :3])
+                assert r.godrays.size == (round(W * scale), round(H * scale))
+            finally:
+                r.release()
+        means[scale] = (img - godray_off).mean()
+    assert abs(means[0.5] / means[0.25] - 1) < 0.03  # a finer buffer, the same light
