@@ -108,6 +108,10 @@ def manual_sun(direction, irradiance=1.0):
             "lighting.manual_sun_irradiance": irradiance}
 
 
+#: A sun behind the camera, so white objects stand out from a uniform environment.
+FRONT_LIGHT = manual_sun([0.3, 0.5, 1.0], 3.0)
+
+
 def floor_scene(assets, **sets):
     """The floor (white, rough, facing up) 1 m below the camera, which looks straight down."""
     floor = ObjectParams(model=assets["floor"], position=[0.0, -1.0, 0.0])
@@ -442,3 +446,119 @@ def test_godray_scale_sets_the_buffer_and_keeps_the_light(ctx, assets, godray_of
                 r.release()
         means[scale] = (img - godray_off).mean()
     assert abs(means[0.5] / means[0.25] - 1) < 0.03  # a finer buffer, the same light
+
+
+# -- output: exposure and the tone curves ---------------------------------------------------------
+def test_exposure_scales_linear_light_and_the_tone_curves_follow_their_formulas(ctx, assets):
+    from .test_render import smooth_env
+    env = {**assets, "smooth": env_png(assets["root"] / "smooth.png", smooth_env, 512, 256)}
+    ref, _ = linear(ctx, scene_over(env, "smooth", size=(96, 54)))
+    assert 0.1 < ref.mean() and ref.max() < 0.99  # nothing clipped: the scene's linear light
+    tol = 0.006  # an 8-bit sRGB level near white
+    for sets, curve in (({"output.exposure": 0.5}, lambda c: 0.5 * c),
+                        ({"output.exposure": 3.0, "output.tonemap": '"reinhard"'}, lambda c: 3 * c / (1 + 3 * c)),
+                        ({"output.exposure": 2.0, "output.tonemap": '"aces"'},
+                         lambda c: np.clip((2 * c * (2.51 * 2 * c + 0.03)) / (2 * c * (2.43 * 2 * c + 0.59) + 0.14), 0, 1))):
+        img, _ = linear(ctx, scene_over(env, "smooth", size=(96, 54), **sets))
+        assert np.abs(img - curve(ref)).max() < tol + 0.02 * curve(ref).max(), sets
+
+
+# -- camera: the eyes' separation -----------------------------------------------------------------
+def test_ipd_sets_the_disparity_of_a_perspective_stereo_pair(ctx, assets):
+    ball = [ObjectParams(model=assets["ball"], position=[0.0, 0.0, -2.5])]
+    z, eh = 2.5, 90
+    focal = (eh / 2) / np.tan(np.radians(45.0))  # px, vertical fov 90°
+    stereo = {"camera.stereo": '"left-right"', "lighting.shadows": "false", **FRONT_LIGHT}
+    bg, _ = linear(ctx, scene_over(assets, "dark", size=(320, 90), **stereo))
+    for ipd in (0.1, 0.3):
+        img, _ = linear(ctx, scene_over(assets, "dark", ball, size=(320, 90), **stereo, **{"camera.ipd": ipd}))
+        weight = np.abs(img - bg).sum(-1)
+        cols = np.arange(160)
+        x = [(weight[:, s].sum(0) * cols).sum() / weight[:, s].sum() for s in (slice(0, 160), slice(160, 320))]
+        # The left eye, ipd/2 to the left, sees the ball further right: focal x ipd / z pixels apart.
+        assert x[0] - x[1] == pytest.approx(focal * ipd / z, rel=0.1, abs=0.3), ipd
+
+
+# -- video.start: where in the video a render begins ------------------------------------------------
+def test_video_start_offsets_the_frame_shown(ctx, tmp_path):
+    import av
+    path = tmp_path / "steps.mp4"
+    with av.open(str(path), "w") as c:  # frame i is grey 20 + 20 i, 10 fps
+        s = c.add_stream("libx264", rate=10)
+        s.width, s.height, s.pix_fmt = 128, 64, "yuv420p"
+        s.options = {"crf": "0"}
+        for i in range(10):
+            c.mux(s.encode(av.VideoFrame.from_ndarray(np.full((64, 128, 3), 20 + 20 * i, np.uint8), format="rgb24")))
+        c.mux(s.encode(None))
+    shown = {}
+    for start, t in ((0.0, 0.0), (0.55, 0.0), (0.25, 0.3), (0.0, 0.55)):
+        scene = scene_from_dict({"video": {"path": str(path), "start": start},
+                                 "output": {"width": 64, "height": 36}, "lighting": {"mode": "mr360"}})
+        shown[(start, t)] = np.median(api.render_still(scene, None, t=t, ctx=ctx)[..., :3])
+    assert abs(shown[(0.0, 0.0)] - 20) <= 3
+    for key in ((0.55, 0.0), (0.25, 0.3), (0.0, 0.55)):  # start + t = 0.55 s: frame 5
+        assert abs(shown[key] - 120) <= 3, key
+
+
+# -- objects: scale and rotation ------------------------------------------------------------------------
+def silhouette(ctx, assets, objects, **sets):
+    sets = {**FRONT_LIGHT, **sets}
+    bg, _ = linear(ctx, scene_over(assets, "dark", **sets))
+    img, _ = linear(ctx, scene_over(assets, "dark", objects, **sets))
+    return np.abs(img - bg).sum(-1) > 0.02
+
+
+def test_object_scale_sets_its_size(ctx, assets):
+    cam = Camera(aspect=W / H)
+    for scale in (0.6, 1.4):
+        got = silhouette(ctx, assets, [ObjectParams(model=assets["ball"], position=[0.0, 0.0, -2.5], scale=scale)],
+                         **{"lighting.shadows": "false"})
+        want = sphere_mask(cam, [0, 0, -2.5], 0.5 * scale, shrink=1.0)
+        assert (got & want).sum() / (got | want).sum() > 0.9, scale
+
+
+def test_object_rotation_turns_it_xyz_euler(ctx, assets):
+    import trimesh
+    bar = assets["root"] / "bar.glb"
+    box = trimesh.creation.box(extents=(1.6, 0.2, 0.2))  # long along its own x
+    box.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(
+        baseColorFactor=[255, 255, 255, 255], metallicFactor=0.0, roughnessFactor=1.0))
+    box.export(bar)
+
+    def extent(rotation):
+        m = silhouette(ctx, assets, [ObjectParams(model=str(bar), position=[0.0, 0.0, -3.0], rotation=rotation)],
+                       **{"lighting.shadows": "false"})
+        ys, xs = np.nonzero(m)
+        return np.ptp(xs) + 1, np.ptp(ys) + 1
+
+    focal = (H / 2) / np.tan(np.radians(45.0))
+    w0, h0 = extent([0.0, 0.0, 0.0])
+    assert w0 == pytest.approx(focal * 1.6 / 2.9, rel=0.1) and h0 < 0.25 * w0  # across the view
+    w90, h90 = extent([0.0, 0.0, 90.0])  # about z: upright
+    assert h90 == pytest.approx(w0, rel=0.1) and w90 < 0.25 * h90
+    wy, hy = extent([0.0, 90.0, 0.0])  # about y: end on, a 0.2 m square
+    assert wy < 0.3 * w0 and hy < 0.3 * w0
+    # X first, then Y: a bar turned up by X (no change for a bar along x) then by Y stays end on.
+    wxy, hxy = extent([90.0, 90.0, 0.0])
+    assert wxy < 0.3 * w0 and hxy < 0.3 * w0
+
+
+# -- the water's detail normal maps -------------------------------------------------------------
+def test_detail_strength_and_scale_set_the_ripples_slope_and_size(ctx):
+    from uwmr.scene import WaterParams
+    from uwmr.water.surface import WaterPass
+    res = 128
+    water = WaterPass(ctx, res)
+    try:
+        def normals(**kw):
+            water.render(WaterParams(resolution=res, amplitude=0.0, **kw), 1.0)
+            return water.read()[1]
+        slope = {s: np.sqrt(1.0 / normals(detail_strength=s)[..., 1] ** 2 - 1.0).mean() for s in (0.25, 0.5)}
+        assert slope[0.5] == pytest.approx(2 * slope[0.25], rel=0.03)  # slopes add linearly
+        # detail_scale: the map repeats round(4 / scale) times a tile (texel-aligned here).
+        for scale, period in ((1.0, res // 4), (2.0, res // 2)):
+            n = normals(detail_strength=0.5, detail_scale=scale)
+            assert np.abs(np.roll(n, period, axis=1) - n).max() < 1e-4, scale
+            assert np.abs(np.roll(n, period // 2, axis=1) - n).max() > 1e-3, scale
+    finally:
+        water.release()
