@@ -210,8 +210,10 @@ def test_caustics_on_an_object_follow_the_shared_uv_mapping(ctx, tmp_path):
     floor = [ObjectParams(model=str(plane_model(tmp_path / "floor.glb")), position=[0.0, -1.0, 0.0])]
     sun = np.array([0.3, 0.9, 0.2])
     sun /= np.linalg.norm(sun)
+    # Not the default depth and tile: the prediction below reads them from the scene.
     sets = dict(camera__pitch=-90, lighting__ambient_intensity=0, lighting__shadows="false",
-                output__width=320, output__height=180, output__exposure=0.5, **manual_sun(sun, 1.0))
+                output__width=320, output__height=180, output__exposure=0.5, water__depth=3.5,
+                water__tile_size=6.0, **manual_sun(sun, 1.0))
     on, r = render(ctx, underwater(tmp_path, env, floor, only=("caustics",), **sets))
     off, _ = render(ctx, underwater(tmp_path, env, floor, only=(), **sets))
     ratio = srgb_to_linear(on)[..., 1] / np.maximum(srgb_to_linear(off)[..., 1], 1e-6)

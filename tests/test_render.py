@@ -116,12 +116,12 @@ def smooth_env(d):
     return np.stack([128 + 100 * d[..., 0], 128 + 90 * d[..., 1], 128 + 80 * np.sin(2 * d[..., 2])], -1)
 
 
-@pytest.mark.parametrize("yaw, pitch", [(0, 0), (60, 20), (-150, -30)])
-def test_background_view_matches_the_equirect_reference(ctx, tmp_path, yaw, pitch):
+@pytest.mark.parametrize("yaw, pitch, fov", [(0, 0, 90), (60, 20, 50), (-150, -20, 110)])
+def test_background_view_matches_the_equirect_reference(ctx, tmp_path, yaw, pitch, fov):
     env = env_png(tmp_path / "smooth.png", smooth_env, 512, 256)
-    scene = make_scene(tmp_path, env, camera__yaw=yaw, camera__pitch=pitch, lighting__itm="false")
+    scene = make_scene(tmp_path, env, camera__yaw=yaw, camera__pitch=pitch, camera__fov=fov, lighting__itm="false")
     img, _ = render(ctx, scene)
-    cam = Camera(yaw, pitch, 90.0, W / H)
+    cam = Camera(yaw, pitch, fov, W / H)
     ys, xs = np.mgrid[0:H, 0:W]
     ndc_x, ndc_y = (xs + 0.5) / W * 2 - 1, 1 - (ys + 0.5) / H * 2
     tx, ty = cam.tan_half()

@@ -38,7 +38,9 @@ def caustic_map(water, caustics, t=0.0, sun=(0.0, 1.0, 0.0), resolution=256, gri
     return caustics.read()
 
 
-@pytest.mark.parametrize("params", [{}, {"amplitude": 3.0, "steepness": 2.0}, {"steepness": 0.0}])
+@pytest.mark.parametrize("params", [{}, {"amplitude": 3.0, "steepness": 2.0}, {"steepness": 0.0},
+                                    {"wavelength": 1.6, "speed": 0.5, "direction": 30.0, "alignment": 0.8,
+                                     "seed": 5, "tile_size": 6.0}])
 def test_gpu_height_matches_the_reference_at_three_times(water, params):
     wp = WaterParams(resolution=RES, detail_strength=0.0, **params)
     waves = make_waves(wp)
@@ -103,11 +105,12 @@ def test_caustic_uv_follows_the_light_up_to_the_surface():
     assert np.allclose(caustic_uv(p + 1.7 * light, light, 5.0, 8.0), uv)
 
 
-def test_gpu_ray_offsets_match_the_reference(water, caustics):
+@pytest.mark.parametrize("focus_depth", [6.0, 2.5])  # the offsets grow with the receiver's depth
+def test_gpu_ray_offsets_match_the_reference(water, caustics, focus_depth):
     wp = WaterParams(resolution=RES)
     sun = np.array([0.3, 0.85, -0.2])
     sun /= np.linalg.norm(sun)
-    cp = CausticsParams(resolution=256, grid=RES)
+    cp = CausticsParams(resolution=256, grid=RES, focus_depth=focus_depth)
     caustics.render(water.render(wp, 0.7), wp, cp, sun)
     height, normal = water.read()
     light, air = caustic_light(sun)
