@@ -562,3 +562,80 @@ def test_detail_strength_and_scale_set_the_ripples_slope_and_size(ctx):
             assert np.abs(np.roll(n, period // 2, axis=1) - n).max() > 1e-3, scale
     finally:
         water.release()
+
+
+# -- swimming: speed and body undulation ------------------------------------------------------------
+def test_swim_speed_scales_the_path_in_time():
+    from uwmr.animation import object_pose
+    slow = ObjectParams(model="m.glb", animation="swim", swim_speed=0.3, seed=4)
+    fast = ObjectParams(model="m.glb", animation="swim", swim_speed=0.6, seed=4)
+    for t in (0.7, 3.1, 12.0):
+        # Twice the speed covers the same seeded path in half the time.
+        np.testing.assert_allclose(object_pose(fast, t).model_matrix[:3, 3],
+                                   object_pose(slow, 2 * t).model_matrix[:3, 3], atol=1e-9)
+    ts = np.linspace(0.0, 300.0, 30001)
+    pos = np.array([object_pose(slow, t).model_matrix[:3, 3] for t in ts[::10]])
+    speed = np.linalg.norm(np.diff(pos, axis=0), axis=1).sum() / (ts[-1] - ts[0])
+    assert speed == pytest.approx(0.3, rel=0.35)  # "typical speed"
+
+
+def test_undulation_bends_the_body_by_its_amplitude(ctx, assets):
+    import trimesh
+    bar = assets["root"] / "long_bar.glb"
+    box = trimesh.creation.box(extents=(1.6, 0.1, 0.2))
+    box.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(
+        baseColorFactor=[255, 255, 255, 255], metallicFactor=0.0, roughnessFactor=1.0))
+    box.subdivide_to_size(0.05).export(bar)
+    t, depth, length = 0.125, 2.0, 1.6
+    phase = 2 * np.pi * t  # swim_speed 0: the tail beats at 1 Hz
+    focal = (H / 2) / np.tan(np.radians(45.0))
+    top = {"camera.pitch": -90, "lighting.shadows": "false", **manual_sun([0.0, 1.0, 0.2], 3.0)}
+    bg, _ = linear(ctx, scene_over(assets, "dark", **top), t)
+    for amp in (0.0, 0.1, 0.2):
+        fish = ObjectParams(model=str(bar), position=[0.0, -depth, 0.0], animation="swim",
+                            swim_extent=[0.0, 0.0, 0.0], swim_speed=0.0, undulation=amp)
+        img, _ = linear(ctx, scene_over(assets, "dark", [fish], **top), t)
+        mask = np.abs(img - bg).sum(-1) > 0.02
+        rows = np.arange(H)[:, None]
+        cols = [c for c in range(W) if mask[:, c].sum() >= 3]
+        x = (np.array(cols) + 0.5 - W / 2) / focal * depth  # world x of each column
+        # Looking straight down with yaw 0 the image's top is -z: rows grow with world z.
+        z = (((mask[:, cols] * rows).sum(0) / mask[:, cols].sum(0)) + 0.5 - H / 2) / focal * depth
+        s = np.clip((length / 2 - x) / length, 0, 1)  # 0 at the head (+x), 1 at the tail
+        want = amp * length * (0.15 + 0.85 * s * s) * np.sin(2 * np.pi * 0.9 * s - phase)  # lib/swim.glsl
+        inner = (s > 0.05) & (s < 0.95)
+        assert np.abs(z - want)[inner].max() < 0.03, amp  # within a pixel (2.2 cm here)
+        if amp:
+            assert np.abs(want).max() > 0.1 * amp  # a visible bend
+
+
+def test_sun_smoothing_blends_the_detected_direction_over_frames(ctx, assets):
+    """SunTracker: d = normalise(s d_previous + (1 - s) d_new), with s = lighting.sun_smoothing."""
+    from uwmr.video import VideoSource
+    root = assets["root"]
+    frames = []
+    for name, az in (("sun_a.png", 0.0), ("sun_b.png", 25.0)):
+        d0 = unit([np.sin(np.radians(az)), 1.2, -np.cos(np.radians(az))])
+        env = env_png(root / name, lambda d, d0=d0: np.where((d @ d0 > np.cos(np.radians(6)))[..., None],
+                                                                255, 40) * np.ones(3))
+        with VideoSource(env) as src:
+            frames.append(src.frame_at(0.0))
+
+    def directions(smoothing):
+        scene = scene_over(assets, size=(96, 54), **{"lighting.sun_smoothing": smoothing})
+        r = Renderer(ctx, scene)
+        try:
+            out = []
+            for i, frame in enumerate(frames):
+                r.render(frame, i / 30, i)
+                out.append(np.array(r.last_frame.sun_dir))
+            return out
+        finally:
+            r.release()
+
+    raw_a, raw_b = directions(0.0)
+    assert angle_deg(raw_a, raw_b) > 15
+    for s in (0.5, 0.8):
+        a, b = directions(s)
+        assert angle_deg(a, raw_a) < 1e-3
+        assert angle_deg(b, s * raw_a + (1 - s) * raw_b) < 0.2, s
