@@ -565,10 +565,13 @@ def test_detail_strength_and_scale_set_the_ripples_slope_and_size(ctx):
 
 
 # -- swimming: speed and body undulation ------------------------------------------------------------
-def test_swim_speed_scales_the_path_in_time():
+def test_swim_speed_extent_and_seeds_shape_the_path():
     from uwmr.animation import object_pose
-    slow = ObjectParams(model="m.glb", animation="swim", swim_speed=0.3, seed=4)
-    fast = ObjectParams(model="m.glb", animation="swim", swim_speed=0.6, seed=4)
+    extent = np.array([1.2, 0.3, 0.6])
+    slow = ObjectParams(model="m.glb", animation="swim", swim_speed=0.3, seed=4, position=[0.5, -0.2, -3.0],
+                        swim_extent=extent.tolist())
+    fast = ObjectParams(model="m.glb", animation="swim", swim_speed=0.6, seed=4, position=[0.5, -0.2, -3.0],
+                        swim_extent=extent.tolist())
     for t in (0.7, 3.1, 12.0):
         # Twice the speed covers the same seeded path in half the time.
         np.testing.assert_allclose(object_pose(fast, t).model_matrix[:3, 3],
@@ -577,6 +580,15 @@ def test_swim_speed_scales_the_path_in_time():
     pos = np.array([object_pose(slow, t).model_matrix[:3, 3] for t in ts[::10]])
     speed = np.linalg.norm(np.diff(pos, axis=0), axis=1).sum() / (ts[-1] - ts[0])
     assert speed == pytest.approx(0.3, rel=0.35)  # "typical speed"
+    # It stays within position ± swim_extent and ranges over most of it on each axis.
+    offset = pos - np.asarray(slow.position)
+    assert np.all(np.abs(offset) <= extent + 1e-9)
+    assert np.all(np.ptp(offset, axis=0) > 1.0 * extent)
+    # The object's seed and the scene's output.seed each pick another path.
+    at = object_pose(slow, 5.0).model_matrix[:3, 3]
+    other = ObjectParams(**{**slow.__dict__, "seed": 5})
+    assert np.linalg.norm(object_pose(other, 5.0).model_matrix[:3, 3] - at) > 0.05
+    assert np.linalg.norm(object_pose(slow, 5.0, scene_seed=1).model_matrix[:3, 3] - at) > 0.05
 
 
 def test_undulation_bends_the_body_by_its_amplitude(ctx, assets):
@@ -639,3 +651,29 @@ def test_sun_smoothing_blends_the_detected_direction_over_frames(ctx, assets):
         a, b = directions(s)
         assert angle_deg(a, raw_a) < 1e-3
         assert angle_deg(b, s * raw_a + (1 - s) * raw_b) < 0.2, s
+
+
+# -- the map of parameters to tests -------------------------------------------------------------------
+#: Added and tested with the rigged glTF animation (issue 10).
+MAPPED_ELSEWHERE = {"objects.clip", "objects.clip_speed", "objects.clip_offset", "objects.fit"}
+
+
+def test_every_parameter_is_mapped():
+    """docs/PARAMETER_TESTS.md names a test for every schema parameter, and each test exists."""
+    import re
+    from pathlib import Path
+
+    from uwmr.scene import describe
+    root = Path(__file__).resolve().parents[1]
+    table = {}
+    for line in (root / "docs" / "PARAMETER_TESTS.md").read_text().splitlines():
+        m = re.match(r"\| `([\w.]+)` \| `([^`]+)` \|", line)
+        if m:
+            table[m.group(1)] = m.group(0) + line[m.end():]
+    params = {f"{section}.{name}" for section, name, _, _ in describe()} - MAPPED_ELSEWHERE
+    assert sorted(params - set(table)) == []
+    assert sorted(set(table) - params - MAPPED_ELSEWHERE) == []
+    for key, row in table.items():
+        for ref in re.findall(r"`((?:PE|tests/[\w/]+\.py)::(\w+))`", row):
+            path = root / "tests" / "test_parameter_effects.py" if ref[0].startswith("PE") else root / ref[0].split("::")[0]
+            assert re.search(rf"^def {ref[1]}\(", path.read_text(), re.M), f"{key}: {ref[0]} does not exist"
