@@ -177,3 +177,12 @@ def test_textures_refuses_a_file_name_for_its_folder(tmp_path, capsys):
     assert code == 2 and err == [f"uwmr: error: {tmp_path / 't.png'}: looks like a file name; the textures "
                                  f"are several files written into a folder, e.g. -o {tmp_path / 't'}"]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_values_the_software_budget_caps_get_one_warning_line(tmp_path, capsys):
+    # "fast" applies the budget on any renderer ("auto" only on a software one, as in CI).
+    code, _, err = run(capsys, "still", "--size", "64x32", "-o", tmp_path / "a.png", "--set", "output.quality=fast",
+                       "--set", "caustics.grid=512", "--set", "godrays.steps=8", "--set", "water.resolution=64")
+    assert code == 0
+    assert err == ['uwmr: warning: caustics.grid 512 -> 128 under output.quality = "fast" '
+                   "(set output.quality=full to render as given)"]  # 8 steps and 64² are cheaper already

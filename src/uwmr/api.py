@@ -132,11 +132,24 @@ def open_video(scene: Scene, packed: bool = False):
 
 
 def make_renderer(ctx, scene: Scene):
-    """A :class:`Renderer` for ``scene`` (told when its frames hold both eyes of a stereo source)."""
+    """A :class:`Renderer` for ``scene`` (told when its frames hold both eyes of a stereo source).
+
+    Warns (:class:`uwmr.errors.OverrideWarning`) when the software-renderer budget caps values the
+    user gave."""
+    import warnings
+
+    from .errors import OverrideWarning
+    from .render.budget import capped
     from .render.pipeline import Renderer
     renderer = Renderer(ctx, scene)
     if needs_packed_source(scene):
         renderer.packed_source = scene.video.layout
+    changed = capped(scene, renderer.software)
+    if changed:
+        where = " on a software renderer" if scene.output.quality == "auto" else ""
+        warnings.warn(OverrideWarning(
+            f"{', '.join(changed)} under output.quality = \"{scene.output.quality}\"{where} "
+            "(set output.quality=full to render as given)"), stacklevel=2)
     return renderer
 
 

@@ -374,11 +374,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _print_warnings(caught) -> None:
-    """Input warnings (corrupt frames replaced, NaN pixels, missing textures) as one line each."""
+    """Input warnings (corrupt frames replaced, NaN pixels, missing textures) and values another
+    setting overrides, as one line each."""
+    from .errors import OverrideWarning
     from .video.reader import InputWarning
     seen = set()
     for w in caught:
-        if not isinstance(w.message, InputWarning):
+        if not isinstance(w.message, (InputWarning, OverrideWarning)):
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
         elif str(w.message) not in seen:
             seen.add(str(w.message))

@@ -20,3 +20,7 @@ class ParameterError(UwmrError):
 
 class GLUnavailableError(UwmrError):
     """No OpenGL 4.3 context could be created."""
+
+
+class OverrideWarning(UserWarning):
+    """A given parameter value that another setting overrides (the CLI prints it as one line)."""

@@ -39,6 +39,19 @@ def is_software(renderer_name: str) -> bool:
     return "llvmpipe" in name or "softpipe" in name or "swrast" in name
 
 
+def capped(scene: Scene, software: bool) -> list[str]:
+    """The given parameters (:attr:`Scene.given`) that the budget changes, as ``"key: V -> C"``."""
+    budget = budgeted(scene, software)
+    keys = [(s, k) for s, k, _ in SOFTWARE_BUDGET] + [("caustics", "update_every")] + list(SOFTWARE_OFF)
+    out = []
+    for section, key in keys:
+        old, new = getattr(getattr(scene, section), key), getattr(getattr(budget, section), key)
+        if f"{section}.{key}" in scene.given and old != new:
+            show = (lambda v: str(v).lower()) if isinstance(old, bool) else (lambda v: f"{v:g}")
+            out.append(f"{section}.{key} {show(old)} -> {show(new)}")
+    return out
+
+
 def budgeted(scene: Scene, software: bool) -> Scene:
     """The scene to render: ``scene`` itself, or a copy within the budget."""
     q = scene.output.quality
