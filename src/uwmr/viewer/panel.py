@@ -148,7 +148,7 @@ class Panel:
 
         _, st.preview_scale = imgui.slider_float("preview scale", st.preview_scale, 0.25, 1.0, "%.2f")
         imgui.separator_text("Files")
-        imgui.set_next_item_width(PANEL_WIDTH - 20)
+        imgui.set_next_item_width(-1)  # to the panel's edge (inside its scroll bar)
         _, self.path = imgui.input_text("##path", self.path)
         for label, action in (("Open video", st.load_video), ("Add model", st.add_model),
                               ("Load preset", st.load_preset), ("Save preset", st.save_preset)):
@@ -213,7 +213,7 @@ class Panel:
 
     def draw_export(self) -> None:
         st = self.state
-        imgui.set_next_item_width(PANEL_WIDTH - 20)
+        imgui.set_next_item_width(-1)  # to the panel's edge (inside its scroll bar)
         _, self.export_path = imgui.input_text("##export", self.export_path)
         _, self.export_duration = imgui.slider_float("seconds", self.export_duration, 0.5, 120.0, "%.1f")
         job = st.export
