@@ -186,3 +186,18 @@ def test_a_quaternius_fish_with_model_is_half_a_metre_in_view_and_posed(fish, sh
     assert abs(xs.mean() - 160) < 25 and abs(ys.mean() - 90) < 25, (xs.mean(), ys.mean())
     pose_change = (np.abs(clip - rest).max(axis=2) > 25).sum()
     assert pose_change > 0.1 * mask.sum(), (pose_change, mask.sum())
+
+
+def test_clip_offset_and_speed_set_the_clip_time_in_the_image(strip_model):
+    """offset 0.5 at t = 0 draws what offset 0 draws at t = 0.5, and speed 2 at t = 0.25 the same:
+    the clip plays at t · clip_speed + clip_offset."""
+    model, video = strip_model
+    scene = _scene(model, video, [-1.0, -0.6, -3.5], lighting__mode="naive")
+    ref = _still(scene, 0.5)
+    offset = scene.copy()
+    offset.objects[0].clip_offset = 0.5
+    speed = scene.copy()
+    speed.objects[0].clip_speed = 2.0
+    np.testing.assert_array_equal(_still(offset, 0.0), ref)
+    np.testing.assert_array_equal(_still(speed, 0.25), ref)
+    assert np.abs(_still(scene, 0.0) - ref).max() > 50  # and the clip time does change the image

@@ -1,6 +1,7 @@
 """The toolkit window: its actions on a headless context (the panel calls exactly these), and the
 real window under Xvfb (a screenshot, a dropped bad file, an export while it runs)."""
 
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -265,3 +266,93 @@ def test_clip_controls_and_picking_follow_the_posed_mesh(state, tmp_path):
     assert state.set_object(i, "clip", "none")
     assert state.clip_status(i) == "rest pose"
     assert state.pick(*ndc(straight_tip), radius=0.03) == i
+
+
+def _startup_cases(tmp_path):
+    """(arguments, the file or key the one error line must name) for bad start-up inputs."""
+    from PIL import Image
+    flat = small_video(tmp_path / "flat.mp4", w=64, h=36)  # 16:9, not equirect
+    square = tmp_path / "square.jpg"  # a top-bottom stereo photo given without its layout
+    Image.fromarray(np.full((128, 128, 3), 90, np.uint8)).save(square)
+    scene = tmp_path / "gone.toml"
+    scene.write_text('[video]\npath = "gone.mp4"\n')
+    return [(["--video", str(tmp_path / "nosuch.mp4")], "nosuch.mp4: no such file"),
+            (["--model", str(tmp_path / "nosuch.glb")], "nosuch.glb: no such model file"),
+            (["--video", str(flat)], "flat.mp4: frame is 64x36"),
+            (["--video", str(square)], "--set video.layout=top-bottom"),
+            ([str(scene)], "gone.toml: video.path:")]
+
+
+@pytest.mark.skipif(XVFB is None, reason="xvfb-run is not installed (Debian package xvfb)")
+def test_window_start_up_errors_name_the_file(tmp_path):
+    for args, named in _startup_cases(tmp_path):
+        r = run_window(*args, "--frames", "2", timeout=120)
+        assert r.returncode == 2, (args, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("uwmr: error: "), (args, r.stderr)
+        assert named in lines[0] and "could not open the window" not in lines[0], (args, lines)
+
+
+def test_window_without_a_display_is_one_line(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run([sys.executable, "-m", "uwmr", "view", "--frames", "2"], capture_output=True,
+                       text=True, timeout=120, env=env, cwd=tmp_path)
+    assert r.returncode == 2
+    out = (r.stdout + r.stderr).strip().splitlines()
+    assert len(out) == 1, out
+    assert out[0].startswith("uwmr: error: could not open the window") and "DISPLAY" in out[0]
+
+
+def test_panel_labels_fit_beside_their_widgets(monkeypatch):
+    """Every schema field's widget and label end inside the panel (a headless ImGui frame)."""
+    from imgui_bundle import imgui
+
+    from uwmr.scene import SECTIONS, ObjectParams, Scene
+    from uwmr.viewer import panel
+
+    scene = Scene(objects=[ObjectParams(model="fish.glb")])
+
+    class Fields:  # the two ViewerState calls the sections make
+        def get(self, key):
+            section, name = key.split(".")
+            return getattr(getattr(scene, section), name)
+
+        set = set_object = staticmethod(lambda *a: None)
+        clip_names = staticmethod(lambda i: ["Fish_Armature|Swimming_Normal"])  # the clip drop-down
+        clip_status = staticmethod(lambda i: "rest pose")
+
+    ends = []
+    field_widget = panel._field_widget
+
+    def recorded(label, *args):
+        out = field_widget(label, *args)
+        right = imgui.get_window_pos().x + imgui.get_window_size().x - imgui.get_style().window_padding.x
+        ends.append((label, imgui.get_item_rect_max().x, right))
+        return out
+
+    monkeypatch.setattr(panel, "_field_widget", recorded)
+    context = imgui.create_context()
+    try:
+        io = imgui.get_io()
+        io.set_ini_filename(None)  # no imgui.ini in the working folder
+        io.display_size = imgui.ImVec2(1600, 900)
+        io.backend_flags |= imgui.BackendFlags_.renderer_has_textures.value  # no GL: fonts stay on the CPU
+        imgui.new_frame()
+        imgui.begin("panel test", None, imgui.WindowFlags_.no_decoration.value)
+        imgui.begin_child("panel", imgui.ImVec2(panel.PANEL_WIDTH, 800), imgui.ChildFlags_.borders.value)
+        for section in SECTIONS:
+            panel._section(Fields(), section)
+        p = panel.Panel.__new__(panel.Panel)
+        p.state = Fields()
+        p.state.scene, p.state.selected = scene, 0
+        p.draw_objects()
+        imgui.end_child()
+        imgui.end()
+        imgui.end_frame()
+    finally:
+        imgui.destroy_context(context)
+    names = {f.name for cls in SECTIONS.values() for f in dataclasses.fields(cls)} | {
+        f.name for f in dataclasses.fields(ObjectParams)}
+    assert {label for label, _, _ in ends} >= names - {"mode", "path", "model"}
+    cut = [label for label, end, right in ends if end > right + 0.5]
+    assert not cut, f"labels cut off at the panel's edge: {cut}"

@@ -46,6 +46,7 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
     else:
         scene = demo_scene()
         scene.source_file = None  # built in: errors name the parameter, not the demo's file
+        scene.given = {}  # nor did the user give the demo's values (no warnings about them)
         if video is not None or models:
             # The user's video and/or models replace the demo's; its fish stay only in a user's
             # video given without models.
@@ -53,8 +54,9 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
             scene.objects = [_demo_object(o) for o in scene.objects] if keep_fish else []
             scene.base_dir = Path.cwd() if video is not None else scene.base_dir
     if video is not None:
+        # The scene file's video.layout (and eye) stay: the new video is packed as its own was.
         scene.video.path = str(Path(video).resolve())
-        scene.video.layout = "mono"
+        scene.given["video.path"] = "command line"
     added = []
     for m in models:
         scene.objects.append(placed_model(m, [0.0, 0.0, 0.0]))
@@ -157,17 +159,30 @@ def open_video(scene: Scene, packed: bool = False):
         return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
                            eye=scene.video.eye, loop=scene.video.loop)
     except InputError as exc:
-        if scene.source_file is None:
-            raise
+        if scene.source_file is None or scene.given.get("video.path") == "command line":
+            raise  # the message names the video, which the scene file did not
         raise InputError(f"{scene.where('video.path')}: {exc}") from None
 
 
 def make_renderer(ctx, scene: Scene):
-    """A :class:`Renderer` for ``scene`` (told when its frames hold both eyes of a stereo source)."""
+    """A :class:`Renderer` for ``scene`` (told when its frames hold both eyes of a stereo source).
+
+    Warns (:class:`uwmr.errors.OverrideWarning`) when the software-renderer budget caps values the
+    user gave."""
+    import warnings
+
+    from .errors import OverrideWarning
+    from .render.budget import capped
     from .render.pipeline import Renderer
     renderer = Renderer(ctx, scene)
     if needs_packed_source(scene):
         renderer.packed_source = scene.video.layout
+    changed = capped(scene, renderer.software)
+    if changed:
+        where = " on a software renderer" if scene.output.quality == "auto" else ""
+        warnings.warn(OverrideWarning(
+            f"{', '.join(changed)} under output.quality = \"{scene.output.quality}\"{where} "
+            "(set output.quality=full to render as given)"), stacklevel=2)
     return renderer
 
 
@@ -196,6 +211,16 @@ def check_output(path, suffixes) -> Path:
     return path
 
 
+def check_time(scene: Scene, source, t: float, flag: str = "--time") -> None:
+    """Refuse a frame time past the end of the video (a still has every time: waves and fish move)."""
+    if source.is_still or source.duration <= 0:
+        return
+    if scene.video.start + t >= source.duration:
+        start = f" (after video.start = {scene.video.start:g} s)" if scene.video.start else ""
+        raise ParameterError(f"{flag} {t:g}{start}: past the end of {source.path}, which is "
+                             f"{source.duration:.2f} s long")
+
+
 def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
     """Output frame times: ``frames`` or ``duration`` at ``output.fps``, else the video's length."""
     fps = scene.output.fps
@@ -211,6 +236,7 @@ def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
 def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
     """One frame at ``scene.video.start + t``: (RGBA image, the frame's textures or None)."""
     with open_video(scene, packed=needs_packed_source(scene)) as source:
+        check_time(scene, source, t)
         ctx = ctx or _context()
         with _gl_errors():
             renderer = make_renderer(ctx, scene)
@@ -258,6 +284,11 @@ def _preview(name: str, a: np.ndarray) -> np.ndarray:
     return (np.sqrt(np.clip(a / 4.0, 0, 1)) * 255 + 0.5).astype(np.uint8)  # caustics: 4 = white
 
 
+#: Names that are files, not the folder write_textures makes (``-o t.png`` is a mistake).
+FILE_SUFFIXES = {".png", ".jpg", ".jpeg", ".npy", ".npz", ".json", ".exr", ".hdr", ".tif", ".tiff",
+                 ".mp4", ".toml"}
+
+
 def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
     """Write the textures generated for the frame at ``t`` to ``out_dir`` (created if missing).
 
@@ -272,6 +303,9 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"{out_dir}: exists and is not a folder")
+    if not out_dir.exists() and out_dir.suffix.lower() in FILE_SUFFIXES:
+        raise InputError(f"{out_dir}: looks like a file name; the textures are several files written "
+                         f"into a folder, e.g. -o {out_dir.with_suffix('')}")
     if not out_dir.resolve().parent.is_dir():
         raise InputError(f"{out_dir}: the folder {out_dir.resolve().parent} does not exist")
     _, textures = _render_one(scene, t, ctx, textures=True)

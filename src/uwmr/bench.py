@@ -130,8 +130,9 @@ def run_skinning_bench(size: str = "3840x1920", models: int = 20, frames: int = 
     for _ in range(rounds):
         for name, model in variants:
             scene, objects = bench_scene(size, models, 128, triangles)
-            for o in objects:
+            for o in objects:  # only the skinning differs: no procedural undulation on either
                 o.clip = "" if model.rig is not None else "none"
+                o.undulation = 0.0
             run = _time_scene(ctx, scene, objects, model, image, frames, warmup)
             row = {"objects_ms": run["passes_ms"].get("objects", 0.0),
                    "shadow_ms": run["passes_ms"].get("shadow", 0.0), "frame_ms": run["frame_ms"]}

@@ -39,7 +39,8 @@ section.key=value overrides (values are TOML: numbers, true/false, "strings", [l
 def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", nargs="?", type=Path, help="TOML scene file (default: the built-in demo)")
     p.add_argument("--video", type=Path, help="360° video or image to use instead of the scene's "
-                   "(taken as mono; --set video.layout=top-bottom for a stereo one)")
+                   "(packed as the scene file's video.layout says, mono without one; "
+                   "--set video.layout=top-bottom for a stereo one)")
     p.add_argument("--model", action="append", default=[], type=Path, metavar="PATH",
                    help="add a glTF/GLB/OBJ model in front of the camera (repeatable)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
@@ -51,7 +52,8 @@ def _scene_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--projection", choices=("perspective", "equirect"),
                    help="perspective view, or the full 360° equirect frame (default size: the source's)")
     p.add_argument("--stereo", choices=("mono", "top-bottom", "left-right"),
-                   help="stereo output: equirect top-bottom/left-right, or perspective side by side")
+                   help="stereo output: equirect top-bottom/left-right (omni-directional), or a "
+                        "perspective view per eye, packed the same way (left eye on top / on the left)")
     p.add_argument("--size", metavar="WxH", help="output size, e.g. 1280x720")
 
 
@@ -74,10 +76,14 @@ def _scene(args):
     fps = getattr(args, "fps", None)
     if fps is not None and not (1.0 <= fps <= 240.0):
         raise ParameterError(f"--fps {fps!r}: expected 1 to 240 frames per second")
-    return build_scene(args.scene, args.video, args.model, args.overrides,
-                       camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov, projection=args.projection,
-                                   stereo=args.stereo), size=args.size,
-                       mode=args.mode, fps=getattr(args, "fps", None))
+    from .scene import overridden
+    scene = build_scene(args.scene, args.video, args.model, args.overrides,
+                        camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov, projection=args.projection,
+                                    stereo=args.stereo), size=args.size,
+                        mode=args.mode, fps=getattr(args, "fps", None))
+    for message in overridden(scene):
+        print(f"uwmr: warning: {message}", file=sys.stderr)
+    return scene
 
 
 class _Progress:
@@ -164,17 +170,34 @@ def cmd_view(args) -> int:
 
 def cmd_demo(args) -> int:
     from .api import demo_scene
+    _check_time("--duration", args.duration, positive=True)  # the same rule as render's
     out = _render(demo_scene(), args.output, args.quiet, "demo", duration=args.duration)
     print(f"wrote {Path(out).resolve()}")
     return 0
 
 
+#: The parameters detect-sun reads (the rest of a scene does not change what it finds).
+DETECT_SUN_KEYS = ("video.layout", "video.eye", "video.start", "lighting.itm", "lighting.itm_max_luminance",
+                   "lighting.sun_threshold_sigma")
+
+
 def cmd_detect_sun(args) -> int:
     from .analysis import detect_sun
-    from .video import VideoSource
-    with VideoSource(args.input, layout=args.layout) as source:
-        image = source.frame_at(args.time)[..., :3]
-    sun = detect_sun(image, itm=not args.no_itm)
+    from .api import build_scene, check_time, open_video
+    _check_time("--time", args.time)
+    for text in args.overrides:
+        if text.split("=", 1)[0].strip() not in DETECT_SUN_KEYS:
+            raise ParameterError(f"--set {text.split('=', 1)[0].strip()}: detect-sun reads only "
+                                 f"{', '.join(DETECT_SUN_KEYS)}")
+    # The same scene rules as still: --layout is an alias of --set video.layout=...
+    layout = [f"video.layout={args.layout}"] if args.layout else []
+    scene = build_scene(None, video=args.input, overrides=layout + args.overrides)
+    with open_video(scene) as source:
+        check_time(scene, source, args.time)
+        image = source.frame_at(scene.video.start + args.time)[..., :3]
+    L = scene.lighting
+    sun = detect_sun(image, itm=L.itm and not args.no_itm, max_luminance=L.itm_max_luminance,
+                     sigma_k=L.sun_threshold_sigma)
     if args.json:
         print(json.dumps(sun.to_dict(), indent=2))
     elif sun.found:
@@ -286,14 +309,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="output frame rate (default: output.fps)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--progress-lines", action="store_true", help=argparse.SUPPRESS)
-    p.set_defaults(func=cmd_render)
+    p.set_defaults(func=cmd_render, parser=p)
 
     p = sub.add_parser("still", help="render one frame to a PNG", epilog=SCENE_HELP, formatter_class=fmt,
                        description="Render one composited frame at --time to a PNG.")
     _scene_args(p)
     p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.png", help="output image")
     p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
-    p.set_defaults(func=cmd_still)
+    p.set_defaults(func=cmd_still, parser=p)
 
     p = sub.add_parser("view", help="open the Underwater Toolkit window", epilog=SCENE_HELP,
                        formatter_class=fmt,
@@ -314,7 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--export", type=Path, help=argparse.SUPPRESS)
     p.add_argument("--seconds", type=float, help=argparse.SUPPRESS)     # soak runs
     p.add_argument("--stats-json", type=Path, help=argparse.SUPPRESS)  # soak runs
-    p.set_defaults(func=cmd_view)
+    p.set_defaults(func=cmd_view, parser=p)
 
     p = sub.add_parser("textures", help="write the textures generated for one frame (.npy + PNG)",
                        epilog=SCENE_HELP, formatter_class=fmt,
@@ -326,19 +349,21 @@ def build_parser() -> argparse.ArgumentParser:
     _scene_args(p)
     p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR", help="output folder")
     p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
-    p.set_defaults(func=cmd_textures)
+    p.set_defaults(func=cmd_textures, parser=p)
 
     p = sub.add_parser("detect-sun", help="detect the sun in a 360° image or video frame",
                        description="Find the main light in an equirectangular image: the brightest distinct "
                                    "region (threshold mu + 2 sigma of luminance), its direction, colour and "
                                    "intensity; 'no sun' when nothing stands out.")
     p.add_argument("input", type=Path, metavar="IMAGE_OR_VIDEO")
-    p.add_argument("--time", type=float, default=0.0, help="frame time for a video, seconds")
-    p.add_argument("--layout", default="mono", choices=("mono", "top-bottom", "left-right"),
-                   help="stereo packing (the left/top eye is used)")
+    p.add_argument("--time", type=float, default=0.0, help="frame time for a video, seconds (default 0)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="as for still: " + ", ".join(DETECT_SUN_KEYS) + ", e.g. --set video.layout=top-bottom")
+    p.add_argument("--layout", choices=("mono", "top-bottom", "left-right"),
+                   help="the same as --set video.layout=... (default mono)")
     p.add_argument("--no-itm", action="store_true", help="skip inverse tone mapping of 8-bit input")
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=cmd_detect_sun)
+    p.set_defaults(func=cmd_detect_sun, parser=p)
 
     p = sub.add_parser("demo", help="render the built-in demo scene to a video",
                        description="Render the built-in demo (a real underwater 360° photo of a reef cave, "
@@ -347,7 +372,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output video (default: uwmr-demo.mp4)")
     p.add_argument("--duration", type=float, default=6.0, help="seconds (default 6)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_demo)
+    p.set_defaults(func=cmd_demo, parser=p)
 
     p = sub.add_parser("bench", help="time each pass of the pipeline on the demo scene",
                        description="Per-pass milliseconds (GPU finished after each pass, and GL timer "
@@ -370,25 +395,39 @@ def build_parser() -> argparse.ArgumentParser:
                    help="instead, time the object and shadow passes with 20 fish (--models) skinned to "
                         "24 joints against the same mesh static, at 3840x1920 unless --size is given")
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=cmd_bench)
+    p.set_defaults(func=cmd_bench, parser=p)
     return parser
 
 
 def _print_warnings(caught) -> None:
-    """Input warnings (corrupt frames replaced, NaN pixels, missing textures) as one line each."""
+    """Input warnings (corrupt frames replaced, NaN pixels, missing textures) and values another
+    setting overrides, as one line each."""
+    from .errors import OverrideWarning
     from .video.reader import InputWarning
     seen = set()
     for w in caught:
-        if not isinstance(w.message, InputWarning):
+        if not isinstance(w.message, (InputWarning, OverrideWarning)):
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
         elif str(w.message) not in seen:
             seen.add(str(w.message))
             print(f"uwmr: warning: {w.message}", file=sys.stderr)
 
 
+def _unrecognized(parser: argparse.ArgumentParser, unknown: list) -> None:
+    import difflib
+    options = [o for a in parser._actions for o in a.option_strings if a.help != argparse.SUPPRESS]
+    message = f"unrecognized arguments: {' '.join(unknown)}"
+    flag = next((u.split("=", 1)[0] for u in unknown if u.startswith("--")), None)
+    near = difflib.get_close_matches(flag, options, n=1) if flag else []
+    parser.error(message + (f" (did you mean {near[0]}?)" if near else ""))
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # The subcommand's usage, not the top level's, and the nearest option it has.
+        _unrecognized(getattr(args, "parser", parser), unknown)
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_ERROR

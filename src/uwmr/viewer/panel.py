@@ -52,21 +52,34 @@ def _field_widget(label: str, value, meta: dict, typ):
     return False, value
 
 
+def _widget_width(names) -> float:
+    """Widget width that leaves the longest of ``names`` room as a label right of the widgets (the
+    default, two thirds of the panel, cut off labels such as manual_sun_irradiance)."""
+    label = max(imgui.calc_text_size(n).x for n in names)
+    return max(imgui.get_content_region_avail().x - label - imgui.get_style().item_inner_spacing.x, 80.0)
+
+
+def _tooltip(key: str, meta: dict) -> None:
+    """The field's full name, doc and unit while its widget is hovered."""
+    if imgui.is_item_hovered():
+        unit = f" ({meta['unit']})" if meta.get("unit") else ""
+        doc = f": {meta['doc']}{unit}" if meta.get("doc") else ""
+        imgui.set_tooltip(key + doc + ("; rebuilds GPU resources" if meta.get("rebuild") else ""))
+
+
 def _section(state, section: str) -> None:
     cls = SECTIONS[section]
-    hints = {f.name: f.type for f in dataclasses.fields(cls)}
     from typing import get_type_hints
     hints = get_type_hints(cls)
-    for f in dataclasses.fields(cls):
+    fields = [f for f in dataclasses.fields(cls) if f"{section}.{f.name}" not in SKIP]
+    imgui.push_item_width(_widget_width([f.name for f in fields]))
+    for f in fields:
         key = f"{section}.{f.name}"
-        if key in SKIP:
-            continue
         changed, v = _field_widget(f.name, state.get(key), f.metadata, hints[f.name])
-        if imgui.is_item_hovered() and f.metadata.get("doc"):
-            unit = f" ({f.metadata['unit']})" if f.metadata.get("unit") else ""
-            imgui.set_tooltip(f.metadata["doc"] + unit + ("; rebuilds GPU resources" if f.metadata.get("rebuild") else ""))
+        _tooltip(key, f.metadata)
         if changed:
             state.set(key, v)
+    imgui.pop_item_width()
 
 
 class Panel:
@@ -135,7 +148,7 @@ class Panel:
 
         _, st.preview_scale = imgui.slider_float("preview scale", st.preview_scale, 0.25, 1.0, "%.2f")
         imgui.separator_text("Files")
-        imgui.set_next_item_width(PANEL_WIDTH - 20)
+        imgui.set_next_item_width(-1)  # to the panel's edge (inside its scroll bar)
         _, self.path = imgui.input_text("##path", self.path)
         for label, action in (("Open video", st.load_video), ("Add model", st.add_model),
                               ("Load preset", st.load_preset), ("Save preset", st.save_preset)):
@@ -183,6 +196,7 @@ class Panel:
             from typing import get_type_hints
             hints = get_type_hints(ObjectParams)
             imgui.push_id(f"object{i}")
+            imgui.push_item_width(_widget_width([f.name for f in dataclasses.fields(ObjectParams)]))
             for f in dataclasses.fields(ObjectParams):
                 if f.name == "model":
                     continue
@@ -191,8 +205,10 @@ class Panel:
                     continue
                 changed, v = _field_widget(f.name, getattr(st.scene.objects[i], f.name), f.metadata,
                                            hints[f.name])
+                _tooltip(f"objects.{i}.{f.name}", f.metadata)
                 if changed:
                     st.set_object(i, f.name, v)
+            imgui.pop_item_width()
             if imgui.button("Remove object"):
                 st.remove_object(i)
             imgui.pop_id()
@@ -210,16 +226,16 @@ class Panel:
         labels = ["auto (a swim clip)", "none (rest pose)"] + names
         pos = options.index(current) if current in options else (
             2 + int(current) if current.isdigit() and int(current) < len(names) else 0)
-        changed, pos = imgui.combo("clip", pos, labels)
+        changed, label = _field_widget("clip", labels[pos], {"choices": labels}, str)
         if imgui.is_item_hovered():
             imgui.set_tooltip(next(f for f in dataclasses.fields(ObjectParams) if f.name == "clip").metadata["doc"])
         if changed:
-            st.set_object(i, "clip", options[pos])
+            st.set_object(i, "clip", options[labels.index(label)])
         imgui.text_disabled(st.clip_status(i))
 
     def draw_export(self) -> None:
         st = self.state
-        imgui.set_next_item_width(PANEL_WIDTH - 20)
+        imgui.set_next_item_width(-1)  # to the panel's edge (inside its scroll bar)
         _, self.export_path = imgui.input_text("##export", self.export_path)
         _, self.export_duration = imgui.slider_float("seconds", self.export_duration, 0.5, 120.0, "%.1f")
         job = st.export

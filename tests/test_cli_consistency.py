@@ -1,0 +1,188 @@
+"""What a new user hits first (issue 13): flags that do what they say or are refused in one line,
+a warning for a given value that another overrides, the same --time and layout rules in every
+command."""
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from uwmr import api
+from uwmr.cli import main
+from uwmr.scene import load_scene, overridden
+
+
+def stereo_png(path, w=128):
+    """A top-bottom stereo equirect (w x w): the left eye reddish above, the right eye bluish."""
+    img = np.zeros((w, w, 3), np.uint8)
+    img[: w // 2] = (170, 80, 60)
+    img[w // 2:] = (60, 80, 170)
+    Image.fromarray(img).save(path)
+    return path
+
+
+def run(capsys, *args):
+    """``uwmr ARGS`` in this process: (exit code, stdout, stderr lines)."""
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err.strip().splitlines()
+
+
+def test_video_flag_keeps_the_scene_files_layout(tmp_path, capsys):
+    scene = tmp_path / "mine.toml"
+    scene.write_text('[video]\npath = "other.png"\nlayout = "top-bottom"\n')
+    image = stereo_png(tmp_path / "coral.png")
+    built = api.build_scene(scene, video=image, size="64x32")
+    assert built.video.layout == "top-bottom"
+    code, _, err = run(capsys, "still", scene, "--video", image, "--size", "64x32", "-o", tmp_path / "a.png")
+    assert code == 0, err
+    # --set still decides: a mono layout over this 1:1 image is refused, naming the image, not the
+    # scene file (which did not name it), and how to fix it.
+    code, _, err = run(capsys, "still", scene, "--video", image, "--set", "video.layout=mono",
+                       "-o", tmp_path / "b.png")
+    assert code == 2 and len(err) == 1
+    assert err[0].startswith(f"uwmr: error: {image}: frame is 128x128 after layout 'mono'")
+    assert "mine.toml" not in err[0] and "--set video.layout=top-bottom" in err[0]
+    # Without a scene file the video is taken as mono, as before.
+    assert api.build_scene(None, video=image).video.layout == "mono"
+
+
+def scene_of(tmp_path, text, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_overridden_values_are_named_with_what_overrides_them(tmp_path):
+    # The README's example: a sun direction while the sun is detected.
+    scene = api.build_scene(None, overrides=["lighting.sun_direction=[0,1,0]"])
+    assert overridden(scene) == ["lighting.sun_direction has no effect while lighting.detect_sun = true "
+                                 "(set lighting.detect_sun=false to use it)"]
+    assert overridden(api.build_scene(None, overrides=["lighting.detect_sun=false",
+                                                        "lighting.sun_direction=[0,1,0]"])) == []
+    # The demo's own values and a preset's defaults are not the user's: no warning.
+    assert overridden(api.build_scene(None)) == []
+    assert overridden(api.build_scene(None, camera=dict(projection="equirect"), size="256x128")) == []
+    cases = [
+        ("[lighting]\ndetect_sun = false\nsun_smoothing = 0.5\n", "lighting.sun_smoothing", "lighting.detect_sun = false"),
+        ('[lighting]\nmode = "naive"\nambient_intensity = 2.0\n[fog]\nend = 30.0\n',
+         "lighting.ambient_intensity, fog.end", 'lighting.mode = "naive"'),
+        ("[lighting]\nnaive_ambient = 0.5\n", "lighting.naive_ambient", 'lighting.mode = "underwater"'),
+        ('[lighting]\nmode = "mr360"\n[godrays]\nphase_g = 0.2\n', "godrays.phase_g", 'lighting.mode = "mr360"'),
+        ("[lighting]\nshadows = false\nshadow_strength = 0.5\n", "lighting.shadow_strength",
+         "lighting.shadows = false"),
+        ("[lighting]\nitm = false\nitm_max_luminance = 5.0\n", "lighting.itm_max_luminance", "lighting.itm = false"),
+        ("[fog]\nenabled = false\nend = 30.0\n", "fog.end", "fog.enabled = false"),
+        ("[particles]\nenabled = false\ncount = 10\n", "particles.count", "particles.enabled = false"),
+        ("[caustics]\nenabled = false\nintensity = 2.0\ngrid = 64\n", "caustics.intensity",
+         "caustics.enabled = false"),
+        ("[caustics]\nenabled = false\n[godrays]\nenabled = false\n[water]\namplitude = 2.0\n",
+         "water.amplitude", "caustics.enabled = false and godrays.enabled = false"),
+        ('[video]\neye = "right"\n', "video.eye", 'video.layout = "mono"'),
+        ("[camera]\nipd = 0.1\n", "camera.ipd", 'camera.stereo = "mono"'),
+        ('[camera]\nprojection = "equirect"\nfov = 60.0\n[output]\nwidth = 256\nheight = 128\n',
+         "camera.fov", 'camera.projection = "equirect"'),
+        ('[[objects]]\nmodel = "m.glb"\nswim_speed = 1.0\n', "objects.0.swim_speed",
+         'objects.0.animation = "none"'),
+    ]
+    for text, keys, cause in cases:
+        messages = overridden(load_scene(scene_of(tmp_path, text)))
+        assert len(messages) == 1 and messages[0].startswith(f"{keys} ha"), (text, messages)
+        assert f"no effect while {cause} (" in messages[0], (text, messages)
+    # A grid still shapes the caustic map the god rays sample, with caustics off.
+    assert overridden(load_scene(scene_of(tmp_path, "[caustics]\nenabled = false\ngrid = 64\n"))) == []
+    # A value equal to the default, in a file, is not counted as given (Save preset writes them all).
+    assert overridden(load_scene(scene_of(tmp_path, "[lighting]\nsun_direction = [0.0, 1.0, 0.0]\n"))) == []
+
+
+def test_the_cli_prints_one_warning_line_and_renders(tmp_path, capsys):
+    out = tmp_path / "a.png"
+    code, _, err = run(capsys, "still", "--size", "96x54", "-o", out, "--set", "lighting.sun_direction=[1,1,0]",
+                       "--set", "lighting.manual_sun_irradiance=5")
+    assert code == 0 and out.is_file()
+    assert err == ["uwmr: warning: lighting.sun_direction, lighting.manual_sun_irradiance have no effect "
+                   "while lighting.detect_sun = true (set lighting.detect_sun=false to use them)"]
+
+
+def sun_png(path, w=256, layout="mono"):
+    """An equirect with one bright sun at elevation 45°, azimuth 90° (stacked twice for top-bottom)."""
+    from uwmr.analysis.equirect import equirect_directions
+    d = equirect_directions(w, w // 2)
+    sun = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
+    img = np.where((d @ sun > np.cos(np.radians(4)))[..., None], 255, 40).astype(np.uint8).repeat(3, -1)
+    if layout == "top-bottom":
+        img = np.concatenate([img, img], axis=0)
+    Image.fromarray(img).save(path)
+    return path
+
+
+def tiny_video(path, seconds=1.0, fps=10, w=128, h=64):
+    import av
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("libx264", rate=fps)
+        s.width, s.height, s.pix_fmt = w, h, "yuv420p"
+        for _ in range(int(seconds * fps)):
+            for pkt in s.encode(av.VideoFrame.from_ndarray(np.full((h, w, 3), 60, np.uint8), format="rgb24")):
+                c.mux(pkt)
+        for pkt in s.encode():
+            c.mux(pkt)
+    return path
+
+
+def test_detect_sun_takes_the_same_layout_and_time_rules_as_still(tmp_path, capsys):
+    import json
+    stereo = sun_png(tmp_path / "tb.png", layout="top-bottom")
+    code, _, err = run(capsys, "detect-sun", stereo)
+    assert code == 2 and len(err) == 1 and "--set video.layout=top-bottom" in err[0]  # its own option
+    for flags in (["--set", "video.layout=top-bottom"], ["--layout", "top-bottom"]):  # --layout: an alias
+        code, out, err = run(capsys, "detect-sun", stereo, *flags, "--json")
+        assert code == 0, err
+        sun = json.loads(out)
+        assert sun["found"] and abs(sun["elevation_deg"] - 45) < 2 and abs(sun["azimuth_deg"] - 90) < 2
+    code, _, err = run(capsys, "detect-sun", stereo, "--set", "fog.end=3")
+    assert code == 2 and err == [f"uwmr: error: --set fog.end: detect-sun reads only video.layout, "
+                                 "video.eye, video.start, lighting.itm, lighting.itm_max_luminance, "
+                                 "lighting.sun_threshold_sigma"]
+    video = tiny_video(tmp_path / "v.mp4", seconds=1.0)
+    for cmd in (["detect-sun", video], ["still", "--video", video, "--size", "64x32", "-o", tmp_path / "s.png"]):
+        code, _, err = run(capsys, *cmd, "--time", "-3")
+        assert code == 2 and err == ["uwmr: error: --time -3.0: expected a number of seconds from 0 up to 86400"]
+        code, _, err = run(capsys, *cmd, "--time", "100")  # it was silently looped (or clamped)
+        assert code == 2 and err == [f"uwmr: error: --time 100: past the end of {video}, which is 1.00 s long"]
+        code, _, err = run(capsys, *cmd, "--time", "0.5")
+        assert code == 0, err
+    assert (tmp_path / "s.png").is_file()
+
+
+def test_demo_refuses_a_zero_duration_as_render_does(tmp_path, capsys):
+    for cmd in (["demo"], ["render"]):
+        out = tmp_path / "d.mp4"
+        code, _, err = run(capsys, *cmd, "--duration", "0", "-o", out)
+        assert code == 2 and err == ["uwmr: error: --duration 0.0: expected a number of seconds greater "
+                                     "than 0 up to 86400"]
+        assert not out.exists()
+
+
+def test_a_misspelled_flag_shows_the_subcommands_usage_and_the_nearest_flag(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["still", "--sise", "640x360", "-o", "x.png"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: uwmr still ")
+    assert err.strip().splitlines()[-1] == ("uwmr still: error: unrecognized arguments: --sise "
+                                            "(did you mean --size?)")
+
+
+def test_textures_refuses_a_file_name_for_its_folder(tmp_path, capsys):
+    code, _, err = run(capsys, "textures", "--size", "64x32", "-o", tmp_path / "t.png")
+    assert code == 2 and err == [f"uwmr: error: {tmp_path / 't.png'}: looks like a file name; the textures "
+                                 f"are several files written into a folder, e.g. -o {tmp_path / 't'}"]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_values_the_software_budget_caps_get_one_warning_line(tmp_path, capsys):
+    # "fast" applies the budget on any renderer ("auto" only on a software one, as in CI).
+    code, _, err = run(capsys, "still", "--size", "64x32", "-o", tmp_path / "a.png", "--set", "output.quality=fast",
+                       "--set", "caustics.grid=512", "--set", "godrays.steps=8", "--set", "water.resolution=64")
+    assert code == 0
+    assert err == ['uwmr: warning: caustics.grid 512 -> 128 under output.quality = "fast" '
+                   "(set output.quality=full to render as given)"]  # 8 steps and 64² are cheaper already
