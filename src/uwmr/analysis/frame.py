@@ -5,9 +5,27 @@ frame) this computes, as in MR360 [29] and the underwater paper §3.1:
 
 * the linear HDR frame (sRGB decode + inverse tone mapping of the top half for 8-bit input),
 * the sun (:func:`uwmr.analysis.sun.detect_sun`), optionally smoothed by a :class:`SunTracker`,
-* the 64x32 IBL radiance map, with the sun region clamped to the detection threshold so the
-  sun's energy is not counted twice (it is rendered as a directional light), and
+* the 64x32 IBL radiance map with the sun moved out of it into the directional light exactly
+  once (below), and
 * its SH9 irradiance as shader constants (:func:`uwmr.analysis.ibl.sh9_shader_constants`).
+
+Moving the sun out of the IBL
+-----------------------------
+The detected region is grown to the connected pixels above the lower *removal level*
+``mu + removal_k sigma`` (``removal_k = 0.25``; ``mu``, ``sigma`` the luminance statistics of
+the detection), and every pixel of it is clamped to that level (:func:`uwmr.analysis.ibl.remove_sun`).
+What was removed, ``R(w) = L(w) - L_clamped(w)``, becomes the sun:
+
+* direction ``l = V / |V|`` with ``V = sum Y_R(w) w dOmega`` (``Y_R`` the removed luminance);
+* irradiance (RGB) ``|V| * sum R dOmega / sum Y_R dOmega``.
+
+For every normal that sees all of the removed region, ``sum R(w) max(0, n.w) dOmega = n.V``
+exactly, so the IBL plus the sun give the frame's own irradiance, with no energy counted twice
+(the earlier version kept the clamped part in the IBL *and* counted the region's whole energy
+``sum Y dOmega`` as the sun). The lower removal level takes the bright aureole out of the SH9 too,
+where its peak made the nine coefficients ring: on the HDR test set (docs/LIGHTING.md) the shape
+error of quarry_01 fell from 3.3 % to 2.6 % with ``removal_k = 0.25`` (2.8 % at 0.5; at 0 the
+hazy skies lose a fifth of the sky to the "sun").
 """
 
 from __future__ import annotations
@@ -16,10 +34,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .color import luminance
+from .equirect import equirect_directions, solid_angles
 from .ibl import radiance_map, remove_sun, sh9_project, sh9_shader_constants
-from .sun import SunEstimate, SunTracker, _detect
+from .sun import SunEstimate, SunTracker, _detect, _Detection, _label_sphere
 
-__all__ = ["FrameLighting", "analyse_frame"]
+#: Removal level ``mu + REMOVAL_K sigma`` down to which the sun's region leaves the IBL.
+REMOVAL_K = 0.25
+
+__all__ = ["FrameLighting", "analyse_frame", "split_sun", "REMOVAL_K"]
 
 
 @dataclass
@@ -49,7 +72,7 @@ def analyse_frame(
     image: np.ndarray,
     *,
     itm: bool = True,
-    max_luminance: float = 20.0,
+    max_luminance: float = 8.0,
     tracker: SunTracker | None = None,
     work_width: int = 512,
     sigma_k: float = 2.0,
@@ -63,7 +86,7 @@ def analyse_frame(
     itm : bool
         Inverse-tone-map 8-bit input on the top half (paper §3.1); never applied to float input.
     max_luminance : float
-        White point of the inverse tone mapping.
+        Gain of the expansion of saturated regions (:func:`uwmr.analysis.itm.expand_highlights`).
     tracker : SunTracker, optional
         Temporal smoothing of the sun across frames; the raw detection is used without one.
     work_width : int
@@ -79,11 +102,51 @@ def analyse_frame(
     hdr = det.hdr
     full = radiance_map(hdr)
     if det.estimate.found:
-        # Clamp at the analysis resolution, then average: removes exactly the energy above the
-        # threshold inside the region (MR360 [29] renders it as the directional light instead).
-        radiance = radiance_map(remove_sun(hdr, det.mask, det.threshold))
+        # Clamp at the analysis resolution, then average (MR360 [29] renders what was removed as
+        # the directional light instead).
+        remainder, estimate = split_sun(det)
+        radiance = radiance_map(remainder)
     else:
-        radiance = full.copy()
+        radiance, estimate = full.copy(), det.estimate
     sh9 = sh9_shader_constants(sh9_project(radiance))
-    sun = tracker.update(det.estimate) if tracker is not None else det.estimate
+    sun = tracker.update(estimate) if tracker is not None else estimate
     return FrameLighting(radiance=radiance, radiance_full=full, sh9=sh9, sun=sun)
+
+
+def split_sun(det: _Detection, removal_k: float = REMOVAL_K) -> tuple[np.ndarray, SunEstimate]:
+    """Move a detected sun out of the HDR frame into a directional light (module docstring).
+
+    Parameters
+    ----------
+    det : _Detection
+        A detection that found a sun.
+    removal_k : float
+        Removal level ``mu + removal_k sigma``; never above the detection threshold.
+
+    Returns
+    -------
+    remainder : numpy.ndarray
+        ``(h, w, 3)`` ``float32`` frame with the sun's region clamped to the removal level.
+    sun : SunEstimate
+        Direction and RGB irradiance of what was removed.
+    """
+    hdr = det.hdr
+    h, w = hdr.shape[:2]
+    y = luminance(hdr)
+    level = min(det.mu + removal_k * det.sigma, det.threshold)
+    lab, _ = _label_sphere(y > level)
+    ids = np.unique(lab[det.mask])
+    region = np.isin(lab, ids[ids > 0]) | det.mask
+    remainder = remove_sun(hdr, region, level)
+    dw = solid_angles(w, h)
+    removed = (hdr[region].astype(np.float64) - remainder[region]) * dw[region, None]
+    yr = luminance(removed)
+    v = (equirect_directions(w, h)[region].astype(np.float64) * yr[:, None]).sum(axis=0)
+    e = float(yr.sum())
+    norm = float(np.linalg.norm(v))
+    if e <= 0 or norm <= 0:
+        return remainder, det.estimate
+    rgb = removed.sum(axis=0) / e  # colour of the removed light, luminance 1
+    est = SunEstimate.from_direction(v, color=rgb, intensity=norm,
+                                     solid_angle=float(dw[region].sum(dtype=np.float64)))
+    return remainder, est

@@ -172,3 +172,89 @@ def inverse_tone_map(
     gain = (1.0 - w) + w * ratio
     out[r0:r1] = block * gain[..., None]
     return out
+
+
+def _smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
+    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def brightness_enhancement(
+    linear_rgb: np.ndarray,
+    max_gain: float = 8.0,
+    knee: float = 0.9,
+    sigma_deg: float = 4.0,
+    top_half_only: bool = True,
+    blend_deg: float = 5.0,
+) -> np.ndarray:
+    """Per-pixel gain of the brightness-enhancement expansion (see :func:`expand_highlights`).
+
+    Parameters
+    ----------
+    linear_rgb : numpy.ndarray
+        ``(H, W, 3|4)`` linear-light LDR equirect frame in [0, 1].
+    max_gain : float
+        Gain at the centre of a saturated region much larger than the kernel (>= 1).
+    knee : float
+        Display luminance where the saturation mask starts (it is 1 at display white).
+    sigma_deg : float
+        Standard deviation of the Gaussian kernel in degrees of latitude.
+    top_half_only : bool
+        Paper §3.1: expand only above the horizon (blended over ``blend_deg``).
+    blend_deg : float
+        Half-width of the horizon blend.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W)`` ``float32`` gain >= 1.
+    """
+    from scipy import ndimage  # the detection imports it anyway; kept local to this function
+
+    a = np.asarray(linear_rgb)
+    if a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise InputError(f"brightness_enhancement needs an (H, W, 3) image, got shape {a.shape}")
+    gain = float(max_gain)
+    if not np.isfinite(gain) or gain < 1.0:
+        raise ParameterError(f"max_gain must be a finite number >= 1, got {max_gain!r}")
+    if not 0.0 <= float(knee) < 1.0:
+        raise ParameterError(f"knee must be in [0, 1), got {knee!r}")
+    h = a.shape[0]
+    mask = _smoothstep(float(knee), 1.0, luminance(np.clip(a[..., :3], 0.0, 1.0))).astype(np.float32)
+    s = max(float(sigma_deg) * h / 180.0, 1e-3)
+    # Normalised blur (longitude wraps; at the poles "nearest" repeats the last row): b = 1 inside a
+    # region larger than the kernel, about 1/2 on its rim, and falls off smoothly outside it.
+    b = ndimage.gaussian_filter(mask, s, mode=("nearest", "wrap"), truncate=3.0)
+    w = top_half_weights(h, blend_deg)[:, None] if top_half_only else 1.0
+    return (1.0 + (gain - 1.0) * np.clip(2.0 * b, 0.0, 1.0) * w).astype(np.float32)
+
+
+def expand_highlights(
+    linear_rgb: np.ndarray,
+    max_gain: float = 8.0,
+    knee: float = 0.9,
+    sigma_deg: float = 4.0,
+    top_half_only: bool = True,
+    blend_deg: float = 5.0,
+) -> np.ndarray:
+    """Energy-restoring inverse tone mapping: expand only near-saturated regions (Rempel 2007).
+
+    ``out = linear * g`` with ``g = 1 + (max_gain - 1) w(lat) min(1, 2 (G_sigma * m))``, where
+    ``m = smoothstep(knee, 1, Y)`` marks near-saturated pixels and ``G_sigma *`` is a Gaussian blur
+    (see the module docstring). Pixels far from any saturated region keep their value exactly.
+
+    Parameters
+    ----------
+    linear_rgb : numpy.ndarray
+        ``(H, W, 3|4)`` linear-light values in [0, 1] (sRGB-decoded LDR).
+    max_gain, knee, sigma_deg, top_half_only, blend_deg
+        As :func:`brightness_enhancement`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W, 3)`` ``float32`` linear HDR.
+    """
+    g = brightness_enhancement(linear_rgb, max_gain, knee, sigma_deg, top_half_only, blend_deg)
+    rgb = np.clip(np.asarray(linear_rgb)[..., :3].astype(np.float32), 0.0, 1.0)
+    return rgb * g[..., None]

@@ -5,9 +5,9 @@ assuming the main light source underwater is the sun and only detecting one ligh
 DESIGN ("Per-frame pipeline", item 2):
 
 1. The frame is brought to linear HDR: 8-bit sRGB input is decoded with the exact sRGB curve,
-   area-averaged to at most ``work_width x work_width/2`` and inverse-tone-mapped on the top half
-   (Banterle 2006 after Iorns & Rhee [12], see :mod:`uwmr.analysis.itm`); float input is linear
-   HDR already and is only area-averaged.
+   area-averaged to at most ``work_width x work_width/2`` and its near-saturated regions of the
+   top half expanded (:func:`uwmr.analysis.itm.expand_highlights`; the linear part is kept); float
+   input is linear HDR already and is only area-averaged.
 2. Luminance ``Y = 0.3 R + 0.59 G + 0.11 B``; its solid-angle weighted mean ``mu`` and standard
    deviation ``sigma`` over the sphere give the threshold ``mu + sigma_k sigma``.
 3. Pixels above the threshold form regions (8-connectivity, ``scipy.ndimage.label``); regions that
@@ -52,7 +52,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import InputError, ParameterError
 from .color import luminance, srgb_to_linear
 from .equirect import downsample_area, equirect_directions, solid_angles
-from .itm import inverse_tone_map
+from .itm import expand_highlights
 
 __all__ = ["SunEstimate", "SunTracker", "detect_sun", "prepare_hdr"]
 
@@ -160,7 +160,7 @@ def _check_float(name: str, value, lo: float | None = None, hi: float | None = N
 
 
 def prepare_hdr(
-    image: np.ndarray, *, itm: bool = True, max_luminance: float = 20.0, work_width: int = 512
+    image: np.ndarray, *, itm: bool = True, max_luminance: float = 8.0, work_width: int = 512
 ) -> np.ndarray:
     """Bring an equirect frame to linear HDR at the analysis resolution.
 
@@ -168,13 +168,14 @@ def prepare_hdr(
     ----------
     image : numpy.ndarray
         ``(H, W, 3|4)`` equirect frame, ``W = 2 H``: ``uint8`` sRGB (decoded, area-averaged, then
-        inverse-tone-mapped on the top half when ``itm``) or ``float16/32/64`` linear HDR (only
+        its near-saturated regions of the top half expanded when ``itm``) or ``float16/32/64`` linear HDR (only
         area-averaged; never expanded). Alpha is ignored. NaN/Inf become 0 with a warning,
         negative values are clipped to 0.
     itm : bool
         Apply inverse tone mapping to 8-bit input (paper §3.1).
     max_luminance : float
-        White point of the inverse tone mapping.
+        Gain of the expansion at the centre of a large saturated region (``max_gain`` of
+        :func:`uwmr.analysis.itm.expand_highlights`): what an LDR white maps to.
     work_width : int
         Largest analysis width; larger frames are area-averaged to ``work_width x work_width/2``.
 
@@ -216,7 +217,7 @@ def prepare_hdr(
         lin = downsample_area(lin, ww, ww // 2)
     if is_ldr and itm:
         # Paper §3.1: inverse tone mapping on the top half of the video only.
-        lin = inverse_tone_map(lin, max_luminance=max_luminance, top_half_only=True)
+        lin = expand_highlights(lin, max_gain=max_luminance, top_half_only=True)
     return lin
 
 
@@ -281,6 +282,8 @@ class _Detection:
     threshold: float
     hdr: np.ndarray  # (h, w, 3) the analysed HDR image
     reason: str
+    mu: float = 0.0  # solid-angle weighted mean and standard deviation of the luminance
+    sigma: float = 0.0
 
 
 def _detect_hdr(
@@ -304,7 +307,7 @@ def _detect_hdr(
     empty = np.zeros((h, w), dtype=bool)
 
     def none(reason: str) -> _Detection:
-        return _Detection(SunEstimate.none(), empty, thr, hdr, reason)
+        return _Detection(SunEstimate.none(), empty, thr, hdr, reason, mu, sigma)
 
     if not (sigma > 1e-4 * mu) or mu <= 0:
         return none("flat image")
@@ -337,14 +340,14 @@ def _detect_hdr(
     dsum = (dirs[region].astype(np.float64) * wgt[:, None]).sum(axis=0)
     rgb = (hdr[region].astype(np.float64) * dw[region, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
-    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}")
+    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma)
 
 
 def _detect(
     image,
     *,
     itm: bool = True,
-    max_luminance: float = 20.0,
+    max_luminance: float = 8.0,
     work_width: int = 512,
     sigma_k: float = 2.0,
     min_contrast: float = 4.0,
@@ -369,7 +372,7 @@ def detect_sun(
     image: np.ndarray,
     *,
     itm: bool = True,
-    max_luminance: float = 20.0,
+    max_luminance: float = 8.0,
     work_width: int = 512,
     sigma_k: float = 2.0,
     min_contrast: float = 4.0,
@@ -386,7 +389,7 @@ def detect_sun(
     itm : bool
         Inverse-tone-map 8-bit input on the top half (never applied to float input).
     max_luminance : float
-        White point of the inverse tone mapping.
+        Gain of the expansion of saturated regions (see :func:`prepare_hdr`).
     work_width : int
         Analysis width; larger frames are area-averaged down first.
     sigma_k : float

@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis import SunTracker, analyse_frame, inverse_tone_map
+from ..analysis import SunTracker, analyse_frame
+from ..analysis.itm import expand_highlights
 from ..analysis.fog import fog_texture
 from ..errors import InputError
 from ..animation import ObjectPose, euler_xyz, object_pose
@@ -439,7 +440,7 @@ class Renderer:
             linear_small = self.analysis.render(self.video_tex, self.source_region(0), self.video_mipmapped)
             small = linear_small
             if not self.video_linear and L.itm:
-                small = inverse_tone_map(small, max_luminance=L.itm_max_luminance, top_half_only=True)
+                small = expand_highlights(small, max_gain=L.itm_max_luminance, top_half_only=True)
             lighting = self.lighting_for(small, t)
             specular_lods = self._specular(small)
 

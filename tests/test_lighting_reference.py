@@ -1,0 +1,225 @@
+"""The frame lighting against the brute-force diffuse-sphere reference (uwmr.analysis.reference).
+
+Figures and the method are in docs/LIGHTING.md; these tests hold the HDR path and the sun direction
+to the issue's bounds, the 8-bit default to "never worse than itm = false", and the reference and
+the expansion to their formulas. Panoramas are small (256x128 analysis, 256-512 wide skies).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uwmr.analysis import analyse_frame, downsample_area, sh9_project, sh9_shader_constants
+from uwmr.analysis.color import luminance, srgb_to_linear
+from uwmr.analysis.equirect import equirect_directions, solid_angles
+from uwmr.analysis.itm import brightness_enhancement, expand_highlights
+from uwmr.analysis.reference import (
+    CURVES,
+    SkySpec,
+    analytic_sky,
+    brute_force_irradiance,
+    camera_copy,
+    direction,
+    model_irradiance,
+    shape_and_level,
+    sphere_normals,
+    yaw_panorama,
+)
+from uwmr.errors import InputError, ParameterError
+
+QUARRY = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri" / "quarry_01_1k.hdr"
+N = sphere_normals(24)
+
+#: The generated set: clear (a small bright disk, steep aureole) and hazy (a larger, dimmer disk in a
+#: broad aureole), high and low suns, in front of and behind the sphere.
+SKIES = [
+    SkySpec("clear_high", 55, 150, 0.27, 8e4, 4000, 2.5),
+    SkySpec("clear_low", 12, -120, 0.27, 8e4, 4000, 2.5, zenith=0.25, horizon=0.9),
+    SkySpec("hazy_high", 40, 30, 0.8, 3000, 300, 1.8, zenith=0.6, horizon=0.9,
+            sky_color=(0.8, 0.85, 0.95)),
+    SkySpec("hazy_sunset", 5, 100, 0.6, 1500, 150, 1.6, zenith=0.15, horizon=0.5, ground=0.05,
+            sun_color=(1.0, 0.6, 0.3), sky_color=(0.9, 0.6, 0.5)),
+]
+
+
+def angle_deg(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return math.degrees(math.acos(float(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1, 1))))
+
+
+def ours(lighting) -> np.ndarray:
+    s = lighting.sun
+    irr = np.asarray(s.color) * s.intensity if s.found else np.zeros(3)
+    return model_irradiance(lighting.sh9, s.direction, irr, N)
+
+
+@pytest.fixture(scope="module")
+def skies():
+    return {s.name: analytic_sky(s, 512, supersample=2) for s in SKIES}
+
+
+@pytest.fixture(scope="module")
+def quarry():
+    if not QUARRY.exists():
+        pytest.skip(f"test data not found: {QUARRY}")
+    from uwmr.video.reader import VideoSource
+
+    with VideoSource(QUARRY) as src:
+        return downsample_area(src.frame_at(0)[..., :3], 512, 256)
+
+
+# ------------------------------------------------------------------------------- the reference
+def test_brute_force_uniform_sky_is_pi_c():
+    c = np.array([0.2, 0.5, 1.0])
+    e = brute_force_irradiance(np.broadcast_to(c, (32, 64, 3)), N)
+    ok = np.isfinite(e[..., 0])
+    # Half the sphere is above every normal: E = pi c (exact solid angles, the cosine's sum).
+    np.testing.assert_allclose(e[ok], np.broadcast_to(np.pi * c, e[ok].shape), rtol=2e-3)
+
+
+def test_brute_force_single_texel_follows_the_cosine_law():
+    img = np.zeros((64, 128, 3))
+    img[20, 40] = 1.0
+    w = direction_of_pixel = equirect_directions(128, 64)[20, 40].astype(float)
+    omega = solid_angles(128, 64)[20, 0]
+    n = np.array([[0, 1, 0], [0, 0, 1], list(w), list(-w)], float)
+    e = brute_force_irradiance(img, n)[:, 0]
+    np.testing.assert_allclose(e, omega * np.maximum(n @ direction_of_pixel, 0.0), rtol=1e-9, atol=1e-15)
+
+
+def test_shape_and_level_definitions():
+    t = np.arange(1.0, 13.0).reshape(4, 3)
+    assert shape_and_level(2.0 * t, t) == pytest.approx((0.0, 2.0))
+    o = t.copy()
+    o[0, 0] += 1.0
+    s = (o.ravel() @ t.ravel()) / (o.ravel() @ o.ravel())
+    want = math.sqrt(np.mean((s * o - t) ** 2)) / t.mean()
+    assert shape_and_level(o, t) == pytest.approx((want, o.mean() / t.mean()))
+    with pytest.raises(InputError, match="differ in shape"):
+        shape_and_level(t, t[:2])
+
+
+def test_sh9_model_agrees_with_brute_force_on_a_smooth_sky():
+    # A sky without a sun is smooth: SH9 irradiance is within about 1 % of the reference (R&H 2001).
+    sky = analytic_sky(SkySpec("plain", 30, 0, halo=0.0, sun_radiance=0.0), 128, supersample=1)
+    k = sh9_shader_constants(sh9_project(sky))
+    shape, level = shape_and_level(model_irradiance(k, (0, 1, 0), np.zeros(3), N),
+                                   brute_force_irradiance(sky, N))
+    assert shape < 0.01 and abs(level - 1.0) < 0.01
+
+
+def test_analytic_sky_has_the_sun_it_was_given():
+    spec = SkySpec("t", 30, 45, sun_radius=2.0, sun_radiance=100.0, halo=0.0, zenith=0.0,
+                   horizon=0.0, ground=0.0, sun_color=(1, 1, 1))
+    img = analytic_sky(spec, 256, supersample=4)
+    y = luminance(img)
+    energy = float((y * solid_angles(256, 128)).sum())
+    disk = 100.0 * 2 * math.pi * (1 - math.cos(math.radians(2.0)))
+    assert energy == pytest.approx(disk, rel=0.03)
+    d = (equirect_directions(256, 128) * (y * solid_angles(256, 128))[..., None]).sum((0, 1))
+    assert angle_deg(d, direction(30, 45)) < 0.2
+
+
+def test_camera_copy_exposure_and_curves():
+    sky = analytic_sky(SKIES[2], 128, supersample=1)
+    img, k = camera_copy(sky, "clip", 98.0)
+    assert img.dtype == np.uint8
+    y = luminance(srgb_to_linear(img))
+    clipped = float((solid_angles(128, 64) * (y >= 0.99)).sum() / (4 * np.pi))
+    assert 0.01 < clipped < 0.03  # the brightest ~2 % of the sphere clips
+    lin = srgb_to_linear(img).astype(np.float64)
+    below = np.all(lin < 0.9, axis=-1)
+    np.testing.assert_allclose(lin[below], (k * sky)[below], rtol=0.03, atol=2e-3)  # linear below
+    with pytest.raises(ParameterError, match="curve must be one of"):
+        camera_copy(sky, "sigmoid")
+
+
+def test_yaw_panorama_moves_the_sun():
+    sky = analytic_sky(SkySpec("t", 20, 90, sun_radius=3.0, halo=0.0), 128, supersample=1)
+    rolled = yaw_panorama(sky, 90.0)
+    d = equirect_directions(128, 64)[np.unravel_index(np.argmax(luminance(rolled)), (64, 128))]
+    assert angle_deg(d, direction(20, 0)) < 3.0
+
+
+# ------------------------------------------------------------------------------ the expansion
+def test_expansion_keeps_the_linear_part_and_reaches_the_gain():
+    img = np.full((64, 128, 3), 0.3, np.float32)
+    img[5:20, 50:80] = 1.0  # a large saturated patch high in the sky
+    g = brightness_enhancement(img, max_gain=8.0, sigma_deg=4.0)
+    assert g[12, 65] == pytest.approx(8.0, rel=1e-4)  # inside: the full gain
+    assert g[12, 10] == pytest.approx(1.0, abs=1e-4)  # far away: untouched
+    assert np.all(g[34:] == 1.0)  # below the horizon blend: never expanded (paper §3.1)
+    out = expand_highlights(img, max_gain=8.0)
+    np.testing.assert_allclose(out, img * g[..., None], rtol=1e-6)
+    flat = np.full((64, 128, 3), 0.85, np.float32)  # below the knee: nothing is expanded
+    np.testing.assert_array_equal(expand_highlights(flat), flat)
+    with pytest.raises(ParameterError, match="max_gain"):
+        brightness_enhancement(img, max_gain=0.5)
+
+
+def test_sun_leaves_the_ibl_exactly_once():
+    # IBL (brute force of what is left) + the directional sun = the frame's own irradiance.
+    sky = downsample_area(analytic_sky(SKIES[3], 512, supersample=2), 256, 128)
+    lighting = analyse_frame(sky)
+    from uwmr.analysis.frame import split_sun
+    from uwmr.analysis.sun import _detect
+
+    remainder, sun = split_sun(_detect(sky))
+    assert angle_deg(sun.direction, lighting.sun.direction) < 1e-6
+    e = brute_force_irradiance(remainder, N) + np.maximum(N @ np.asarray(sun.direction), 0)[..., None] * (
+        np.asarray(sun.color) * sun.intensity)
+    shape, level = shape_and_level(e, brute_force_irradiance(sky, N))
+    assert shape < 0.003 and abs(level - 1.0) < 0.003
+
+
+# ------------------------------------------------------------------------------- the figures
+@pytest.mark.parametrize("name", [s.name for s in SKIES])
+def test_hdr_skies_shape_level_and_sun(skies, name):
+    sky = skies[name]
+    spec = next(s for s in SKIES if s.name == name)
+    lighting = analyse_frame(downsample_area(sky, 256, 128))
+    shape, level = shape_and_level(ours(lighting), brute_force_irradiance(downsample_area(sky, 256, 128), N))
+    print(f"{name}: shape {shape:.2%} level {level:.3f}")
+    assert shape <= 0.03 and abs(level - 1.0) <= 0.05
+    assert angle_deg(lighting.sun.direction, direction(spec.sun_elevation, spec.sun_azimuth)) <= 2.0
+
+
+@pytest.mark.parametrize("yaw", [0, 90])
+def test_hdr_quarry_shape_and_level(quarry, yaw):
+    pano = downsample_area(yaw_panorama(quarry, yaw), 256, 128)
+    shape, level = shape_and_level(ours(analyse_frame(pano)), brute_force_irradiance(pano, N))
+    print(f"quarry yaw {yaw}: shape {shape:.2%} level {level:.3f}")
+    assert shape <= 0.03 and abs(level - 1.0) <= 0.05
+
+
+@pytest.mark.parametrize("curve", list(CURVES))
+def test_8bit_default_never_worse_than_itm_off(skies, curve):
+    for name, sky in skies.items():
+        truth = brute_force_irradiance(downsample_area(sky, 256, 128), N)
+        img, k = camera_copy(sky, curve, 98.0)
+        lin = downsample_area(srgb_to_linear(img), 256, 128)  # what the GPU analysis pass hands over
+        on = shape_and_level(ours(analyse_frame(expand_highlights(lin))), k * truth)
+        off = shape_and_level(ours(analyse_frame(lin)), k * truth)
+        print(f"{name} {curve}: default {on[0]:.1%} ({on[1]:.2f}), itm off {off[0]:.1%} ({off[1]:.2f})")
+        assert on[0] <= off[0] + 0.01
+
+
+@pytest.mark.parametrize("name", ["clear_high", "clear_low", "hazy_high"])
+def test_sun_direction_from_clipped_copies(skies, name):
+    spec = next(s for s in SKIES if s.name == name)
+    img, _ = camera_copy(skies[name], "clip", 98.0)
+    est = analyse_frame(img).sun  # the 8-bit path with the default expansion
+    assert est.found
+    assert angle_deg(est.direction, direction(spec.sun_elevation, spec.sun_azimuth)) <= 4.0
+
+
+def test_hazy_sun_is_found(skies):
+    sky = skies["hazy_sunset"]
+    y = luminance(sky)
+    assert y.max() >= 20.0 * np.percentile(y, 99)  # the issue's "visible hazy sun"
+    est = analyse_frame(sky).sun
+    assert est.found and angle_deg(est.direction, direction(5, 100)) <= 2.0
