@@ -33,6 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from .color import luminance
 from .equirect import equirect_directions, solid_angles
@@ -113,7 +114,14 @@ def analyse_frame(
     return FrameLighting(radiance=radiance, radiance_full=full, sh9=sh9, sun=sun)
 
 
-def split_sun(det: _Detection, removal_k: float = REMOVAL_K) -> tuple[np.ndarray, SunEstimate]:
+def _dilate_deg(mask: np.ndarray, deg: float) -> np.ndarray:
+    h = mask.shape[0]
+    r = max(1, int(round(deg * h / 180.0)))
+    return ndimage.maximum_filter(mask, size=(2 * r + 1, 2 * r + 1), mode=("nearest", "wrap"))
+
+
+def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
+              ring_deg: float = 10.0) -> tuple[np.ndarray, SunEstimate]:
     """Move a detected sun out of the HDR frame into a directional light (module docstring).
 
     Parameters
@@ -122,6 +130,8 @@ def split_sun(det: _Detection, removal_k: float = REMOVAL_K) -> tuple[np.ndarray
         A detection that found a sun.
     removal_k : float
         Removal level ``mu + removal_k sigma``; never above the detection threshold.
+    ring_deg : float
+        The region grows only within this many degrees (in rows and columns) of the detection.
 
     Returns
     -------
@@ -136,7 +146,9 @@ def split_sun(det: _Detection, removal_k: float = REMOVAL_K) -> tuple[np.ndarray
     level = min(det.mu + removal_k * det.sigma, det.threshold)
     lab, _ = _label_sphere(y > level)
     ids = np.unique(lab[det.mask])
-    region = np.isin(lab, ids[ids > 0]) | det.mask
+    # Grown only within ring_deg of the detected region: the aureole, not a bright half-sky.
+    near = _dilate_deg(det.mask, ring_deg)
+    region = (np.isin(lab, ids[ids > 0]) & near) | det.mask
     remainder = remove_sun(hdr, region, level)
     dw = solid_angles(w, h)
     removed = (hdr[region].astype(np.float64) - remainder[region]) * dw[region, None]

@@ -294,6 +294,7 @@ def _detect_hdr(
     min_local_contrast: float = 2.0,
     max_area: float = 0.1,
     ring_deg: float = 10.0,
+    min_peak_contrast: float = 4.0,
 ) -> _Detection:
     h, w = hdr.shape[:2]
     y = luminance(hdr)
@@ -327,20 +328,56 @@ def _detect_hdr(
     else:
         yc, dc = y, dw
     median = _weighted_median(yc, dc)
+    reject = None
+    local = contrast = 0.0
     if omega > max_area * total:
-        return none(f"brightest region too large ({omega / total:.1%} of the sphere)")
-    contrast = (e / omega) / max(median, 1e-12)
-    if contrast < min_contrast:
-        return none(f"brightest region only {contrast:.2f}x the median luminance")
-    local = _ring_contrast(y, dw, region, e / omega, ring_deg)
-    if local < min_local_contrast:
-        return none(f"brightest region only {local:.2f}x its surroundings")
+        reject = f"brightest region too large ({omega / total:.1%} of the sphere)"
+    else:
+        contrast = (e / omega) / max(median, 1e-12)
+        if contrast < min_contrast:
+            reject = f"brightest region only {contrast:.2f}x the median luminance"
+        else:
+            local = _ring_contrast(y, dw, region, e / omega, ring_deg)
+            if local < min_local_contrast:
+                reject = f"brightest region only {local:.2f}x its surroundings"
+    if reject is not None:
+        small = _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast)
+        return small if small is not None else none(reject)
     dirs = equirect_directions(w, h)
     wgt = yd[region].astype(np.float64)
     dsum = (dirs[region].astype(np.float64) * wgt[:, None]).sum(axis=0)
     rgb = (hdr[region].astype(np.float64) * dw[region, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
     return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma)
+
+
+def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
+    """A small sun in a bright sky: the core around the brightest pixel, by its local contrast.
+
+    The core is the connected set of pixels around the peak above ``max(thr, peak / 4)``; it is
+    a sun when it covers at most ``max_area`` of the sphere and its mean luminance is at least
+    ``min_peak_contrast`` times the mean of the ``ring_deg`` ring around it. Its light is removed
+    from the IBL only down to that ring's level (``mu = ring mean, sigma = 0``), so a hazy sun's
+    irradiance stays what stands out of its glow.
+    """
+    h, w = y.shape
+    peak = np.unravel_index(int(np.argmax(y)), y.shape)
+    lab, _ = _label_sphere(y > max(thr, 0.25 * float(y[peak])))
+    core = lab == lab[peak]
+    omega = float(dw[core].sum(dtype=np.float64))
+    if not core.any() or omega > max_area * 4.0 * math.pi:
+        return None
+    e = float((y * dw)[core].sum(dtype=np.float64))
+    local = _ring_contrast(y, dw, core, e / omega, ring_deg)
+    if local < min_peak_contrast:
+        return None
+    ring_mean = (e / omega) / local
+    dirs = equirect_directions(w, h)
+    wgt = (y * dw)[core].astype(np.float64)
+    dsum = (dirs[core].astype(np.float64) * wgt[:, None]).sum(axis=0)
+    rgb = (hdr[core].astype(np.float64) * dw[core, None]).sum(axis=0)
+    est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
+    return _Detection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0)
 
 
 def _detect(
