@@ -223,3 +223,24 @@ def test_hazy_sun_is_found(skies):
     assert y.max() >= 20.0 * np.percentile(y, 99)  # the "visible hazy sun"
     est = analyse_frame(sky).sun
     assert est.found and angle_deg(est.direction, direction(5, 100)) <= 2.0
+
+
+def test_small_sun_in_a_bright_hazy_sky_is_found():
+    # The case: a sun about 23x the 99th percentile and 60x the median, in a glow and over a
+    # bright ground, whose threshold region is only ~3x the median (rejected as "no sun" before).
+    d = equirect_directions(512, 256).astype(np.float64)
+    s = direction(5, 100)
+    th = np.degrees(np.arccos(np.clip(d @ s, -1, 1)))
+    up = d[..., 1]
+    sky = np.where(up >= 0, 0.8 + 0.6 * (1 - np.clip(up, 0, 1)) ** 3, 0.6)[..., None] * np.array([1, .8, .7])
+    sky = sky + ((1.5 * np.exp(-0.5 * (th / 20.0) ** 2)) * (up >= 0))[..., None] * np.array([1, .6, .3])
+    p99 = np.percentile(luminance(sky), 99)
+    sky = sky + ((th < 0.7) * (up >= 0) * 26 * p99)[..., None] * np.array([1, .8, .6])
+    y = luminance(sky)
+    assert y.max() >= 20 * np.percentile(y, 99) and y.max() <= 80 * np.median(y)
+    lighting = analyse_frame(downsample_area(sky.astype(np.float32), 256, 128))
+    assert lighting.sun.found
+    assert angle_deg(lighting.sun.direction, s) <= 2.0
+    # Only what stands out of the glow becomes the sun: far less than the glow's own light.
+    glow_energy = float((luminance(sky) * solid_angles(512, 256) * (th < 30)).sum())
+    assert lighting.sun.intensity < 0.2 * glow_energy

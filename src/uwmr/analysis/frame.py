@@ -11,9 +11,10 @@ frame) this computes, as in MR360 [29] and the underwater paper §3.1:
 
 Moving the sun out of the IBL
 -----------------------------
-The detected region is grown to the connected pixels above the lower *removal level*
+The detected region is grown to the pixels above the lower *removal level*
 ``mu + removal_k sigma`` (``removal_k = 0.25``; ``mu``, ``sigma`` the luminance statistics of
-the detection), and every pixel of it is clamped to that level (:func:`uwmr.analysis.ibl.remove_sun`).
+the detection) within ``ring_deg = 10`` degrees of it, and every pixel of it is clamped to that
+level, its hue kept (as :func:`uwmr.analysis.ibl.remove_sun` does).
 What was removed, ``R(w) = L(w) - L_clamped(w)``, becomes the sun:
 
 * direction ``l = V / |V|`` with ``V = sum Y_R(w) w dOmega`` (``Y_R`` the removed luminance);
@@ -37,8 +38,8 @@ from scipy import ndimage
 
 from .color import luminance
 from .equirect import equirect_directions, solid_angles
-from .ibl import radiance_map, remove_sun, sh9_project, sh9_shader_constants
-from .sun import SunEstimate, SunTracker, _detect, _Detection, _label_sphere
+from .ibl import radiance_map, sh9_project, sh9_shader_constants
+from .sun import SunEstimate, SunTracker, _detect, _Detection
 
 #: Removal level ``mu + REMOVAL_K sigma`` down to which the sun's region leaves the IBL.
 REMOVAL_K = 0.25
@@ -114,12 +115,6 @@ def analyse_frame(
     return FrameLighting(radiance=radiance, radiance_full=full, sh9=sh9, sun=sun)
 
 
-def _dilate_deg(mask: np.ndarray, deg: float) -> np.ndarray:
-    h = mask.shape[0]
-    r = max(1, int(round(deg * h / 180.0)))
-    return ndimage.maximum_filter(mask, size=(2 * r + 1, 2 * r + 1), mode=("nearest", "wrap"))
-
-
 def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
               ring_deg: float = 10.0) -> tuple[np.ndarray, SunEstimate]:
     """Move a detected sun out of the HDR frame into a directional light (module docstring).
@@ -131,7 +126,8 @@ def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
     removal_k : float
         Removal level ``mu + removal_k sigma``; never above the detection threshold.
     ring_deg : float
-        The region grows only within this many degrees (in rows and columns) of the detection.
+        The region grows only within this many degrees (rows and columns) of the detection: the
+        aureole, not a bright half of the sky.
 
     Returns
     -------
@@ -142,18 +138,25 @@ def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
     """
     hdr = det.hdr
     h, w = hdr.shape[:2]
-    y = luminance(hdr)
     level = min(det.mu + removal_k * det.sigma, det.threshold)
-    lab, _ = _label_sphere(y > level)
-    ids = np.unique(lab[det.mask])
-    # Grown only within ring_deg of the detected region: the aureole, not a bright half-sky.
-    near = _dilate_deg(det.mask, ring_deg)
-    region = (np.isin(lab, ids[ids > 0]) & near) | det.mask
-    remainder = remove_sun(hdr, region, level)
-    dw = solid_angles(w, h)
-    removed = (hdr[region].astype(np.float64) - remainder[region]) * dw[region, None]
+    r = max(1, int(round(ring_deg * h / 180.0)))
+    rows = np.nonzero(det.mask.any(axis=1))[0]
+    # All the work happens on the rows the grown region can reach (a sun is small: cheap).
+    r0, r1 = max(int(rows[0]) - r, 0), min(int(rows[-1]) + r + 1, h)
+    win = hdr[r0:r1].astype(np.float64)
+    near = ndimage.maximum_filter(det.mask[r0:r1], size=(2 * r + 1, 2 * r + 1),
+                                  mode=("nearest", "wrap"))
+    y = luminance(win)
+    region = (y > level) & near
+    scale = level / np.maximum(y[region], 1e-30)
+    removed_px = win[region] * (1.0 - scale)[:, None]  # radiance above the level, hue kept
+    remainder = hdr.astype(np.float32, copy=True)
+    sub = remainder[r0:r1]
+    sub[region] = (win[region] * scale[:, None]).astype(np.float32)
+    dw = solid_angles(w, h)[r0:r1]
+    removed = removed_px * dw[region, None]
     yr = luminance(removed)
-    v = (equirect_directions(w, h)[region].astype(np.float64) * yr[:, None]).sum(axis=0)
+    v = (equirect_directions(w, h)[r0:r1][region].astype(np.float64) * yr[:, None]).sum(axis=0)
     e = float(yr.sum())
     norm = float(np.linalg.norm(v))
     if e <= 0 or norm <= 0:

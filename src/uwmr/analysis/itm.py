@@ -219,14 +219,24 @@ def brightness_enhancement(
         raise ParameterError(f"max_gain must be a finite number >= 1, got {max_gain!r}")
     if not 0.0 <= float(knee) < 1.0:
         raise ParameterError(f"knee must be in [0, 1), got {knee!r}")
-    h = a.shape[0]
-    mask = _smoothstep(float(knee), 1.0, luminance(np.clip(a[..., :3], 0.0, 1.0))).astype(np.float32)
+    h, w_px = a.shape[:2]
     s = max(float(sigma_deg) * h / 180.0, 1e-3)
+    out = np.ones((h, w_px), dtype=np.float32)
+    # Only the rows that are expanded, plus the kernel's reach below them, matter (§3.1 top half).
+    wrow = top_half_weights(h, blend_deg) if top_half_only else np.ones(h, dtype=np.float32)
+    rows = np.nonzero(wrow > 0)[0]
+    if rows.size == 0:
+        return out
+    r1 = int(rows[-1]) + 1
+    pad = min(h, r1 + int(np.ceil(3.0 * s)))
+    mask = _smoothstep(float(knee), 1.0, luminance(np.clip(a[:pad, :, :3], 0.0, 1.0)))
+    if not mask.any():  # nothing near saturation: the frame stays as it is
+        return out
     # Normalised blur (longitude wraps; at the poles "nearest" repeats the last row): b = 1 inside a
     # region larger than the kernel, about 1/2 on its rim, and falls off smoothly outside it.
-    b = ndimage.gaussian_filter(mask, s, mode=("nearest", "wrap"), truncate=3.0)
-    w = top_half_weights(h, blend_deg)[:, None] if top_half_only else 1.0
-    return (1.0 + (gain - 1.0) * np.clip(2.0 * b, 0.0, 1.0) * w).astype(np.float32)
+    b = ndimage.gaussian_filter(mask.astype(np.float32), s, mode=("nearest", "wrap"), truncate=3.0)
+    out[:r1] += (gain - 1.0) * np.clip(2.0 * b[:r1], 0.0, 1.0) * wrow[:r1, None]
+    return out
 
 
 def expand_highlights(

@@ -33,6 +33,16 @@ A frame has "no sun" (``found=False``) when nothing stands out, i.e. when any of
   smoothly into the band just below it (ratio 1.0-1.35 measured on synthetic gradients, against
   2.8-1200 for suns, the quarry HDRI sun and the coral cave opening).
 
+A small sun in a bright sky is still found: when the brightest region fails the tests above (a
+hazy sunset whose glow fills the threshold region, or whose sky is bright everywhere), the *core*
+around the brightest pixel (its connected pixels above ``max(mu + sigma_k sigma, peak / 4)``) is a
+sun when it covers at most 1 % of the sphere and its mean luminance is at least
+``min_peak_contrast`` (default 4) times the mean of the ``ring_deg`` ring around it. Its light is
+then only what stands out of that ring (``uwmr.analysis.frame.split_sun`` removes it down to the
+ring's level), so its irradiance is small. A hazy sunset with its sun 23x the 99th percentile and
+60x the median luminance measured 12-13 on this test (the regions' tests gave 2.9-3.7x the
+median), smooth gradients with 5 % noise about 1.2.
+
 The default thresholds were tuned on synthetic panoramas (Gaussian suns of 1.5-4 deg on noisy
 gradients, smooth gradients with up to 5 % noise, uniform images) and on the project's test data
 (``quarry_01_1k.hdr`` and its 8-bit copies, ``coral.jpg``); see ``tests/test_analysis.py``.
