@@ -12,12 +12,14 @@ uniform sampler2DShadow u_shadow_map;
 #define SOFT_SHADOWS 1  // 1: four bilinear compare taps (3x3 texels); 0: one (2x2), the CPU budget
 #endif
 
-// Irradiance E(n) from nine SH coefficients, basis order [1, y, z, x, xy, yz, 3z^2-1, xz, x^2-y^2].
+// Irradiance E(n) from nine SH coefficients, basis order [1, y, z, x, xy, yz, 3z^2-1, xz, x^2-y^2],
+// clamped at 0: nine coefficients of a peaked map ring below zero on its far side, and irradiance is
+// never negative (uwmr.analysis.reference.model_irradiance is the numpy twin).
 vec3 sh_irradiance(vec3 n) {
-    return u_sh[0]
+    return max(vec3(0.0), u_sh[0]
          + u_sh[1] * n.y + u_sh[2] * n.z + u_sh[3] * n.x
          + u_sh[4] * (n.x * n.y) + u_sh[5] * (n.y * n.z) + u_sh[6] * (3.0 * n.z * n.z - 1.0)
-         + u_sh[7] * (n.x * n.z) + u_sh[8] * (n.x * n.x - n.y * n.y);
+         + u_sh[7] * (n.x * n.z) + u_sh[8] * (n.x * n.x - n.y * n.y));
 }
 
 // Sun visibility in [0, 1]: four bilinear depth-compare taps half a texel apart (a 3x3-texel PCF
