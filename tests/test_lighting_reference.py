@@ -19,12 +19,14 @@ from uwmr.analysis.equirect import equirect_directions, solid_angles
 from uwmr.analysis.itm import brightness_enhancement, expand_highlights
 from uwmr.analysis.reference import (
     CURVES,
+    TEST_SKIES,
     SkySpec,
     analytic_sky,
     brute_force_irradiance,
     camera_copy,
     direction,
     model_irradiance,
+    renderer_irradiance,
     shape_and_level,
     sphere_normals,
     yaw_panorama,
@@ -34,16 +36,7 @@ from uwmr.errors import InputError, ParameterError
 QUARRY = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "hdri" / "quarry_01_1k.hdr"
 N = sphere_normals(24)
 
-#: The generated set: clear (a small bright disk, steep aureole) and hazy (a larger, dimmer disk in a
-#: broad aureole), high and low suns, in front of and behind the sphere.
-SKIES = [
-    SkySpec("clear_high", 55, 150, 0.27, 8e4, 4000, 2.5),
-    SkySpec("clear_low", 12, -120, 0.27, 8e4, 4000, 2.5, zenith=0.25, horizon=0.9),
-    SkySpec("hazy_high", 40, 30, 0.8, 3000, 300, 1.8, zenith=0.6, horizon=0.9,
-            sky_color=(0.8, 0.85, 0.95)),
-    SkySpec("hazy_sunset", 5, 100, 0.6, 1500, 150, 1.6, zenith=0.15, horizon=0.5, ground=0.05,
-            sun_color=(1.0, 0.6, 0.3), sky_color=(0.9, 0.6, 0.5)),
-]
+SKIES = TEST_SKIES
 
 
 def angle_deg(a, b) -> float:
@@ -201,9 +194,8 @@ def test_8bit_default_never_worse_than_itm_off(skies, curve):
     for name, sky in skies.items():
         truth = brute_force_irradiance(downsample_area(sky, 256, 128), N)
         img, k = camera_copy(sky, curve, 98.0)
-        lin = downsample_area(srgb_to_linear(img), 256, 128)  # what the GPU analysis pass hands over
-        on = shape_and_level(ours(analyse_frame(expand_highlights(lin))), k * truth)
-        off = shape_and_level(ours(analyse_frame(lin)), k * truth)
+        on = shape_and_level(renderer_irradiance(img, N)[0], k * truth)
+        off = shape_and_level(renderer_irradiance(img, N, itm=False)[0], k * truth)
         print(f"{name} {curve}: default {on[0]:.1%} ({on[1]:.2f}), itm off {off[0]:.1%} ({off[1]:.2f})")
         assert on[0] <= off[0] + 0.01
 
@@ -244,3 +236,61 @@ def test_small_sun_in_a_bright_hazy_sky_is_found():
     # Only what stands out of the glow becomes the sun: far less than the glow's own light.
     glow_energy = float((luminance(sky) * solid_angles(512, 256) * (th < 30)).sum())
     assert lighting.sun.intensity < 0.2 * glow_energy
+
+
+def test_gpu_sphere_matches_the_numpy_lighting_model(ctx, tmp_path):
+    # The renderer's white rough sphere against model_irradiance with the frame's own SH9 and sun:
+    # lib/lighting.glsl + object.frag compute kd E(n) / pi with kd = 1 - F = 0.96, plus a 4 %
+    # specular share, so the rendered radiance is ~E/pi to within a few per cent per pixel.
+    from uwmr.render.camera import Camera
+    from uwmr.scene import ObjectParams
+
+    from .test_render import H, W, env_png, make_scene, render, sphere_model
+
+    def sky(d):
+        s = direction(35, 150)  # in front of the sphere, up and to the right behind the camera
+        glow = np.exp(-0.5 * (np.degrees(np.arccos(np.clip(d @ s, -1, 1))) / 4.0) ** 2)
+        base = np.where(d[..., 1:2] > 0, [70, 110, 160], [60, 50, 40])
+        return np.clip(base + 400 * glow[..., None], 0, 255)
+
+    env = env_png(tmp_path / "sky.png", sky, 512, 256)
+    model = sphere_model(tmp_path / "sphere.glb", radius=0.5)
+    scene = make_scene(tmp_path, env, [ObjectParams(model=str(model), position=[0.0, 0.0, -2.0])],
+                       lighting__shadows="false")
+    img, r = render(ctx, scene)
+    f = r.last_frame
+    assert f.sun.found
+    cam = Camera(aspect=W / H)
+    ys, xs = np.mgrid[0:H, 0:W]
+    tx, ty = cam.tan_half()
+    d = (cam.forward + ((xs + 0.5) / W * 2 - 1)[..., None] * tx * cam.right
+         + (1 - (ys + 0.5) / H * 2)[..., None] * ty * cam.up)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    c = np.array([0.0, 0.0, -2.0])
+    b = d @ c
+    disc = b * b - (c @ c - (0.5 * 0.9) ** 2)  # stay inside the silhouette
+    hit = disc > 0
+    n = (d[hit] * (b[hit] - np.sqrt(b[hit] ** 2 - (c @ c - 0.25)))[:, None] - c) / 0.5
+    want = model_irradiance(f.sh9, f.sun_dir, f.sun_irradiance, n, ambient=f.ambient) / np.pi
+    got = srgb_to_linear(img[hit]).astype(np.float64)
+    assert want.max() < 1.0  # nothing clips in the output
+    shape, level = shape_and_level(got, want)
+    print(f"GPU sphere vs numpy model: shape {shape:.2%}, level {level:.3f}")
+    assert shape < 0.04 and 0.94 < level < 1.04
+
+
+@pytest.mark.parametrize("curve", ["clip", "gamma"])
+@pytest.mark.parametrize("name", ["hazy_high", "hazy_sunset", "quarry yaw 0", "quarry yaw 90"])
+def test_8bit_level_where_the_clipped_sun_is_not_most_of_the_light(skies, request, name, curve):
+    # Linear-below-clip copies keep the frame's exposure: the white sphere is as bright as the
+    # frame says (within 15 %) wherever the clipped sun is not most of the light. The clear skies
+    # (the sun 3/4 of the light, 55-76x the clipped energy) cannot be: see docs/LIGHTING.md.
+    if name.startswith("quarry"):
+        pano = yaw_panorama(request.getfixturevalue("quarry"), float(name.split()[-1]))
+    else:
+        pano = skies[name]
+    truth = brute_force_irradiance(downsample_area(pano, 256, 128), N)
+    img, k = camera_copy(pano, curve, 98.0)
+    shape, level = shape_and_level(renderer_irradiance(img, N)[0], k * truth)
+    print(f"{name} {curve}: shape {shape:.1%} level {level:.2f}")
+    assert abs(level - 1.0) <= 0.15

@@ -53,11 +53,13 @@ __all__ = [
     "CURVES",
     "LINEAR_CURVES",
     "SkySpec",
+    "TEST_SKIES",
     "analytic_sky",
     "brute_force_irradiance",
     "camera_copy",
     "direction",
     "model_irradiance",
+    "renderer_irradiance",
     "shape_and_level",
     "sphere_normals",
     "yaw_panorama",
@@ -291,6 +293,62 @@ def analytic_sky(spec: SkySpec, width: int = 512, supersample: int = 4) -> np.nd
     sun = (halo + disk) * (up >= 0)  # the ground hides what of the sun is below the horizon
     img = img + sun[..., None] * np.asarray(spec.sun_color)
     return downsample_area(img.astype(np.float32), width, width // 2)
+
+
+#: The generated set: clear skies (a small, bright disk in a steep aureole; the sun gives about
+#: 3/4 of the light, as on a clear day) and hazy ones (a larger, dimmer disk in a broad aureole),
+#: high and low suns, in front of the sphere (azimuth > 90 deg), beside and behind it.
+TEST_SKIES = (
+    SkySpec("clear_high", 55, 150, 0.27, 8e4, 4000, 2.5),
+    SkySpec("clear_low", 12, -120, 0.27, 8e4, 4000, 2.5, zenith=0.25, horizon=0.9),
+    SkySpec("hazy_high", 40, 30, 0.8, 3000, 300, 1.8, zenith=0.6, horizon=0.9,
+            sky_color=(0.8, 0.85, 0.95)),
+    SkySpec("hazy_sunset", 5, 100, 0.6, 1500, 150, 1.6, zenith=0.15, horizon=0.5, ground=0.05,
+            sun_color=(1.0, 0.6, 0.3), sky_color=(0.9, 0.6, 0.5)),
+)
+
+
+def renderer_irradiance(image: np.ndarray, normals: np.ndarray, *, itm: bool = True,
+                        max_gain: float = 8.0, size: int = 256):
+    """The diffuse irradiance the renderer derives from a frame, in numpy (the pipeline's steps).
+
+    ``uint8`` frames are sRGB-decoded and area-averaged to ``size x size/2`` (what the GPU analysis
+    pass hands over), expanded when ``itm`` (:func:`uwmr.analysis.itm.expand_highlights`), then
+    analysed (:func:`uwmr.analysis.analyse_frame`); float frames are linear HDR and only averaged.
+
+    Parameters
+    ----------
+    image : numpy.ndarray
+        ``(H, W, 3)`` equirect frame, ``uint8`` sRGB or float linear.
+    normals : numpy.ndarray
+        ``(..., 3)`` unit normals.
+    itm : bool
+        ``lighting.itm``.
+    max_gain : float
+        ``lighting.itm_max_luminance``.
+    size : int
+        Analysis width.
+
+    Returns
+    -------
+    irradiance : numpy.ndarray
+        ``(..., 3)`` from :func:`model_irradiance` at ``ambient = sun_intensity = 1``.
+    lighting : uwmr.analysis.FrameLighting
+        The analysis.
+    """
+    from .color import srgb_to_linear
+    from .frame import analyse_frame
+    from .itm import expand_highlights
+
+    a = np.asarray(image)[..., :3]
+    lin = srgb_to_linear(a) if a.dtype == np.uint8 else a.astype(np.float32)
+    small = downsample_area(lin, size, size // 2)
+    if a.dtype == np.uint8 and itm:
+        small = expand_highlights(small, max_gain=max_gain, top_half_only=True)
+    lighting = analyse_frame(small)
+    sun = lighting.sun
+    irr = np.asarray(sun.color) * sun.intensity if sun.found else np.zeros(3)
+    return model_irradiance(lighting.sh9, sun.direction, irr, normals), lighting
 
 
 def _filmic(x: np.ndarray) -> np.ndarray:
