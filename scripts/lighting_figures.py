@@ -37,7 +37,7 @@ QUARRY = ROOT.parent / "shared" / "data" / "hdri" / "quarry_01_1k.hdr"
 PERCENTILES = (95.0, 98.0, 99.5)
 N = sphere_normals(40)
 FIG_N = sphere_normals(64)
-COLUMNS = ("reference", "HDR in", "8-bit, default", "8-bit, itm off")
+COLUMNS = ("truth", "from HDR", "8-bit p98", "itm off")
 
 
 def panoramas() -> dict:

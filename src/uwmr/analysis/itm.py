@@ -1,10 +1,45 @@
 r"""Inverse tone mapping: LDR 360° video to HDR radiance for image-based lighting.
 
 IBL needs HDR radiance but 360° video is captured in LDR, so MR360 [29] and the underwater paper
-(§3.1) expand each frame with inverse tone mapping after Iorns & Rhee [12]. We use the inverse of
-Reinhard et al.'s global operator (Reinhard, Stark, Shirley and Ferwerda, "Photographic tone
-reproduction for digital images", SIGGRAPH 2002) as proposed by Banterle, Ledda, Debattista and
-Chalmers ("Inverse tone mapping", GRAPHITE 2006).
+(§3.1) expand each frame with inverse tone mapping after Iorns & Rhee [12].
+
+Energy-restoring expansion (the default, :func:`expand_highlights`)
+-------------------------------------------------------------------
+A camera's 8-bit frame is, below its clip point, the scene's light in the frame's own exposure, so
+that part is left exactly as filmed; only near-saturated regions, where light was cut off, are
+expanded, with a smooth brightness-enhancement function in the manner of Rempel, Trentacoste,
+Seetzen, Young, Heidrich, Whitehead and Ward ("Ldr2Hdr: on-the-fly reverse tone mapping of legacy
+video and photographs", SIGGRAPH 2007):
+
+.. math::
+
+    m = \mathrm{smoothstep}(k, 1, Y), \qquad
+    b = G_\sigma * m, \qquad
+    g = 1 + (g_{max} - 1)\, w(\mathrm{lat})\, \min(1, 2 b), \qquad
+    L_{out} = g\, L_{in}
+
+with ``Y`` the display-linear luminance, the knee ``k = 0.9``, ``G_sigma`` a Gaussian of
+``sigma = 4`` degrees (longitude wraps), ``g_max = lighting.itm_max_luminance = 8`` and ``w`` the
+top-half weight below. ``b`` is about 1/2 on the rim of a saturated region and 1 inside one larger
+than the kernel, so a large clipped region (a sun and its halo) gains ``g_max`` in its middle and
+the gain falls off smoothly around it; a small one (a glint) gains less; pixels away from any
+saturated region keep their value exactly. The sun that this expanded frame shows is then moved
+out of the IBL into the directional light exactly once (:mod:`uwmr.analysis.frame`).
+
+The defaults were chosen on the generated test set of :mod:`uwmr.analysis.reference` (4 analytic
+skies and quarry_01 at 4 yaws, 4 camera curves, 3 exposures; docs/LIGHTING.md): ``g_max = 8`` gave
+the lowest mean shape error with no case worse than ``itm = false`` (2 and 4 under-expand, 16 and
+32 are worse than no expansion on 5 and 16 cases); ``sigma`` of 2, 4 or 8 degrees changed the mean
+by < 0.5 point; a knee of 0.5-0.6 helps shoulder curves (Reinhard, filmic) by 8-10 points but
+also expands bright sky broadly, which moved the detected sun by ~20 degrees on the clear skies.
+
+Banterle's inverse of Reinhard (kept: :func:`inverse_tone_map`)
+---------------------------------------------------------------
+The earlier default used the inverse of Reinhard et al.'s global operator (Reinhard, Stark, Shirley
+and Ferwerda, "Photographic tone reproduction for digital images", SIGGRAPH 2002) as proposed by
+Banterle, Ledda, Debattista and Chalmers ("Inverse tone mapping", GRAPHITE 2006) on the whole top
+half. It expands the mid-tones too (0.5 -> 1), so a white object came out 1.4-2.5x brighter than
+the frame around it on the test set, and the detected sun then added the sun's energy again.
 
 Operator
 --------
@@ -38,7 +73,14 @@ import numpy as np
 from ..errors import InputError, ParameterError
 from .color import luminance
 
-__all__ = ["inverse_tone_map", "expand_luminance", "reinhard_forward", "top_half_weights"]
+__all__ = [
+    "inverse_tone_map",
+    "expand_luminance",
+    "reinhard_forward",
+    "top_half_weights",
+    "brightness_enhancement",
+    "expand_highlights",
+]
 
 
 def _check_white(max_luminance: float) -> float:
