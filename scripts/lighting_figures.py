@@ -106,7 +106,8 @@ def main() -> int:
         shape, level = shape_and_level(ours, truth)
         hdr_rows.append(f"| {name} | {shape:.1%} | {level:.3f} | {angle(lit.sun.direction, sun):.1f}° |")
         norm = 0.8 / float(np.nanmax(truth / np.pi))
-        fig = [shade(brute_force_irradiance(small, FIG_N), norm), shade(renderer_irradiance(pano, FIG_N)[0], norm)]
+        fig = [shade(brute_force_irradiance(small, FIG_N), norm),
+               shade(renderer_irradiance(pano, FIG_N)[0], norm)]
         for curve in CURVES:
             for pc in PERCENTILES:
                 img, k = camera_copy(pano, curve, pc)

@@ -85,8 +85,8 @@ class LightingParams:
     shadow_map_size: int = param(2048, "shadow map resolution", unit="px", lo=256, hi=8192, rebuild=True)
     ground_height: float = param(-1.5, "the shadow-catcher plane y", unit="m", lo=-100.0, hi=0.0)
     itm: bool = param(True, "inverse tone mapping; never applied to linear HDR input")
-    itm_max_luminance: float = param(8.0, "inverse tone mapping: what an 8-bit white maps to in a large clipped region",
-                                     lo=1.01, hi=1000.0)  # > 1: the inverse has no white point at 1
+    itm_max_luminance: float = param(8.0, "inverse tone mapping: gain inside a large clipped region",
+                                     lo=1.01, hi=1000.0)  # the expansion's g_max (analysis.itm)
     naive_ambient: float = param(0.8, "constant ambient light of the naive mode", lo=0.0, hi=10.0)
 
 

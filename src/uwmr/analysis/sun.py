@@ -178,9 +178,9 @@ def prepare_hdr(
     ----------
     image : numpy.ndarray
         ``(H, W, 3|4)`` equirect frame, ``W = 2 H``: ``uint8`` sRGB (decoded, area-averaged, then
-        its near-saturated regions of the top half expanded when ``itm``) or ``float16/32/64`` linear HDR (only
-        area-averaged; never expanded). Alpha is ignored. NaN/Inf become 0 with a warning,
-        negative values are clipped to 0.
+        its near-saturated regions of the top half expanded when ``itm``) or ``float16/32/64``
+        linear HDR (only area-averaged; never expanded). Alpha is ignored. NaN/Inf become 0 with a
+        warning, negative values are clipped to 0.
     itm : bool
         Apply inverse tone mapping to 8-bit input (paper §3.1).
     max_luminance : float
@@ -339,7 +339,6 @@ def _detect_hdr(
         yc, dc = y, dw
     median = _weighted_median(yc, dc)
     reject = None
-    local = contrast = 0.0
     if omega > max_area * total:
         reject = f"brightest region too large ({omega / total:.1%} of the sphere)"
     else:
