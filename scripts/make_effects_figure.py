@@ -20,8 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 EFFECTS = ("caustics", "godrays", "fog", "particles")
 # The detected sun of the demo is ahead of the camera, so the fish are backlit and show caustics only
 # on their backs; the last two panels light the same frame with a manual sun behind the camera.
+# Irradiance 1 x the demo's sun_intensity 7.5: the same light as before the demo's scales were raised.
 SUN_BEHIND = ["lighting.detect_sun=false", "lighting.sun_direction=[0.3,0.8,0.5]",
-              "lighting.manual_sun_irradiance=3.0"]
+              "lighting.manual_sun_irradiance=1.0"]
 PANELS = [("MR360 (no underwater effects)", "mr360", (), []),
           ("caustics", "underwater", ("caustics",), []),
           ("god rays", "underwater", ("godrays",), []),

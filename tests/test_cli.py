@@ -101,7 +101,7 @@ def test_detect_sun_on_a_clipped_8bit_copy(shared_data, tmp_path):
     sun = json.loads(out)
     assert code == 0 and sun["found"], err
     # Within 4 degrees of the sun (issue 11's bound for clipped copies): the clipped blob is cut by
-    # the horizon, so the centroid of what is left sits a few degrees high (measured 3.6 deg).
+    # the horizon, so the centroid of what is left sits a few degrees high (measured 3.9 deg).
     from uwmr.analysis import detect_sun
     truth = np.array(detect_sun(hdr).direction)  # the HDR's own sun (within 0.3 deg, issue 11)
     assert np.degrees(np.arccos(np.clip(np.dot(sun["direction"], truth), -1, 1))) <= 4.0
