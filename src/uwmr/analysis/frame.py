@@ -5,9 +5,28 @@ frame) this computes, as in MR360 [29] and the underwater paper §3.1:
 
 * the linear HDR frame (sRGB decode + inverse tone mapping of the top half for 8-bit input),
 * the sun (:func:`uwmr.analysis.sun.detect_sun`), optionally smoothed by a :class:`SunTracker`,
-* the 64x32 IBL radiance map, with the sun region clamped to the detection threshold so the
-  sun's energy is not counted twice (it is rendered as a directional light), and
+* the 64x32 IBL radiance map with the sun moved out of it into the directional light exactly
+  once (below), and
 * its SH9 irradiance as shader constants (:func:`uwmr.analysis.ibl.sh9_shader_constants`).
+
+Moving the sun out of the IBL
+-----------------------------
+The detected region is grown to the pixels above the lower *removal level*
+``mu + removal_k sigma`` (``removal_k = 0.25``; ``mu``, ``sigma`` the luminance statistics of
+the detection) within ``ring_deg = 10`` degrees of it, and every pixel of it is clamped to that
+level, its hue kept (as :func:`uwmr.analysis.ibl.remove_sun` does).
+What was removed, ``R(w) = L(w) - L_clamped(w)``, becomes the sun:
+
+* direction ``l = V / |V|`` with ``V = sum Y_R(w) w dOmega`` (``Y_R`` the removed luminance);
+* irradiance (RGB) ``|V| * sum R dOmega / sum Y_R dOmega``.
+
+For every normal that sees all of the removed region, ``sum R(w) max(0, n.w) dOmega = n.V``
+exactly, so the IBL plus the sun give the frame's own irradiance, with no energy counted twice
+(the earlier version kept the clamped part in the IBL *and* counted the region's whole energy
+``sum Y dOmega`` as the sun). The lower removal level takes the bright aureole out of the SH9 too,
+where its peak made the nine coefficients ring: on the HDR test set (docs/LIGHTING.md) the shape
+error of quarry_01 fell from 3.3 % to 2.6 % with ``removal_k = 0.25`` (2.8 % at 0.5; at 0 the
+hazy skies lose a fifth of the sky to the "sun").
 """
 
 from __future__ import annotations
@@ -15,11 +34,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
-from .ibl import radiance_map, remove_sun, sh9_project, sh9_shader_constants
-from .sun import SunEstimate, SunTracker, _detect
+from .color import luminance
+from .equirect import equirect_directions, solid_angles
+from .ibl import radiance_map, sh9_project, sh9_shader_constants
+from .sun import SunEstimate, SunTracker, _detect, _Detection
 
-__all__ = ["FrameLighting", "analyse_frame"]
+#: Removal level ``mu + REMOVAL_K sigma`` down to which the sun's region leaves the IBL.
+REMOVAL_K = 0.25
+
+__all__ = ["FrameLighting", "analyse_frame", "split_sun", "REMOVAL_K"]
 
 
 @dataclass
@@ -49,7 +74,7 @@ def analyse_frame(
     image: np.ndarray,
     *,
     itm: bool = True,
-    max_luminance: float = 20.0,
+    max_luminance: float = 8.0,
     tracker: SunTracker | None = None,
     work_width: int = 512,
     sigma_k: float = 2.0,
@@ -63,7 +88,7 @@ def analyse_frame(
     itm : bool
         Inverse-tone-map 8-bit input on the top half (paper §3.1); never applied to float input.
     max_luminance : float
-        White point of the inverse tone mapping.
+        Gain of the expansion of saturated regions (:func:`uwmr.analysis.itm.expand_highlights`).
     tracker : SunTracker, optional
         Temporal smoothing of the sun across frames; the raw detection is used without one.
     work_width : int
@@ -79,11 +104,64 @@ def analyse_frame(
     hdr = det.hdr
     full = radiance_map(hdr)
     if det.estimate.found:
-        # Clamp at the analysis resolution, then average: removes exactly the energy above the
-        # threshold inside the region (MR360 [29] renders it as the directional light instead).
-        radiance = radiance_map(remove_sun(hdr, det.mask, det.threshold))
+        # Clamp at the analysis resolution, then average (MR360 [29] renders what was removed as
+        # the directional light instead).
+        remainder, estimate = split_sun(det)
+        radiance = radiance_map(remainder)
     else:
-        radiance = full.copy()
+        radiance, estimate = full.copy(), det.estimate
     sh9 = sh9_shader_constants(sh9_project(radiance))
-    sun = tracker.update(det.estimate) if tracker is not None else det.estimate
+    sun = tracker.update(estimate) if tracker is not None else estimate
     return FrameLighting(radiance=radiance, radiance_full=full, sh9=sh9, sun=sun)
+
+
+def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
+              ring_deg: float = 10.0) -> tuple[np.ndarray, SunEstimate]:
+    """Move a detected sun out of the HDR frame into a directional light (module docstring).
+
+    Parameters
+    ----------
+    det : _Detection
+        A detection that found a sun.
+    removal_k : float
+        Removal level ``mu + removal_k sigma``; never above the detection threshold.
+    ring_deg : float
+        The region grows only within this many degrees (rows and columns) of the detection: the
+        aureole, not a bright half of the sky.
+
+    Returns
+    -------
+    remainder : numpy.ndarray
+        ``(h, w, 3)`` ``float32`` frame with the sun's region clamped to the removal level.
+    sun : SunEstimate
+        Direction and RGB irradiance of what was removed.
+    """
+    hdr = det.hdr
+    h, w = hdr.shape[:2]
+    level = min(det.mu + removal_k * det.sigma, det.threshold)
+    r = max(1, int(round(ring_deg * h / 180.0)))
+    rows = np.nonzero(det.mask.any(axis=1))[0]
+    # All the work happens on the rows the grown region can reach (a sun is small: cheap).
+    r0, r1 = max(int(rows[0]) - r, 0), min(int(rows[-1]) + r + 1, h)
+    win = hdr[r0:r1].astype(np.float64)
+    near = ndimage.maximum_filter(det.mask[r0:r1], size=(2 * r + 1, 2 * r + 1),
+                                  mode=("nearest", "wrap"))
+    y = luminance(win)
+    region = (y > level) & near
+    scale = level / np.maximum(y[region], 1e-30)
+    removed_px = win[region] * (1.0 - scale)[:, None]  # radiance above the level, hue kept
+    remainder = hdr.astype(np.float32, copy=True)
+    sub = remainder[r0:r1]
+    sub[region] = (win[region] * scale[:, None]).astype(np.float32)
+    dw = solid_angles(w, h)[r0:r1]
+    removed = removed_px * dw[region, None]
+    yr = luminance(removed)
+    v = (equirect_directions(w, h)[r0:r1][region].astype(np.float64) * yr[:, None]).sum(axis=0)
+    e = float(yr.sum())
+    norm = float(np.linalg.norm(v))
+    if e <= 0 or norm <= 0:
+        return remainder, det.estimate
+    rgb = removed.sum(axis=0) / e  # colour of the removed light, luminance 1
+    est = SunEstimate.from_direction(v, color=rgb, intensity=norm,
+                                     solid_angle=float(dw[region].sum(dtype=np.float64)))
+    return remainder, est

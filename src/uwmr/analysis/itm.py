@@ -1,10 +1,45 @@
 r"""Inverse tone mapping: LDR 360° video to HDR radiance for image-based lighting.
 
 IBL needs HDR radiance but 360° video is captured in LDR, so MR360 [29] and the underwater paper
-(§3.1) expand each frame with inverse tone mapping after Iorns & Rhee [12]. We use the inverse of
-Reinhard et al.'s global operator (Reinhard, Stark, Shirley and Ferwerda, "Photographic tone
-reproduction for digital images", SIGGRAPH 2002) as proposed by Banterle, Ledda, Debattista and
-Chalmers ("Inverse tone mapping", GRAPHITE 2006).
+(§3.1) expand each frame with inverse tone mapping after Iorns & Rhee [12].
+
+Energy-restoring expansion (the default, :func:`expand_highlights`)
+-------------------------------------------------------------------
+A camera's 8-bit frame is, below its clip point, the scene's light in the frame's own exposure, so
+that part is left exactly as filmed; only near-saturated regions, where light was cut off, are
+expanded, with a smooth brightness-enhancement function in the manner of Rempel, Trentacoste,
+Seetzen, Young, Heidrich, Whitehead and Ward ("Ldr2Hdr: on-the-fly reverse tone mapping of legacy
+video and photographs", SIGGRAPH 2007):
+
+.. math::
+
+    m = \mathrm{smoothstep}(k, 1, Y), \qquad
+    b = G_\sigma * m, \qquad
+    g = 1 + (g_{max} - 1)\, w(\mathrm{lat})\, \min(1, 2 b), \qquad
+    L_{out} = g\, L_{in}
+
+with ``Y`` the display-linear luminance, the knee ``k = 0.9``, ``G_sigma`` a Gaussian of
+``sigma = 4`` degrees (longitude wraps), ``g_max = lighting.itm_max_luminance = 8`` and ``w`` the
+top-half weight below. ``b`` is about 1/2 on the rim of a saturated region and 1 inside one larger
+than the kernel, so a large clipped region (a sun and its halo) gains ``g_max`` in its middle and
+the gain falls off smoothly around it; a small one (a glint) gains less; pixels away from any
+saturated region keep their value exactly. The sun that this expanded frame shows is then moved
+out of the IBL into the directional light exactly once (:mod:`uwmr.analysis.frame`).
+
+The defaults were chosen on the generated test set of :mod:`uwmr.analysis.reference` (4 analytic
+skies and quarry_01 at 4 yaws, 4 camera curves, 3 exposures; docs/LIGHTING.md): ``g_max = 8`` gave
+the lowest mean shape error with no case worse than ``itm = false`` (2 and 4 under-expand, 16 and
+32 are worse than no expansion on 5 and 16 cases); ``sigma`` of 2, 4 or 8 degrees changed the mean
+by < 0.5 point; a knee of 0.5-0.6 helps shoulder curves (Reinhard, filmic) by 8-10 points but
+also expands bright sky broadly, which moved the detected sun by ~20 degrees on the clear skies.
+
+Banterle's inverse of Reinhard (kept: :func:`inverse_tone_map`)
+---------------------------------------------------------------
+The earlier default used the inverse of Reinhard et al.'s global operator (Reinhard, Stark, Shirley
+and Ferwerda, "Photographic tone reproduction for digital images", SIGGRAPH 2002) as proposed by
+Banterle, Ledda, Debattista and Chalmers ("Inverse tone mapping", GRAPHITE 2006) on the whole top
+half. It expands the mid-tones too (0.5 -> 1), so a white object came out 1.4-2.5x brighter than
+the frame around it on the test set, and the detected sun then added the sun's energy again.
 
 Operator
 --------
@@ -38,7 +73,14 @@ import numpy as np
 from ..errors import InputError, ParameterError
 from .color import luminance
 
-__all__ = ["inverse_tone_map", "expand_luminance", "reinhard_forward", "top_half_weights"]
+__all__ = [
+    "inverse_tone_map",
+    "expand_luminance",
+    "reinhard_forward",
+    "top_half_weights",
+    "brightness_enhancement",
+    "expand_highlights",
+]
 
 
 def _check_white(max_luminance: float) -> float:
@@ -172,3 +214,99 @@ def inverse_tone_map(
     gain = (1.0 - w) + w * ratio
     out[r0:r1] = block * gain[..., None]
     return out
+
+
+def _smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
+    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def brightness_enhancement(
+    linear_rgb: np.ndarray,
+    max_gain: float = 8.0,
+    knee: float = 0.9,
+    sigma_deg: float = 4.0,
+    top_half_only: bool = True,
+    blend_deg: float = 5.0,
+) -> np.ndarray:
+    """Per-pixel gain of the brightness-enhancement expansion (see :func:`expand_highlights`).
+
+    Parameters
+    ----------
+    linear_rgb : numpy.ndarray
+        ``(H, W, 3|4)`` linear-light LDR equirect frame in [0, 1].
+    max_gain : float
+        Gain at the centre of a saturated region much larger than the kernel (>= 1).
+    knee : float
+        Display luminance where the saturation mask starts (it is 1 at display white).
+    sigma_deg : float
+        Standard deviation of the Gaussian kernel in degrees of latitude.
+    top_half_only : bool
+        Paper §3.1: expand only above the horizon (blended over ``blend_deg``).
+    blend_deg : float
+        Half-width of the horizon blend.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W)`` ``float32`` gain >= 1.
+    """
+    from scipy import ndimage  # the detection imports it anyway; kept local to this function
+
+    a = np.asarray(linear_rgb)
+    if a.ndim != 3 or a.shape[2] not in (3, 4):
+        raise InputError(f"brightness_enhancement needs an (H, W, 3) image, got shape {a.shape}")
+    gain = float(max_gain)
+    if not np.isfinite(gain) or gain < 1.0:
+        raise ParameterError(f"max_gain must be a finite number >= 1, got {max_gain!r}")
+    if not 0.0 <= float(knee) < 1.0:
+        raise ParameterError(f"knee must be in [0, 1), got {knee!r}")
+    h, w_px = a.shape[:2]
+    s = max(float(sigma_deg) * h / 180.0, 1e-3)
+    out = np.ones((h, w_px), dtype=np.float32)
+    # Only the rows that are expanded, plus the kernel's reach below them, matter (§3.1 top half).
+    wrow = top_half_weights(h, blend_deg) if top_half_only else np.ones(h, dtype=np.float32)
+    rows = np.nonzero(wrow > 0)[0]
+    if rows.size == 0:
+        return out
+    r1 = int(rows[-1]) + 1
+    pad = min(h, r1 + int(np.ceil(3.0 * s)))
+    mask = _smoothstep(float(knee), 1.0, luminance(np.clip(a[:pad, :, :3], 0.0, 1.0)))
+    if not mask.any():  # nothing near saturation: the frame stays as it is
+        return out
+    # Normalised blur (longitude wraps; at the poles "nearest" repeats the last row): b = 1 inside a
+    # region larger than the kernel, about 1/2 on its rim, and falls off smoothly outside it.
+    b = ndimage.gaussian_filter(mask.astype(np.float32), s, mode=("nearest", "wrap"), truncate=3.0)
+    out[:r1] += (gain - 1.0) * np.clip(2.0 * b[:r1], 0.0, 1.0) * wrow[:r1, None]
+    return out
+
+
+def expand_highlights(
+    linear_rgb: np.ndarray,
+    max_gain: float = 8.0,
+    knee: float = 0.9,
+    sigma_deg: float = 4.0,
+    top_half_only: bool = True,
+    blend_deg: float = 5.0,
+) -> np.ndarray:
+    """Energy-restoring inverse tone mapping: expand only near-saturated regions (Rempel 2007).
+
+    ``out = linear * g`` with ``g = 1 + (max_gain - 1) w(lat) min(1, 2 (G_sigma * m))``, where
+    ``m = smoothstep(knee, 1, Y)`` marks near-saturated pixels and ``G_sigma *`` is a Gaussian blur
+    (see the module docstring). Pixels far from any saturated region keep their value exactly.
+
+    Parameters
+    ----------
+    linear_rgb : numpy.ndarray
+        ``(H, W, 3|4)`` linear-light values in [0, 1] (sRGB-decoded LDR).
+    max_gain, knee, sigma_deg, top_half_only, blend_deg
+        As :func:`brightness_enhancement`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(H, W, 3)`` ``float32`` linear HDR.
+    """
+    g = brightness_enhancement(linear_rgb, max_gain, knee, sigma_deg, top_half_only, blend_deg)
+    rgb = np.clip(np.asarray(linear_rgb)[..., :3].astype(np.float32), 0.0, 1.0)
+    return rgb * g[..., None]

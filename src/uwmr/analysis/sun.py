@@ -5,9 +5,9 @@ assuming the main light source underwater is the sun and only detecting one ligh
 DESIGN ("Per-frame pipeline", item 2):
 
 1. The frame is brought to linear HDR: 8-bit sRGB input is decoded with the exact sRGB curve,
-   area-averaged to at most ``work_width x work_width/2`` and inverse-tone-mapped on the top half
-   (Banterle 2006 after Iorns & Rhee [12], see :mod:`uwmr.analysis.itm`); float input is linear
-   HDR already and is only area-averaged.
+   area-averaged to at most ``work_width x work_width/2`` and its near-saturated regions of the
+   top half expanded (:func:`uwmr.analysis.itm.expand_highlights`; the linear part is kept); float
+   input is linear HDR already and is only area-averaged.
 2. Luminance ``Y = 0.3 R + 0.59 G + 0.11 B``; its solid-angle weighted mean ``mu`` and standard
    deviation ``sigma`` over the sphere give the threshold ``mu + sigma_k sigma``.
 3. Pixels above the threshold form regions (8-connectivity, ``scipy.ndimage.label``); regions that
@@ -33,6 +33,16 @@ A frame has "no sun" (``found=False``) when nothing stands out, i.e. when any of
   smoothly into the band just below it (ratio 1.0-1.35 measured on synthetic gradients, against
   2.8-1200 for suns, the quarry HDRI sun and the coral cave opening).
 
+A small sun in a bright sky is still found: when the brightest region fails the tests above (a
+hazy sunset whose glow fills the threshold region, or whose sky is bright everywhere), the *core*
+around the brightest pixel (its connected pixels above ``max(mu + sigma_k sigma, peak / 4)``) is a
+sun when it covers at most 1 % of the sphere and its mean luminance is at least
+``min_peak_contrast`` (default 4) times the mean of the ``ring_deg`` ring around it. Its light is
+then only what stands out of that ring (``uwmr.analysis.frame.split_sun`` removes it down to the
+ring's level), so its irradiance is small. A hazy sunset with its sun 23x the 99th percentile and
+60x the median luminance measured 12-13 on this test (the regions' tests gave 2.9-3.7x the
+median), smooth gradients with 5 % noise about 1.2.
+
 The default thresholds were tuned on synthetic panoramas (Gaussian suns of 1.5-4 deg on noisy
 gradients, smooth gradients with up to 5 % noise, uniform images) and on the project's test data
 (``quarry_01_1k.hdr`` and its 8-bit copies, ``coral.jpg``); see ``tests/test_analysis.py``.
@@ -52,7 +62,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import InputError, ParameterError
 from .color import luminance, srgb_to_linear
 from .equirect import downsample_area, equirect_directions, solid_angles
-from .itm import inverse_tone_map
+from .itm import expand_highlights
 
 __all__ = ["SunEstimate", "SunTracker", "detect_sun", "prepare_hdr"]
 
@@ -160,7 +170,7 @@ def _check_float(name: str, value, lo: float | None = None, hi: float | None = N
 
 
 def prepare_hdr(
-    image: np.ndarray, *, itm: bool = True, max_luminance: float = 20.0, work_width: int = 512
+    image: np.ndarray, *, itm: bool = True, max_luminance: float = 8.0, work_width: int = 512
 ) -> np.ndarray:
     """Bring an equirect frame to linear HDR at the analysis resolution.
 
@@ -168,13 +178,14 @@ def prepare_hdr(
     ----------
     image : numpy.ndarray
         ``(H, W, 3|4)`` equirect frame, ``W = 2 H``: ``uint8`` sRGB (decoded, area-averaged, then
-        inverse-tone-mapped on the top half when ``itm``) or ``float16/32/64`` linear HDR (only
-        area-averaged; never expanded). Alpha is ignored. NaN/Inf become 0 with a warning,
-        negative values are clipped to 0.
+        its near-saturated regions of the top half expanded when ``itm``) or ``float16/32/64``
+        linear HDR (only area-averaged; never expanded). Alpha is ignored. NaN/Inf become 0 with a
+        warning, negative values are clipped to 0.
     itm : bool
         Apply inverse tone mapping to 8-bit input (paper §3.1).
     max_luminance : float
-        White point of the inverse tone mapping.
+        Gain of the expansion at the centre of a large saturated region (``max_gain`` of
+        :func:`uwmr.analysis.itm.expand_highlights`): what an LDR white maps to.
     work_width : int
         Largest analysis width; larger frames are area-averaged to ``work_width x work_width/2``.
 
@@ -216,7 +227,7 @@ def prepare_hdr(
         lin = downsample_area(lin, ww, ww // 2)
     if is_ldr and itm:
         # Paper §3.1: inverse tone mapping on the top half of the video only.
-        lin = inverse_tone_map(lin, max_luminance=max_luminance, top_half_only=True)
+        lin = expand_highlights(lin, max_gain=max_luminance, top_half_only=True)
     return lin
 
 
@@ -281,6 +292,8 @@ class _Detection:
     threshold: float
     hdr: np.ndarray  # (h, w, 3) the analysed HDR image
     reason: str
+    mu: float = 0.0  # solid-angle weighted mean and standard deviation of the luminance
+    sigma: float = 0.0
 
 
 def _detect_hdr(
@@ -291,6 +304,7 @@ def _detect_hdr(
     min_local_contrast: float = 2.0,
     max_area: float = 0.1,
     ring_deg: float = 10.0,
+    min_peak_contrast: float = 4.0,
 ) -> _Detection:
     h, w = hdr.shape[:2]
     y = luminance(hdr)
@@ -304,7 +318,7 @@ def _detect_hdr(
     empty = np.zeros((h, w), dtype=bool)
 
     def none(reason: str) -> _Detection:
-        return _Detection(SunEstimate.none(), empty, thr, hdr, reason)
+        return _Detection(SunEstimate.none(), empty, thr, hdr, reason, mu, sigma)
 
     if not (sigma > 1e-4 * mu) or mu <= 0:
         return none("flat image")
@@ -324,27 +338,62 @@ def _detect_hdr(
     else:
         yc, dc = y, dw
     median = _weighted_median(yc, dc)
+    reject = None
     if omega > max_area * total:
-        return none(f"brightest region too large ({omega / total:.1%} of the sphere)")
-    contrast = (e / omega) / max(median, 1e-12)
-    if contrast < min_contrast:
-        return none(f"brightest region only {contrast:.2f}x the median luminance")
-    local = _ring_contrast(y, dw, region, e / omega, ring_deg)
-    if local < min_local_contrast:
-        return none(f"brightest region only {local:.2f}x its surroundings")
+        reject = f"brightest region too large ({omega / total:.1%} of the sphere)"
+    else:
+        contrast = (e / omega) / max(median, 1e-12)
+        if contrast < min_contrast:
+            reject = f"brightest region only {contrast:.2f}x the median luminance"
+        else:
+            local = _ring_contrast(y, dw, region, e / omega, ring_deg)
+            if local < min_local_contrast:
+                reject = f"brightest region only {local:.2f}x its surroundings"
+    if reject is not None:
+        small = _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast)
+        return small if small is not None else none(reject)
     dirs = equirect_directions(w, h)
     wgt = yd[region].astype(np.float64)
     dsum = (dirs[region].astype(np.float64) * wgt[:, None]).sum(axis=0)
     rgb = (hdr[region].astype(np.float64) * dw[region, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
-    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}")
+    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma)
+
+
+def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
+    """A small sun in a bright sky: the core around the brightest pixel, by its local contrast.
+
+    The core is the connected set of pixels around the peak above ``max(thr, peak / 4)``; it is
+    a sun when it covers at most ``max_area`` of the sphere and its mean luminance is at least
+    ``min_peak_contrast`` times the mean of the ``ring_deg`` ring around it. Its light is removed
+    from the IBL only down to that ring's level (``mu = ring mean, sigma = 0``), so a hazy sun's
+    irradiance stays what stands out of its glow.
+    """
+    h, w = y.shape
+    peak = np.unravel_index(int(np.argmax(y)), y.shape)
+    lab, _ = _label_sphere(y > max(thr, 0.25 * float(y[peak])))
+    core = lab == lab[peak]
+    omega = float(dw[core].sum(dtype=np.float64))
+    if not core.any() or omega > max_area * 4.0 * math.pi:
+        return None
+    e = float((y * dw)[core].sum(dtype=np.float64))
+    local = _ring_contrast(y, dw, core, e / omega, ring_deg)
+    if local < min_peak_contrast:
+        return None
+    ring_mean = (e / omega) / local
+    dirs = equirect_directions(w, h)
+    wgt = (y * dw)[core].astype(np.float64)
+    dsum = (dirs[core].astype(np.float64) * wgt[:, None]).sum(axis=0)
+    rgb = (hdr[core].astype(np.float64) * dw[core, None]).sum(axis=0)
+    est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
+    return _Detection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0)
 
 
 def _detect(
     image,
     *,
     itm: bool = True,
-    max_luminance: float = 20.0,
+    max_luminance: float = 8.0,
     work_width: int = 512,
     sigma_k: float = 2.0,
     min_contrast: float = 4.0,
@@ -369,7 +418,7 @@ def detect_sun(
     image: np.ndarray,
     *,
     itm: bool = True,
-    max_luminance: float = 20.0,
+    max_luminance: float = 8.0,
     work_width: int = 512,
     sigma_k: float = 2.0,
     min_contrast: float = 4.0,
@@ -386,7 +435,7 @@ def detect_sun(
     itm : bool
         Inverse-tone-map 8-bit input on the top half (never applied to float input).
     max_luminance : float
-        White point of the inverse tone mapping.
+        Gain of the expansion of saturated regions (see :func:`prepare_hdr`).
     work_width : int
         Analysis width; larger frames are area-averaged down first.
     sigma_k : float
