@@ -269,6 +269,11 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
     return written
 
 
+def encoder_options(scene: Scene) -> dict:
+    """The encoder settings of a render (``output.crf``, ``output.preset``) as VideoWriter options."""
+    return {"crf": scene.output.crf, "preset": scene.output.preset}
+
+
 def _writer_options(spherical, audio, start) -> dict:
     """VideoWriter options for 360° metadata and the source's audio (from the render's start)."""
     opts = {}
@@ -281,14 +286,27 @@ def _writer_options(spherical, audio, start) -> dict:
     return opts
 
 
-def render_video(scene: Scene, out, frames=None, duration=None, progress=None, ctx=None) -> Path:
+def render_video(scene: Scene, out, frames=None, duration=None, progress=None, ctx=None, *,
+                 workers=None, cluster=None, **chunked) -> Path:
     """Render the scene to an H.264 MP4 (temporary file renamed into place when complete).
 
     Parameters
     ----------
     progress : callable, optional
         Called as ``progress(done, total)`` after each frame.
+    workers : int, optional
+        Split the render into time chunks over a local Ray runtime with this many workers
+        (needs ``uwmr[cluster]``); the frames are those of one process.
+    cluster : str, optional
+        Split it over the existing Ray cluster at this address instead.
+    **chunked
+        ``chunk_frames``, ``ship_inputs``, ``gpus_per_worker``, ``chunk_progress``: see
+        :func:`uwmr.distributed.render_chunked`.
     """
+    if workers is not None or cluster is not None or chunked:
+        from .distributed import render_chunked
+        return render_chunked(scene, out, frames, duration, progress, workers=workers, cluster=cluster,
+                              **chunked)
     from .video import FramePrefetcher, VideoWriter
 
     out = check_output(out, (".mp4",))
@@ -305,7 +323,8 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
         audio = None if source.is_still or not source.has_audio else source.path
         try:
             with VideoWriter(out, scene.output.width, scene.output.height, scene.output.fps,
-                             **_writer_options(spherical, audio, scene.video.start)) as writer:
+                             **_writer_options(spherical, audio, scene.video.start),
+                             **encoder_options(scene)) as writer:
                 for i, (t, image) in enumerate(prefetch):
                     # A still is uploaded once; the renderer keeps its texture.
                     with _gl_errors():

@@ -104,18 +104,42 @@ class _Progress:
             self.bar.close()
 
 
-def _render(scene, output, quiet, desc, frames=None, duration=None, lines=False) -> Path:
+def _render(scene, output, quiet, desc, frames=None, duration=None, lines=False, **split) -> Path:
     from .api import render_video
     progress = _Progress(desc, quiet, lines)
+    if lines and split:
+        split["chunk_progress"] = lambda k, done, n: print(f"chunk {k} {done} {n}", flush=True)
     try:
-        return render_video(scene, output, frames=frames, duration=duration, progress=progress)
+        return render_video(scene, output, frames=frames, duration=duration, progress=progress, **split)
     finally:
         progress.close()
 
 
+def _split_args(args) -> dict:
+    """The chunked-render options given (none: a one-process render)."""
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers {args.workers}: expected at least 1")
+    if args.chunk_frames is not None and args.chunk_frames < 1:
+        raise ParameterError(f"--chunk-frames {args.chunk_frames}: expected at least 1")
+    if args.gpus_per_worker is not None and not args.gpus_per_worker >= 0:
+        raise ParameterError(f"--gpus-per-worker {args.gpus_per_worker}: expected a number >= 0")
+    if args.workers is None and args.cluster is None:
+        extra = [f for f, v in (("--chunk-frames", args.chunk_frames), ("--ship-inputs", args.ship_inputs),
+                                ("--gpus-per-worker", args.gpus_per_worker)) if v]
+        if extra:
+            raise ParameterError(f"{extra[0]}: only with --workers N or --cluster ADDRESS")
+        return {}
+    split = dict(workers=args.workers, cluster=args.cluster, chunk_frames=args.chunk_frames,
+                 ship_inputs=args.ship_inputs)
+    if args.gpus_per_worker:
+        split["gpus_per_worker"] = args.gpus_per_worker
+    return split
+
+
 def cmd_render(args) -> int:
+    split = _split_args(args)
     out = _render(_scene(args), args.output, args.quiet, "render", args.frames, args.duration,
-                  args.progress_lines)
+                  args.progress_lines, **split)
     print(f"wrote {out}")
     return 0
 
@@ -263,6 +287,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="output frame rate (default: output.fps)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--progress-lines", action="store_true", help=argparse.SUPPRESS)
+    split = p.add_argument_group("more machines (Ray; pip install 'uwmr[cluster]')")
+    split.add_argument("--workers", type=int, metavar="N",
+                       help="split the render into time chunks over N local Ray workers (the frames "
+                            "are those of one process)")
+    split.add_argument("--cluster", metavar="ADDRESS",
+                       help="use the existing Ray cluster at ADDRESS (ray start --head prints it)")
+    split.add_argument("--chunk-frames", type=int, metavar="K",
+                       help="frames a chunk (default: two chunks a worker, at least 30 frames each)")
+    split.add_argument("--ship-inputs", action="store_true",
+                       help="send the video and models to the workers through Ray (no shared storage)")
+    split.add_argument("--gpus-per-worker", type=float, metavar="G",
+                       help="GPUs Ray reserves for each chunk; it renders on the one it is given")
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("still", help="render one frame to a PNG", epilog=SCENE_HELP, formatter_class=fmt,

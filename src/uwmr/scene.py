@@ -22,6 +22,8 @@ MODES = ("naive", "mr360", "underwater")
 #: shaders use (lib/equirect.glsl ``u_stereo``).
 EQUIRECT_ASPECT = {"mono": 2, "top-bottom": 1, "left-right": 4}
 STEREO_CODES = {"mono": 0, "top-bottom": 1, "left-right": 2}
+X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower",
+                "veryslow", "placebo")
 
 
 def eye_width(stereo: str, width: int) -> int:
@@ -164,6 +166,10 @@ class OutputParams:
     quality: str = param("auto", "auto: full on a GPU, the software-renderer budget on a CPU renderer "
                          "(llvmpipe); full: the scene's values; fast: the budget everywhere",
                          choices=("auto", "full", "fast"))
+    # The encoder settings of a render (one process or each chunk of a split one): libx264.
+    crf: int = param(18, "H.264 constant rate factor: 0 is lossless, 51 the smallest file", lo=0, hi=51)
+    preset: str = param("veryfast", "x264 speed preset (slower: smaller files at the same crf)",
+                        choices=X264_PRESETS)
 
 
 @dataclass

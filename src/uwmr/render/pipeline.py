@@ -8,13 +8,15 @@ frame upload -> analysis (ITM, IBL, sun, fog texture) -> water surface -> causti
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis import SunTracker, analyse_frame, inverse_tone_map
+from ..analysis import analyse_frame, inverse_tone_map
+from ..analysis.sun_window import WindowedSunTracker
 from ..analysis.fog import fog_texture
 from ..errors import InputError
 from ..animation import ObjectPose, euler_xyz, object_pose
@@ -177,7 +179,9 @@ class Renderer:
         self.fog_tex = ctx.texture((16, 8), 3, dtype="f4")
         self.fog_tex.repeat_x, self.fog_tex.repeat_y = True, False
         self._fog, self._fog_input = None, None
-        self.tracker = SunTracker(smoothing=scene.lighting.sun_smoothing)
+        # A window, not an unbounded average: a frame's sun depends on the frames just before it
+        # only, so a render split into time chunks gives the frames of one process.
+        self.tracker = WindowedSunTracker(smoothing=scene.lighting.sun_smoothing)
         self.video_tex = None
         self.specular_tex = None
         self._size = None
@@ -386,6 +390,48 @@ class Renderer:
         return analyse_frame(hdr_small, tracker=self.tracker if L.detect_sun else None,
                              sigma_k=L.sun_threshold_sigma)
 
+    def warm_up(self, image, t: float) -> None:
+        """Feed the sun smoothing the video frame at ``t`` without drawing anything.
+
+        A chunk of a split render calls this for the frames before its first one (the sun's
+        window, :attr:`sun_window` frames), so that its frames equal those of one process.
+        ``image=None`` keeps the uploaded frame (a still)."""
+        user_scene = self.scene
+        self.scene = budgeted(user_scene, self.software)
+        try:
+            if image is not None or self.video_tex is None:
+                self.upload(image)
+            _, small = self._analysis_image()
+            self.lighting_for(small, t)
+        finally:
+            self.scene = user_scene
+
+    @property
+    def sun_window(self) -> int:
+        """Frames before a frame that its smoothed sun depends on (0 when the sun is not detected)."""
+        L = self.scene.lighting
+        return self.tracker.window - 1 if L.detect_sun else 0
+
+    def lead_in(self, first: int) -> tuple:
+        """What a chunk of a split render starting at output frame ``first`` does before it.
+
+        Returns ``(warm, draw)``: it feeds the sun smoothing the frames from ``warm``
+        (:meth:`warm_up`) and draws, without output, the frames from ``draw``: the start of the
+        ``caustics.update_every`` slot holding ``first``, whose water and caustic map (made with
+        that frame's sun) the frames up to ``first`` reuse. Then its frames equal one process's."""
+        every = budgeted(self.scene, self.software).caustics.update_every
+        draw = first - first % every
+        return max(0, draw - self.sun_window), draw
+
+    def _analysis_image(self):
+        """The small linear analysis image of the uploaded frame: (as filmed, inverse tone mapped)."""
+        L = self.scene.lighting
+        linear_small = self.analysis.render(self.video_tex, self.source_region(0), self.video_mipmapped)
+        small = linear_small
+        if not self.video_linear and L.itm:
+            small = inverse_tone_map(small, max_luminance=L.itm_max_luminance, top_half_only=True)
+        return linear_small, small
+
     def render(self, image: np.ndarray, t: float, index: int = 0, readback: bool = True):
         """Render one output frame over video frame ``image`` at time ``t``; (h, w, 4) uint8 RGBA.
 
@@ -436,10 +482,7 @@ class Renderer:
             if image is not None or self.video_tex is None:
                 self.upload(image)
         with self._timed("ibl"):
-            linear_small = self.analysis.render(self.video_tex, self.source_region(0), self.video_mipmapped)
-            small = linear_small
-            if not self.video_linear and L.itm:
-                small = inverse_tone_map(small, max_luminance=L.itm_max_luminance, top_half_only=True)
+            linear_small, small = self._analysis_image()
             lighting = self.lighting_for(small, t)
             specular_lods = self._specular(small)
 
@@ -481,7 +524,7 @@ class Renderer:
         update = effects.water and self._water_due(scene, t)
         with self._timed("water"):
             if update:
-                self.water.render(scene.water, t)
+                self.water.render(scene.water, self._water_key[1])
         with self._timed("caustics"):
             if update:
                 self.caustics.render(self.water.tex, scene.water, scene.caustics, sun_dir)
@@ -494,12 +537,23 @@ class Renderer:
         return frame, draws
 
     def _water_due(self, scene, t: float) -> bool:
-        """Whether the water and caustic map are rendered this frame (``caustics.update_every``)."""
+        """Whether the water and caustic map are rendered this frame (``caustics.update_every``).
+
+        With ``update_every = N > 1`` the output frames are taken in fixed slots of N from
+        ``video.start``, and the water of every frame in a slot is the one at the slot's first
+        frame: a pure function of the frame's time, so a chunk of a split render that starts
+        inside a slot draws the water one process drew. The water's time is ``_water_key[1]``."""
         key = (dataclasses.astuple(scene.water), dataclasses.astuple(scene.caustics))
         last = self._water_key
-        every = scene.caustics.update_every
-        due = (last is None or last[0] != key or t < last[1]
-               or t - last[1] >= (every - 0.5) / scene.output.fps)
+        every, fps = scene.caustics.update_every, scene.output.fps
+        if every > 1:
+            start = scene.video.start
+            first = math.floor((t - start) * fps / every + 1e-6) * every
+            # The same expression as the frame times (api.frame_times), so slot starts are exact.
+            t = start + first / fps
+            due = last is None or last[0] != key or last[1] != t
+        else:
+            due = last is None or last[0] != key or t < last[1] or t - last[1] >= 0.5 / fps
         if due:
             self._water_key = (key, t)
         return due

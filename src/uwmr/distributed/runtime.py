@@ -1,0 +1,330 @@
+"""Ray for a split render: the local runtime, a cluster connection, the chunk tasks and their faults.
+
+The only module of uwmr that imports Ray (the optional extra ``uwmr[cluster]``).
+
+Local runtime (``--workers N``): started for the render and stopped after it, with no dashboard
+(Ray still runs its small head process, with no web frontend and no modules but usage stats,
+which are switched off), no Ray Client server (only ``ray start`` has one) and token
+authentication on, with a random token made for this runtime: Ray binds to the machine's address,
+not to loopback, so the token is what keeps other users of the network out. Its processes get
+their own temporary folder, removed with them.
+
+Cluster (``--cluster ADDRESS``): Ray's own settings apply; with ``RAY_AUTH_MODE=token`` the token
+comes from ``RAY_AUTH_TOKEN``, ``RAY_AUTH_TOKEN_PATH`` or ``~/.ray/auth_token``, and a missing or
+wrong one is one line.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import secrets
+import shutil
+import signal
+import tempfile
+import time
+from contextlib import contextmanager
+
+from ..errors import InputError, ParameterError, UwmrError
+
+INSTALL_HINT = "pip install 'uwmr[cluster]'"
+#: A lost worker (process or node) is retried this many times before the render fails.
+MAX_RETRIES = 3
+#: Environment variable every process of a local runtime carries (tests find leftovers by it).
+RUNTIME_MARK = "UWMR_RAY_RUNTIME"
+_AUTH_VARS = ("RAY_AUTH_MODE", "RAY_AUTH_TOKEN", "RAY_AUTH_TOKEN_PATH")
+
+
+class ClusterError(UwmrError):
+    """The Ray cluster cannot be reached, refuses us, or lost the render."""
+
+
+def require_ray():
+    """The ``ray`` module, or one line naming the install command."""
+    try:
+        import ray
+    except ImportError:
+        raise ParameterError(f"--workers/--cluster need Ray, which is not installed; run: {INSTALL_HINT}") from None
+    return ray
+
+
+@contextmanager
+def _environ(values: dict):
+    """Set environment variables (``None`` removes one) for the block, then put them back."""
+    old = {k: os.environ.get(k) for k in values}
+    try:
+        for k, v in values.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _reset_auth_cache() -> None:
+    """Ray caches the auth mode and token per process; a new runtime with a new token needs a fresh read."""
+    try:
+        from ray._private.authentication_test_utils import reset_auth_token_state
+        reset_auth_token_state()
+    except Exception:  # an older or newer Ray without it: nothing cached to reset
+        pass
+
+
+def _quiet_ray() -> None:
+    for name in ("ray", "ray._private", "ray.worker"):
+        logging.getLogger(name).setLevel(logging.ERROR)
+
+
+@contextmanager
+def _keep_signal_handlers():
+    """ray.init installs its own SIGTERM handler in the driver; the CLI's (exit 143, clean up) stays."""
+    saved = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            saved[sig] = signal.getsignal(sig)
+        except ValueError:
+            pass
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            try:
+                if handler is not None:
+                    signal.signal(sig, handler)
+            except ValueError:  # not the main thread
+                pass
+
+
+@contextmanager
+def local_runtime(workers: int, gpus: float = 0.0):
+    """A local Ray runtime for one render: ``workers`` CPU slots, token auth, stopped afterwards.
+
+    Yields the runtime's temporary folder. A program that already called ``ray.init`` keeps its
+    own runtime: it is used as it is and left running.
+    """
+    ray = require_ray()
+    if ray.is_initialized():
+        yield None
+        return
+    _quiet_ray()
+    # A short path: Ray's sockets live under it and a Unix socket path has at most 107 bytes.
+    root = tempfile.mkdtemp(prefix="uwmr-ray-", dir="/tmp" if os.path.isdir("/tmp") else None)
+    env = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(32), "RAY_AUTH_TOKEN_PATH": None,
+           "RAY_USAGE_STATS_ENABLED": "0", RUNTIME_MARK: os.path.basename(root)}
+    try:
+        with _environ(env):
+            _reset_auth_cache()
+            try:
+                with _keep_signal_handlers():
+                    ray.init(num_cpus=workers, num_gpus=gpus or None, include_dashboard=False,
+                             log_to_driver=False, logging_level=logging.ERROR, _temp_dir=root,
+                             object_store_memory=_object_store_bytes())
+                yield root
+            finally:
+                _shutdown(ray)
+    finally:
+        _reset_auth_cache()
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def _shutdown(ray) -> None:
+    """Stop the runtime even when a second Ctrl-C arrives while it stops."""
+    for _ in range(3):
+        try:
+            ray.shutdown()
+            return
+        except KeyboardInterrupt:
+            continue
+
+
+def _object_store_bytes() -> int:
+    """Ray's object store holds the finished chunks on their way to the driver: a quarter of the
+    memory, at least 256 MB (Ray's own default, 30 %, is more than a render needs)."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError):
+        total = 8 << 30
+    return max(256 << 20, total // 4)
+
+
+@contextmanager
+def cluster_runtime(address: str):
+    """Connect to an existing Ray cluster at ``address`` for one render, and disconnect after."""
+    ray = require_ray()
+    if not address or not isinstance(address, str):
+        raise ParameterError(f"--cluster {address!r}: expected a Ray address, e.g. 10.0.0.5:6379 or auto")
+    _quiet_ray()
+    try:
+        with _keep_signal_handlers():
+            ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
+    except Exception as exc:  # Ray raises ConnectionError, AuthenticationError, RuntimeError, ...
+        _shutdown(ray)
+        raise ClusterError(f"--cluster {address}: {_connect_reason(exc)}") from None
+    try:
+        yield None
+    finally:
+        _shutdown(ray)
+
+
+def _connect_reason(exc: BaseException) -> str:
+    """One line for a failed connection, naming the token when authentication refused us."""
+    text = " ".join(str(exc).split())
+    if "auth" in type(exc).__name__.lower() or "token" in text.lower() or "unauthenticated" in text.lower():
+        where = ("RAY_AUTH_TOKEN" if os.environ.get("RAY_AUTH_TOKEN")
+                 else os.environ.get("RAY_AUTH_TOKEN_PATH") or "~/.ray/auth_token")
+        if os.environ.get("RAY_AUTH_MODE", "").lower() != "token":
+            return ("the cluster requires token authentication; set RAY_AUTH_MODE=token and put the "
+                    "token (`ray get-auth-token` on the head node) in RAY_AUTH_TOKEN or ~/.ray/auth_token")
+        return (f"the cluster refused the authentication token from {where} (missing or wrong); "
+                "copy the one `ray get-auth-token` prints on the head node")
+    return f"cannot connect to the Ray cluster ({text[:300] or type(exc).__name__})"
+
+
+# --------------------------------------------------------------------------------------- tasks
+def _remote_functions(ray):
+    """The chunk task and the progress board, defined once Ray is imported."""
+    global _REMOTE
+    if _REMOTE is not None:
+        return _REMOTE
+
+    @ray.remote(num_cpus=0)
+    class ProgressBoard:
+        """Frames done per chunk, reported by the tasks and read by the driver's progress bar."""
+
+        def __init__(self):
+            self.done = {}
+
+        def set(self, chunk: int, done: int) -> None:
+            self.done[chunk] = done
+
+        def get(self) -> dict:
+            return dict(self.done)
+
+    # max_retries: a worker process or node that dies is retried; an exception (a user error,
+    # a bug) is not (retry_exceptions=False), it ends the render at once.
+    @ray.remote(max_retries=MAX_RETRIES, retry_exceptions=False)
+    def render_chunk_task(scene, times, first, last, chunk, board, shipped):
+        import pathlib
+
+        from .chunk import render_chunk
+        from .inputs import materialise
+        if shipped is not None:
+            scene = materialise(scene, shipped)
+        gpu_ids = ray.get_gpu_ids()
+        device = int(gpu_ids[0]) if gpu_ids else None
+        folder = tempfile.mkdtemp(prefix="uwmr-chunk-")
+        try:
+            path = pathlib.Path(folder) / f"chunk-{chunk:05d}.mp4"
+            stats = render_chunk(scene, times, first, last, path,
+                                 report=lambda done: board.set.remote(chunk, done), device_index=device)
+            return path.read_bytes(), stats
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+
+    _REMOTE = (ProgressBoard, render_chunk_task)
+    return _REMOTE
+
+
+_REMOTE = None
+
+
+def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None, gpus_per_worker=0.0,
+               shipped=None) -> tuple:
+    """Render ``ranges`` as Ray tasks on the connected runtime; write each chunk into ``folder``.
+
+    Returns ``(paths in frame order, per-chunk stats)``. A user error in any chunk cancels the
+    others and is raised as its one line; so is a chunk whose workers died ``MAX_RETRIES + 1``
+    times. Ctrl-C (KeyboardInterrupt) cancels every task before it propagates.
+    """
+    import ray
+    from ray.exceptions import GetTimeoutError, RayTaskError, TaskCancelledError, WorkerCrashedError
+    try:
+        from ray.exceptions import NodeDiedError
+    except ImportError:  # pragma: no cover - older Ray
+        NodeDiedError = WorkerCrashedError
+
+    Board, task = _remote_functions(ray)
+    board = Board.remote()
+    options = {"num_gpus": gpus_per_worker} if gpus_per_worker else {}
+    total = sum(b - a for a, b in ranges)
+    pending = {}
+    for k, (a, b) in enumerate(ranges):
+        ref = task.options(**options).remote(scene, times, a, b, k, board, shipped)
+        pending[ref] = k
+    paths, stats = [None] * len(ranges), [None] * len(ranges)
+    shown = {}
+    try:
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.25)
+            for ref in ready:
+                k = pending.pop(ref)
+                try:
+                    data, stats[k] = ray.get(ref)
+                except RayTaskError as exc:
+                    cause = exc.cause if getattr(exc, "cause", None) is not None else exc
+                    if isinstance(cause, UwmrError):
+                        raise type(cause)(str(cause)) from None
+                    if isinstance(cause, (WorkerCrashedError, NodeDiedError)):
+                        raise _lost(ranges[k]) from None
+                    raise
+                except (WorkerCrashedError, NodeDiedError):
+                    raise _lost(ranges[k]) from None
+                path = folder / f"chunk-{k:05d}.mp4"
+                path.write_bytes(data)
+                paths[k] = path
+                shown[k] = ranges[k][1] - ranges[k][0]
+                if chunk_progress:
+                    chunk_progress(k, shown[k], shown[k])
+            try:
+                counts = ray.get(board.get.remote(), timeout=5.0)
+            except GetTimeoutError:
+                counts = {}
+            for k, done in counts.items():
+                if k in pending.values() and shown.get(k) != done:
+                    shown[k] = done
+                    if chunk_progress:
+                        chunk_progress(k, done, ranges[k][1] - ranges[k][0])
+            if progress:
+                progress(min(sum(shown.values()), total), total)
+    except TaskCancelledError:
+        raise KeyboardInterrupt from None
+    finally:
+        for ref in pending:
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:
+                pass
+        try:
+            ray.kill(board)
+        except Exception:
+            pass
+    return paths, stats
+
+
+def _lost(frames) -> ClusterError:
+    a, b = frames
+    return ClusterError(f"the Ray workers rendering frames {a}-{b - 1} died {MAX_RETRIES + 1} times "
+                        "(out of memory, or nodes lost); nothing was written")
+
+
+def wait_for_nodes(count: int, timeout: float = 30.0) -> int:
+    """Block until the cluster has ``count`` alive nodes (for tests and the bench); returns them."""
+    import ray
+    end = time.time() + timeout
+    while True:
+        alive = sum(1 for n in ray.nodes() if n.get("Alive"))
+        if alive >= count or time.time() > end:
+            return alive
+        time.sleep(0.2)
+
+
+def describe_input_error(path) -> InputError:
+    """An input a worker cannot read (a path not on shared storage)."""
+    return InputError(f"{path}: not readable on a Ray worker; put it on storage every node mounts, "
+                      "or pass --ship-inputs")
