@@ -41,6 +41,9 @@ class ClusterError(UwmrError):
 
 def require_ray():
     """The ``ray`` module, or one line naming the install command."""
+    # Ray's C++ core logs warnings to stderr (a refused token among them) that would add lines to
+    # the one-line errors; errors still show. Read when Ray is first imported.
+    os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "error")
     try:
         import ray
     except ImportError:
