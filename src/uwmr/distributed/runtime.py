@@ -41,9 +41,6 @@ class ClusterError(UwmrError):
 
 def require_ray():
     """The ``ray`` module, or one line naming the install command."""
-    # Ray's C++ core logs warnings to stderr (a refused token among them) that would add lines to
-    # the one-line errors; errors still show. Read when Ray is first imported.
-    os.environ.setdefault("RAY_BACKEND_LOG_LEVEL", "error")
     try:
         import ray
     except ImportError:
@@ -164,7 +161,7 @@ def cluster_runtime(address: str):
         raise ParameterError(f"--cluster {address!r}: expected a Ray address, e.g. 10.0.0.5:6379 or auto")
     _quiet_ray()
     try:
-        with _keep_signal_handlers():
+        with _keep_signal_handlers(), _no_native_stderr():
             ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR)
     except Exception as exc:  # Ray raises ConnectionError, AuthenticationError, RuntimeError, ...
         _shutdown(ray)
@@ -173,6 +170,26 @@ def cluster_runtime(address: str):
         yield None
     finally:
         _shutdown(ray)
+
+
+@contextmanager
+def _no_native_stderr():
+    """Drop what Ray's C++ core writes to stderr while connecting (a refused token is logged there
+    as a warning too): the failure is reported as one line of ours."""
+    import sys
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def _connect_reason(exc: BaseException) -> str:
@@ -246,11 +263,7 @@ def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None,
     times. Ctrl-C (KeyboardInterrupt) cancels every task before it propagates.
     """
     import ray
-    from ray.exceptions import GetTimeoutError, RayTaskError, TaskCancelledError, WorkerCrashedError
-    try:
-        from ray.exceptions import NodeDiedError
-    except ImportError:  # pragma: no cover - older Ray
-        NodeDiedError = WorkerCrashedError
+    from ray.exceptions import TaskCancelledError
 
     Board, task = _remote_functions(ray)
     board = Board.remote()
@@ -263,38 +276,16 @@ def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None,
     paths, stats = [None] * len(ranges), [None] * len(ranges)
     shown = {}
     try:
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.25)
-            for ref in ready:
-                k = pending.pop(ref)
-                try:
-                    data, stats[k] = ray.get(ref)
-                except RayTaskError as exc:
-                    cause = exc.cause if getattr(exc, "cause", None) is not None else exc
-                    if isinstance(cause, UwmrError):
-                        raise type(cause)(str(cause)) from None
-                    if isinstance(cause, (WorkerCrashedError, NodeDiedError)):
-                        raise _lost(ranges[k]) from None
-                    raise
-                except (WorkerCrashedError, NodeDiedError):
-                    raise _lost(ranges[k]) from None
-                path = folder / f"chunk-{k:05d}.mp4"
-                path.write_bytes(data)
-                paths[k] = path
-                shown[k] = ranges[k][1] - ranges[k][0]
-                if chunk_progress:
-                    chunk_progress(k, shown[k], shown[k])
+        with _signal_exceptions() as raised:
             try:
-                counts = ray.get(board.get.remote(), timeout=5.0)
-            except GetTimeoutError:
-                counts = {}
-            for k, done in counts.items():
-                if k in pending.values() and shown.get(k) != done:
-                    shown[k] = done
-                    if chunk_progress:
-                        chunk_progress(k, done, ranges[k][1] - ranges[k][0])
-            if progress:
-                progress(min(sum(shown.values()), total), total)
+                _wait_loop(ray, ranges, pending, folder, paths, stats, shown, board, progress,
+                           chunk_progress, total)
+            except KeyboardInterrupt as exc:
+                # Ray's wait turns whatever the signal handler raised into a plain
+                # KeyboardInterrupt; the handler's own exception (the CLI's SIGTERM) goes on.
+                if raised and raised[-1] is not exc:
+                    raise raised[-1] from None
+                raise
     except TaskCancelledError:
         raise KeyboardInterrupt from None
     finally:
@@ -308,6 +299,79 @@ def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None,
         except Exception:
             pass
     return paths, stats
+
+
+@contextmanager
+def _signal_exceptions():
+    """Record the exceptions the SIGINT/SIGTERM handlers raise during the block (a list)."""
+    raised, saved = [], {}
+
+    def wrap(previous):
+        def handler(signum, frame):
+            try:
+                if callable(previous):
+                    previous(signum, frame)
+                elif signum == signal.SIGINT:
+                    raise KeyboardInterrupt
+            except BaseException as exc:
+                raised.append(exc)
+                raise
+        return handler
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous = signal.getsignal(sig)
+            if callable(previous) or sig == signal.SIGINT:
+                saved[sig] = previous
+                signal.signal(sig, wrap(previous))
+        except ValueError:  # not the main thread: signals are the main thread's business
+            pass
+    try:
+        yield raised
+    finally:
+        for sig, previous in saved.items():
+            signal.signal(sig, previous)
+
+
+def _wait_loop(ray, ranges, pending, folder, paths, stats, shown, board, progress, chunk_progress, total):
+    """Collect the chunks as they finish, and report progress, until none is pending."""
+    from ray.exceptions import GetTimeoutError, RayTaskError, WorkerCrashedError
+    try:
+        from ray.exceptions import NodeDiedError
+    except ImportError:  # pragma: no cover - older Ray
+        NodeDiedError = WorkerCrashedError
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.25)
+        for ref in ready:
+            k = pending.pop(ref)
+            try:
+                data, stats[k] = ray.get(ref)
+            except RayTaskError as exc:
+                cause = exc.cause if getattr(exc, "cause", None) is not None else exc
+                if isinstance(cause, UwmrError):
+                    raise type(cause)(str(cause)) from None
+                if isinstance(cause, (WorkerCrashedError, NodeDiedError)):
+                    raise _lost(ranges[k]) from None
+                raise
+            except (WorkerCrashedError, NodeDiedError):
+                raise _lost(ranges[k]) from None
+            path = folder / f"chunk-{k:05d}.mp4"
+            path.write_bytes(data)
+            paths[k] = path
+            shown[k] = ranges[k][1] - ranges[k][0]
+            if chunk_progress:
+                chunk_progress(k, shown[k], shown[k])
+        try:
+            counts = ray.get(board.get.remote(), timeout=5.0)
+        except GetTimeoutError:
+            counts = {}
+        for k, done in counts.items():
+            if k in pending.values() and shown.get(k) != done:
+                shown[k] = done
+                if chunk_progress:
+                    chunk_progress(k, done, ranges[k][1] - ranges[k][0])
+        if progress:
+            progress(min(sum(shown.values()), total), total)
 
 
 def _lost(frames) -> ClusterError:
