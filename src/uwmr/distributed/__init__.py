@@ -72,7 +72,7 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
     connect = (runtime.cluster_runtime(cluster) if cluster is not None
                else runtime.local_runtime(workers or 1, gpus=gpus_per_worker * (workers or 1)))
     try:
-        with connect, _disk_errors(out):
+        with connect as scratch, _disk_errors(out):
             n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
             ranges = chunk_ranges(len(times), n, chunk_frames)
             shipped = None
@@ -81,7 +81,7 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
                 shipped = ray.put(bundle(scene))
             folder.mkdir()
             paths, chunk_stats = runtime.run_chunks(scene, times, ranges, folder, progress, chunk_progress,
-                                                    gpus_per_worker, shipped)
+                                                    gpus_per_worker, shipped, scratch)
         t0 = time.perf_counter()
         with _disk_errors(out):
             join_chunks(paths, out, scene.output.fps, audio_from=audio, audio_start=scene.video.start,

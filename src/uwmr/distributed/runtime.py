@@ -101,6 +101,9 @@ def _keep_signal_handlers():
                 pass
 
 
+_LOCAL_ROOT = None  # the folder of the local runtime this process started, while it runs
+
+
 @contextmanager
 def local_runtime(workers: int, gpus: float = 0.0):
     """A local Ray runtime for one render: ``workers`` CPU slots, token auth, stopped afterwards.
@@ -108,9 +111,10 @@ def local_runtime(workers: int, gpus: float = 0.0):
     Yields the runtime's temporary folder. A program that already called ``ray.init`` keeps its
     own runtime: it is used as it is and left running.
     """
+    global _LOCAL_ROOT
     ray = require_ray()
     if ray.is_initialized():
-        yield None
+        yield _LOCAL_ROOT if _LOCAL_ROOT and os.path.isdir(_LOCAL_ROOT) else None
         return
     _quiet_ray()
     # A short path: Ray's sockets live under it and a Unix socket path has at most 107 bytes.
@@ -125,8 +129,10 @@ def local_runtime(workers: int, gpus: float = 0.0):
                     ray.init(num_cpus=workers, num_gpus=gpus or None, include_dashboard=False,
                              log_to_driver=False, logging_level=logging.ERROR, _temp_dir=root,
                              object_store_memory=_object_store_bytes())
+                _LOCAL_ROOT = root
                 yield root
             finally:
+                _LOCAL_ROOT = None
                 _shutdown(ray)
     finally:
         _reset_auth_cache()
@@ -229,7 +235,7 @@ def _remote_functions(ray):
     # max_retries: a worker process or node that dies is retried; an exception (a user error,
     # a bug) is not (retry_exceptions=False), it ends the render at once.
     @ray.remote(max_retries=MAX_RETRIES, retry_exceptions=False)
-    def render_chunk_task(scene, times, first, last, chunk, board, shipped):
+    def render_chunk_task(scene, times, first, last, chunk, board, shipped, scratch):
         import pathlib
 
         from .chunk import render_chunk
@@ -238,7 +244,9 @@ def _remote_functions(ray):
             scene = materialise(scene, shipped)
         gpu_ids = ray.get_gpu_ids()
         device = int(gpu_ids[0]) if gpu_ids else None
-        folder = tempfile.mkdtemp(prefix="uwmr-chunk-")
+        # In the local runtime's folder (removed with it, also after a killed worker), else the
+        # node's temp folder; removed when the task ends or is cancelled.
+        folder = tempfile.mkdtemp(prefix="uwmr-chunk-", dir=scratch if scratch and os.path.isdir(scratch) else None)
         try:
             path = pathlib.Path(folder) / f"chunk-{chunk:05d}.mp4"
             stats = render_chunk(scene, times, first, last, path,
@@ -255,7 +263,7 @@ _REMOTE = None
 
 
 def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None, gpus_per_worker=0.0,
-               shipped=None) -> tuple:
+               shipped=None, scratch=None) -> tuple:
     """Render ``ranges`` as Ray tasks on the connected runtime; write each chunk into ``folder``.
 
     Returns ``(paths in frame order, per-chunk stats)``. A user error in any chunk cancels the
@@ -271,7 +279,7 @@ def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None,
     total = sum(b - a for a, b in ranges)
     pending = {}
     for k, (a, b) in enumerate(ranges):
-        ref = task.options(**options).remote(scene, times, a, b, k, board, shipped)
+        ref = task.options(**options).remote(scene, times, a, b, k, board, shipped, scratch)
         pending[ref] = k
     paths, stats = [None] * len(ranges), [None] * len(ranges)
     shown = {}
@@ -289,16 +297,33 @@ def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None,
     except TaskCancelledError:
         raise KeyboardInterrupt from None
     finally:
-        for ref in pending:
-            try:
-                ray.cancel(ref, force=True)
-            except Exception:
-                pass
+        _cancel(ray, list(pending))
         try:
             ray.kill(board)
         except Exception:
             pass
     return paths, stats
+
+
+def _cancel(ray, refs, grace: float = 3.0) -> None:
+    """Cancel tasks: first as Ctrl-C inside them (their chunk files are removed), then by killing
+    the workers of those still running after ``grace`` seconds."""
+    if not refs:
+        return
+    for ref in refs:
+        try:
+            ray.cancel(ref, force=False)
+        except Exception:
+            pass
+    try:
+        _, running = ray.wait(refs, num_returns=len(refs), timeout=grace)
+    except BaseException:  # a second Ctrl-C: go straight to killing
+        running = refs
+    for ref in running:
+        try:
+            ray.cancel(ref, force=True)
+        except Exception:
+            pass
 
 
 @contextmanager
@@ -322,8 +347,8 @@ def _signal_exceptions():
         try:
             previous = signal.getsignal(sig)
             if callable(previous) or sig == signal.SIGINT:
-                saved[sig] = previous
                 signal.signal(sig, wrap(previous))
+                saved[sig] = previous
         except ValueError:  # not the main thread: signals are the main thread's business
             pass
     try:
