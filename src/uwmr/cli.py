@@ -233,6 +233,8 @@ def cmd_bench(args) -> int:
     if not 100 <= args.triangles <= 2_000_000:
         raise ParameterError(f"--triangles {args.triangles}: expected 100 to 2000000")
     parse_size(args.size)
+    if args.workers is not None:
+        return _bench_workers(args, _int_list(args.workers, "--workers"))
     result = run_bench(size=args.size, frames=args.frames, grids=grids, models=models,
                        triangles=args.triangles, export=args.export, export_frames=args.export_frames)
     if args.json:
@@ -264,6 +266,28 @@ def cmd_bench(args) -> int:
         print(f"  export {e['export_fps']:.1f} fps, decode + encode alone {e['decode_encode_only_fps']:.1f} fps, "
               f"ratio {e['ratio']:.2f}")
         print("  per frame: " + ", ".join(f"{k} {v:.1f} ms" for k, v in e["split_ms_per_frame"].items()))
+    return 0
+
+
+def _bench_workers(args, workers) -> int:
+    """``bench --export --workers 1,2``: one-process and split exports, and a chunk's overheads."""
+    from .api import parse_size
+    from .distributed.bench import run_workers_bench
+    from .distributed.runtime import require_ray
+    if not args.export:
+        raise ParameterError("--workers: only with --export (it times split exports)")
+    require_ray()
+    r = run_workers_bench(workers, frames=args.export_frames, size=parse_size(args.size))
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    print(f"export: {r['source']} -> {r['output']}")
+    print(f"  one process: {r['one_process_s']:.1f} s, {r['one_process_fps']:.2f} fps")
+    for run in r["runs"]:
+        print(f"  {run['workers']} workers, {run['chunks']} chunks: {run['wall_s']:.1f} s, {run['fps']:.2f} fps "
+              f"(x{run['speedup']:.2f}); Ray start {run['runtime_start_s']:.1f} s, a chunk's start-up "
+              f"{run['chunk_startup_s']:.2f} s and seek + warm-up {run['chunk_warmup_s']:.2f} s, "
+              f"{run['chunk_render_fps']:.2f} fps inside a chunk, join {run['join_s']:.2f} s")
     return 0
 
 
@@ -379,6 +403,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also time a real export of a 3840x1920 H.264 video to 1280x720, against "
                         "decoding and encoding it alone")
     p.add_argument("--export-frames", type=int, default=90, help="frames of the export run (default 90)")
+    p.add_argument("--workers", metavar="N[,N...]",
+                   help="with --export: also split the export over N local Ray workers, one run each, "
+                        "and report a chunk's overheads (needs uwmr[cluster])")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_bench)
     return parser

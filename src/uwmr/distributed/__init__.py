@@ -48,7 +48,7 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
         ``chunk_progress(chunk, done, frames)`` as a chunk advances.
     stats : list, optional
         Filled with each chunk's ``{"frames", "startup", "warmup", "render"}`` seconds and the
-        driver's ``{"join": seconds}`` (for ``uwmr bench``).
+        driver's ``{"join", "runtime_start"}`` seconds (for ``uwmr bench``).
     """
     import time
 
@@ -71,8 +71,10 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
     folder = out.resolve().parent / f".{out.name}.{secrets.token_hex(4)}.chunks"
     connect = (runtime.cluster_runtime(cluster) if cluster is not None
                else runtime.local_runtime(workers or 1, gpus=gpus_per_worker * (workers or 1)))
+    t_connect = time.perf_counter()
     try:
         with connect as scratch, _disk_errors(out):
+            runtime_start = time.perf_counter() - t_connect
             n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
             ranges = chunk_ranges(len(times), n, chunk_frames)
             shipped = None
@@ -88,7 +90,7 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
                         spherical=spherical)
         if stats is not None:
             stats.extend(chunk_stats)
-            stats.append({"join": time.perf_counter() - t0})
+            stats.append({"join": time.perf_counter() - t0, "runtime_start": runtime_start})
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     return out
