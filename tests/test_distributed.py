@@ -192,3 +192,23 @@ def test_a_user_error_in_a_chunk_ends_the_render_with_one_line(runtime, tmp_path
     text = str(err.value)
     assert "broken.glb" in text and "\n" not in text and "Traceback" not in text
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.glb"]
+
+
+def test_a_chunk_renders_on_the_egl_device_it_is_given(ctx, tmp_path, video):
+    from uwmr.distributed.chunk import render_chunk
+    from uwmr.errors import GLUnavailableError
+    scene = scene_for(video)
+    with api.open_video(scene) as source:
+        times = api.frame_times(scene, source, 3)
+    render_chunk(scene, times, 0, 3, tmp_path / "default.mp4")
+    render_chunk(scene, times, 0, 3, tmp_path / "device0.mp4", device_index=0)
+    assert max_difference(tmp_path / "default.mp4", tmp_path / "device0.mp4") == 0
+    with pytest.raises(GLUnavailableError, match="EGL device 7") as err:
+        render_chunk(scene, times, 0, 3, tmp_path / "device7.mp4", device_index=7)
+    assert "\n" not in str(err.value)
+
+
+def test_gpus_per_worker_beyond_the_runtime_is_one_line(runtime, tmp_path, video):
+    with pytest.raises(ParameterError, match=r"--gpus-per-worker 1: the Ray runtime has 0 GPUs"):
+        api.render_video(scene_for(video), tmp_path / "x.mp4", frames=3, workers=1, gpus_per_worker=1)
+    assert not list(tmp_path.iterdir())

@@ -70,12 +70,18 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
     spherical = c.stereo if c.projection == "equirect" else None
     folder = out.resolve().parent / f".{out.name}.{secrets.token_hex(4)}.chunks"
     connect = (runtime.cluster_runtime(cluster) if cluster is not None
-               else runtime.local_runtime(workers or 1, gpus=gpus_per_worker * (workers or 1)))
+               else runtime.local_runtime(workers or 1))
     t_connect = time.perf_counter()
     try:
         with connect as scratch, _disk_errors(out):
             runtime_start = time.perf_counter() - t_connect
-            n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+            resources = ray.cluster_resources()
+            n = workers or max(1, int(resources.get("CPU", 1)))
+            if gpus_per_worker and resources.get("GPU", 0) < gpus_per_worker:
+                # Ray would queue the tasks for ever, waiting for a GPU that never comes.
+                raise ParameterError(f"--gpus-per-worker {gpus_per_worker:g}: the Ray "
+                                     f"{'cluster' if cluster else 'runtime'} has "
+                                     f"{resources.get('GPU', 0):g} GPUs")
             ranges = chunk_ranges(len(times), n, chunk_frames)
             shipped = None
             if ship_inputs:

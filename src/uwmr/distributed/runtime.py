@@ -105,8 +105,9 @@ _LOCAL_ROOT = None  # the folder of the local runtime this process started, whil
 
 
 @contextmanager
-def local_runtime(workers: int, gpus: float = 0.0):
-    """A local Ray runtime for one render: ``workers`` CPU slots, token auth, stopped afterwards.
+def local_runtime(workers: int):
+    """A local Ray runtime for one render: ``workers`` CPU slots (and the machine's GPUs, as Ray
+    detects them), token auth, stopped afterwards.
 
     Yields the runtime's temporary folder. A program that already called ``ray.init`` keeps its
     own runtime: it is used as it is and left running.
@@ -126,7 +127,7 @@ def local_runtime(workers: int, gpus: float = 0.0):
             _reset_auth_cache()
             try:
                 with _keep_signal_handlers():
-                    ray.init(num_cpus=workers, num_gpus=gpus or None, include_dashboard=False,
+                    ray.init(num_cpus=workers, include_dashboard=False,
                              log_to_driver=False, logging_level=logging.ERROR, _temp_dir=root,
                              object_store_memory=_object_store_bytes())
                 _LOCAL_ROOT = root
