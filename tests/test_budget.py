@@ -43,10 +43,23 @@ def test_caustic_map_updates_every_n_frames(ctx):
         for i in range(7):
             r.render(image, i / 30, i)
         assert calls == [0, 3, 6]
-        apply_override(scene, "water.amplitude=2")             # a change shows at once
+        # A change shows at once, with the water of the frame's slot (frames 6, 7, 8 share frame
+        # 6's): the water is a function of the frame's time, whatever came before.
+        apply_override(scene, "water.amplitude=2")
         r.render(image, 7 / 30, 7)
-        assert calls[-1] == 7
+        assert calls[-1] == 6
         r.render(image, 0.0, 8)                               # going back in time renders again
         assert calls[-1] == 0
+    finally:
+        r.release()
+    # A renderer that starts inside a slot (a chunk of a split render) draws the slot's water.
+    r = Renderer(ctx, scene)
+    fresh = r.water.render
+    r.water.render = lambda water, t: (calls.append(round(t * 30)), fresh(water, t))[1]
+    try:
+        calls.clear()
+        for i in range(4, 8):
+            r.render(image, i / 30, i)
+        assert calls == [3, 6]
     finally:
         r.release()

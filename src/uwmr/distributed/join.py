@@ -66,6 +66,8 @@ def join_chunks(chunks, out, fps, audio_from=None, audio_start: float = 0.0, sph
                 for packet in chunk.demux(src):
                     if packet.dts is None and packet.pts is None:
                         continue  # the demuxer's flush packet
+                    if count == 0 and not packet.is_keyframe:  # only an IDR start joins cleanly
+                        raise InputError(f"{out}: chunk {chunk.name} does not start with a key frame")
                     packet.pts = None if packet.pts is None else packet.pts + shift
                     packet.dts = None if packet.dts is None else packet.dts + shift
                     packet.stream = stream

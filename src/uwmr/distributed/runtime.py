@@ -22,10 +22,9 @@ import secrets
 import shutil
 import signal
 import tempfile
-import time
 from contextlib import contextmanager
 
-from ..errors import InputError, ParameterError, UwmrError
+from ..errors import ParameterError, UwmrError
 
 INSTALL_HINT = "pip install 'uwmr[cluster]'"
 #: A lost worker (process or node) is retried this many times before the render fails.
@@ -128,8 +127,7 @@ def local_runtime(workers: int):
             try:
                 with _keep_signal_handlers():
                     ray.init(num_cpus=workers, include_dashboard=False,
-                             log_to_driver=False, logging_level=logging.ERROR, _temp_dir=root,
-                             object_store_memory=_object_store_bytes())
+                             log_to_driver=False, logging_level=logging.ERROR, _temp_dir=root)
                 _LOCAL_ROOT = root
                 yield root
             finally:
@@ -148,16 +146,6 @@ def _shutdown(ray) -> None:
             return
         except KeyboardInterrupt:
             continue
-
-
-def _object_store_bytes() -> int:
-    """Ray's object store holds the finished chunks on their way to the driver: a quarter of the
-    memory, at least 256 MB (Ray's own default, 30 %, is more than a render needs)."""
-    try:
-        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError):
-        total = 8 << 30
-    return max(256 << 20, total // 4)
 
 
 @contextmanager
@@ -404,20 +392,3 @@ def _lost(frames) -> ClusterError:
     a, b = frames
     return ClusterError(f"the Ray workers rendering frames {a}-{b - 1} died {MAX_RETRIES + 1} times "
                         "(out of memory, or nodes lost); nothing was written")
-
-
-def wait_for_nodes(count: int, timeout: float = 30.0) -> int:
-    """Block until the cluster has ``count`` alive nodes (for tests and the bench); returns them."""
-    import ray
-    end = time.time() + timeout
-    while True:
-        alive = sum(1 for n in ray.nodes() if n.get("Alive"))
-        if alive >= count or time.time() > end:
-            return alive
-        time.sleep(0.2)
-
-
-def describe_input_error(path) -> InputError:
-    """An input a worker cannot read (a path not on shared storage)."""
-    return InputError(f"{path}: not readable on a Ray worker; put it on storage every node mounts, "
-                      "or pass --ship-inputs")
