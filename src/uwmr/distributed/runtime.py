@@ -190,13 +190,15 @@ def _no_native_stderr():
 def _connect_reason(exc: BaseException) -> str:
     """One line for a failed connection, naming the token when authentication refused us."""
     text = " ".join(str(exc).split())
-    if "auth" in type(exc).__name__.lower() or "token" in text.lower() or "unauthenticated" in text.lower():
-        where = ("RAY_AUTH_TOKEN" if os.environ.get("RAY_AUTH_TOKEN")
-                 else os.environ.get("RAY_AUTH_TOKEN_PATH") or "~/.ray/auth_token")
-        if os.environ.get("RAY_AUTH_MODE", "").lower() != "token":
-            return ("the cluster requires token authentication; set RAY_AUTH_MODE=token and put the "
-                    "token (`ray get-auth-token` on the head node) in RAY_AUTH_TOKEN or ~/.ray/auth_token")
-        return (f"the cluster refused the authentication token from {where} (missing or wrong); "
+    low = text.lower()
+    where = ("RAY_AUTH_TOKEN" if os.environ.get("RAY_AUTH_TOKEN")
+             else os.environ.get("RAY_AUTH_TOKEN_PATH") or "~/.ray/auth_token")
+    if "has no token" in low:  # Ray's client-side check, before it reaches the cluster
+        return ("no Ray authentication token (RAY_AUTH_TOKEN, RAY_AUTH_TOKEN_PATH or ~/.ray/auth_token); "
+                "copy the one `ray get-auth-token` prints on the head node, or set "
+                "RAY_AUTH_MODE=disabled for a cluster without token authentication")
+    if "auth" in type(exc).__name__.lower() or "token" in low or "unauthenticated" in low:
+        return (f"the cluster refused the authentication token from {where} (wrong token); "
                 "copy the one `ray get-auth-token` prints on the head node")
     return f"cannot connect to the Ray cluster ({text[:300] or type(exc).__name__})"
 
