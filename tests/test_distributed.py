@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -141,7 +142,7 @@ def test_shipped_inputs_render_the_same(ctx, runtime, tmp_path, video):
     from uwmr.distributed.inputs import bundle, materialise
     scene = scene_for(video)
     shipped = bundle(scene)
-    local = materialise(scene, shipped)
+    local = materialise(scene, shipped, tmp_path)
     assert local.video.path != scene.video.path
     assert open(local.video.path, "rb").read() == open(video, "rb").read()
     for a, b in zip(local.objects, scene.objects):
@@ -150,6 +151,8 @@ def test_shipped_inputs_render_the_same(ctx, runtime, tmp_path, video):
     split = api.render_video(scene, tmp_path / "split.mp4", frames=6, workers=2, chunk_frames=3,
                              ship_inputs=True)
     assert max_difference(one, split) <= 1
+    # The workers wrote theirs into the runtime's session folder, not beside the scene's files.
+    assert list(Path(runtime).glob("session_*/uwmr-inputs-*"))
 
 
 def test_a_worker_killed_mid_chunk_is_retried_and_the_render_is_identical(ctx, runtime, tmp_path, video):

@@ -1,7 +1,7 @@
 """``uwmr render --workers`` / ``--cluster`` from the command line: Ctrl-C and SIGTERM leave nothing
 behind (no output, no chunk files, no Ray processes), a user error is one line, and a two-node
 cluster started with ``ray start`` on this machine, with token authentication, renders the frames
-of one process for the right token and refuses a wrong one in one line.
+of one process for the right token, refuses a wrong one in one line, and survives losing a node.
 
 Every Ray process here runs on this machine; each test stops what it started.
 """
@@ -192,3 +192,54 @@ def test_a_wrong_or_missing_token_is_one_line(cluster, tmp_path, video, token):
     assert len(lines) == 1, r.stderr
     assert lines[0].startswith(f"uwmr: error: --cluster {c.address}: ") and "token" in lines[0]
     assert not out.exists()
+
+
+def test_a_node_lost_mid_render_is_retried_on_the_others(cluster, tmp_path, video):
+    """A third node joins, takes chunks and is killed (its raylet and workers) in the middle of
+    one: Ray reruns its chunks on the two nodes left, and the frames are those of one process."""
+    import psutil
+    c, token = cluster
+    from uwmr.cli import main
+    args = ["--video", str(video), *SMALL, "--frames", "16", "-q"]
+    one = tmp_path / "one.mp4"
+    assert main(["render", *args, "-o", str(one)]) == 0
+    ray_bin = str(Path(sys.executable).with_name("ray"))
+    node = subprocess.Popen([ray_bin, "start", f"--address={c.address}", "--num-cpus=1", "--disable-usage-stats",
+                             "--block"], env=c.env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        c._wait_nodes(3)
+        split = tmp_path / "split.mp4"
+        render = subprocess.Popen(UWMR + [*args, "--cluster", c.address, "--chunk-frames", "2", "-o", str(split)],
+                                  env={**os.environ, "RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": token},
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        killed, end = False, time.time() + 120
+        while not killed and render.poll() is None and time.time() < end:
+            tree = psutil.Process(node.pid).children(recursive=True)
+            if any(_is_chunk_task(p) for p in tree):
+                time.sleep(0.3)
+                for p in [psutil.Process(node.pid), *tree]:
+                    try:
+                        p.kill()
+                    except psutil.NoSuchProcess:
+                        pass
+                killed = True
+            time.sleep(0.05)
+        _, err = render.communicate(timeout=240)
+        assert killed, "no chunk ran on the third node"
+        assert render.returncode == 0, err
+        assert max_difference(one, split) <= 1
+    finally:
+        if node.poll() is None:
+            os.killpg(node.pid, signal.SIGKILL)
+        node.wait(timeout=30)
+
+
+def _is_chunk_task(process) -> bool:
+    """Whether a process is a Ray worker running a chunk (False for one that has just gone)."""
+    import psutil
+    try:
+        cmd = process.cmdline()
+    except psutil.Error:
+        return False
+    return bool(cmd) and cmd[0].startswith("ray::render_chunk_task")

@@ -52,9 +52,10 @@ def bundle(scene: Scene) -> dict:
     return {"id": digest.hexdigest()[:16], "entries": entries, "files": files}
 
 
-def materialise(scene: Scene, shipped: dict) -> Scene:
-    """A copy of ``scene`` whose inputs are the shipped files, written once per worker machine."""
-    root = Path(tempfile.gettempdir()) / f"uwmr-inputs-{shipped['id']}"
+def materialise(scene: Scene, shipped: dict, folder=None) -> Scene:
+    """A copy of ``scene`` whose inputs are the shipped files, written once per worker machine
+    into ``folder`` (default: the temp folder; a worker uses its node's Ray session folder)."""
+    root = Path(folder or tempfile.gettempdir()) / f"uwmr-inputs-{shipped['id']}"
     for key, files in shipped["files"].items():
         for name, data in files.items():
             target = root / key / name

@@ -232,12 +232,14 @@ def _remote_functions(ray):
         from .chunk import render_chunk
         from .inputs import materialise
         if shipped is not None:
-            scene = materialise(scene, shipped)
+            scene = materialise(scene, shipped, _session_dir())
         gpu_ids = ray.get_gpu_ids()
         device = int(gpu_ids[0]) if gpu_ids else None
-        # In the local runtime's folder (removed with it, also after a killed worker), else the
-        # node's temp folder; removed when the task ends or is cancelled.
-        folder = tempfile.mkdtemp(prefix="uwmr-chunk-", dir=scratch if scratch and os.path.isdir(scratch) else None)
+        # In the local runtime's folder (removed with it, also after a killed worker), else in the
+        # node's Ray session folder (where Ray keeps its own files), else the temp folder; removed
+        # when the task ends or is cancelled.
+        scratch = scratch if scratch and os.path.isdir(scratch) else _session_dir()
+        folder = tempfile.mkdtemp(prefix="uwmr-chunk-", dir=scratch)
         try:
             path = pathlib.Path(folder) / f"chunk-{chunk:05d}.mp4"
             stats = render_chunk(scene, times, first, last, path,
@@ -253,6 +255,16 @@ def _remote_functions(ray):
 _REMOTE = None
 
 
+def _session_dir():
+    """This node's Ray session folder, or None (Ray keeps it in a private attribute)."""
+    try:
+        import ray
+        path = ray._private.worker.global_worker.node.get_session_dir_path()
+        return str(path) if path and os.path.isdir(path) else None
+    except Exception:
+        return None
+
+
 def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None, gpus_per_worker=0.0,
                shipped=None, scratch=None) -> tuple:
     """Render ``ranges`` as Ray tasks on the connected runtime; write each chunk into ``folder``.
@@ -265,7 +277,7 @@ def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None,
     from ray.exceptions import TaskCancelledError
 
     Board, task = _remote_functions(ray)
-    board = Board.remote()
+    board = _progress_board(ray, Board)
     options = {"num_gpus": gpus_per_worker} if gpus_per_worker else {}
     total = sum(b - a for a, b in ranges)
     pending = {}
@@ -294,6 +306,19 @@ def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None,
         except Exception:
             pass
     return paths, stats
+
+
+def _progress_board(ray, Board):
+    """The progress actor, on the driver's node where it can be (a lost worker node must not take
+    the render's progress with it), restarted if its node goes all the same."""
+    options = {"max_restarts": -1}
+    try:
+        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+        node = ray.get_runtime_context().get_node_id()
+        options["scheduling_strategy"] = NodeAffinitySchedulingStrategy(node_id=node, soft=True)
+    except Exception:  # an older Ray, or a driver outside the cluster: anywhere will do
+        pass
+    return Board.options(**options).remote()
 
 
 def _cancel(ray, refs, grace: float = 3.0) -> None:
@@ -351,7 +376,7 @@ def _signal_exceptions():
 
 def _wait_loop(ray, ranges, pending, folder, paths, stats, shown, board, progress, chunk_progress, total):
     """Collect the chunks as they finish, and report progress, until none is pending."""
-    from ray.exceptions import GetTimeoutError, RayTaskError, WorkerCrashedError
+    from ray.exceptions import GetTimeoutError, RayActorError, RayTaskError, WorkerCrashedError
     try:
         from ray.exceptions import NodeDiedError
     except ImportError:  # pragma: no cover - older Ray
@@ -379,7 +404,7 @@ def _wait_loop(ray, ranges, pending, folder, paths, stats, shown, board, progres
                 chunk_progress(k, shown[k], shown[k])
         try:
             counts = ray.get(board.get.remote(), timeout=5.0)
-        except GetTimeoutError:
+        except (GetTimeoutError, RayActorError):  # lost with its node: restarted, counts from 0
             counts = {}
         for k, done in counts.items():
             if k in pending.values() and shown.get(k) != done:
