@@ -376,6 +376,7 @@ def _signal_exceptions():
 
 def _wait_loop(ray, ranges, pending, folder, paths, stats, shown, board, progress, chunk_progress, total):
     """Collect the chunks as they finish, and report progress, until none is pending."""
+    reported = 0
     from ray.exceptions import GetTimeoutError, RayActorError, RayTaskError, WorkerCrashedError
     try:
         from ray.exceptions import NodeDiedError
@@ -411,8 +412,11 @@ def _wait_loop(ray, ranges, pending, folder, paths, stats, shown, board, progres
                 shown[k] = done
                 if chunk_progress:
                     chunk_progress(k, done, ranges[k][1] - ranges[k][0])
-        if progress:
-            progress(min(sum(shown.values()), total), total)
+        done = min(sum(shown.values()), total)
+        # From the first frame on, as a one-process render: an error before it prints alone.
+        if progress and done and done != reported:
+            progress(done, total)
+            reported = done
 
 
 def _lost(frames) -> ClusterError:
