@@ -94,6 +94,20 @@ RUNS = {
 }
 
 
+#: README flags of `uwmr render` whose command-line runs live with the Ray tests (a runtime or a
+#: cluster per module there, not one per README run here): the test that runs each.
+RUN_ELSEWHERE = {
+    ("render", "--workers"): "test_distributed_cli.py::test_a_bad_model_with_workers_is_one_line",
+    ("render", "--chunk-frames"):
+        "test_distributed_cli.py::test_two_node_cluster_with_the_right_token_gives_the_frames_of_one_process",
+    ("render", "--cluster"):
+        "test_distributed_cli.py::test_two_node_cluster_with_the_right_token_gives_the_frames_of_one_process",
+    ("render", "--ship-inputs"): "test_distributed.py::test_shipped_inputs_render_the_same",
+    ("render", "--gpus-per-worker"): "test_distributed.py::test_gpus_per_worker_beyond_the_runtime_is_one_line",
+    ("bench", "--workers"): "test_distributed_cli.py::test_bench_export_with_workers_reports_a_chunks_overheads",
+}
+
+
 def test_every_readme_command_and_flag_is_run():
     commands = readme_commands()
     assert len(commands) >= 8, commands
@@ -103,8 +117,14 @@ def test_every_readme_command_and_flag_is_run():
         used = set().union(*(flags(" ".join(map(str, r))) for r in RUNS[sub]))
         if "same scene options" in command:  # as render's
             used |= set().union(*(flags(" ".join(map(str, r))) for r in RUNS["render"]))
-        missing = flags(command) - used - {"--quiet"}
+        missing = flags(command) - used - {"--quiet"} - {f for s, f in RUN_ELSEWHERE if s == sub}
         assert not missing, f"the README shows `{command}`; no run uses {sorted(missing)}"
+    for (_, flag), where in RUN_ELSEWHERE.items():
+        file, name = where.split("::")
+        text = (ROOT / "tests" / file).read_text()
+        body = text[text.index(f"def {name}("):]
+        body = body[:body.find("\ndef ", 1) if "\ndef " in body[1:] else len(body)]
+        assert flag in body or flag[2:].replace("-", "_") in body, f"{where} does not run {flag}"
 
 
 def runs(sub, tmp_path):

@@ -83,7 +83,7 @@ def bench_model(triangles: int = 14000) -> Model:
 
 def skinned_bench_model(triangles: int = 14000, joints: int = 24) -> Model:
     """The bench fish skinned to a chain of ``joints`` bones along its length, with a clip
-    ("Swim", 1 s) that sends a travelling wave of turns about +Y down the chain: the same mesh as
+    ("Swim", 1 s) that sends a travelling wave of 1.5° turns about +Y down the chain: the same mesh as
     :func:`bench_model`, so the two differ only by skinning."""
     from .gltf.loader import posed_primitives
     from .gltf.rig import Clip, Node, Rig, Skin
@@ -107,7 +107,7 @@ def skinned_bench_model(triangles: int = 14000, joints: int = 24) -> Model:
     times = np.linspace(0.0, 1.0, 9)
     channels = []
     for i in range(joints):
-        angle = np.radians(6.0) * np.sin(2 * np.pi * (times - i / joints))
+        angle = np.radians(1.5) * np.sin(2 * np.pi * (times - i / joints))  # a gentle S: ~the same area
         q = np.stack([np.zeros_like(angle), np.sin(angle / 2), np.zeros_like(angle), np.cos(angle / 2)], axis=1)
         channels.append(Channel(i, "rotation", times, q, "LINEAR"))
     prim.offset, prim.node = 0, joints

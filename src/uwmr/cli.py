@@ -110,18 +110,42 @@ class _Progress:
             self.bar.close()
 
 
-def _render(scene, output, quiet, desc, frames=None, duration=None, lines=False) -> Path:
+def _render(scene, output, quiet, desc, frames=None, duration=None, lines=False, **split) -> Path:
     from .api import render_video
     progress = _Progress(desc, quiet, lines)
+    if lines and split:
+        split["chunk_progress"] = lambda k, done, n: print(f"chunk {k} {done} {n}", flush=True)
     try:
-        return render_video(scene, output, frames=frames, duration=duration, progress=progress)
+        return render_video(scene, output, frames=frames, duration=duration, progress=progress, **split)
     finally:
         progress.close()
 
 
+def _split_args(args) -> dict:
+    """The chunked-render options given (none: a one-process render)."""
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers {args.workers}: expected at least 1")
+    if args.chunk_frames is not None and args.chunk_frames < 1:
+        raise ParameterError(f"--chunk-frames {args.chunk_frames}: expected at least 1")
+    if args.gpus_per_worker is not None and not args.gpus_per_worker >= 0:
+        raise ParameterError(f"--gpus-per-worker {args.gpus_per_worker}: expected a number >= 0")
+    if args.workers is None and args.cluster is None:
+        extra = [f for f, v in (("--chunk-frames", args.chunk_frames), ("--ship-inputs", args.ship_inputs),
+                                ("--gpus-per-worker", args.gpus_per_worker)) if v]
+        if extra:
+            raise ParameterError(f"{extra[0]}: only with --workers N or --cluster ADDRESS")
+        return {}
+    split = dict(workers=args.workers, cluster=args.cluster, chunk_frames=args.chunk_frames,
+                 ship_inputs=args.ship_inputs)
+    if args.gpus_per_worker:
+        split["gpus_per_worker"] = args.gpus_per_worker
+    return split
+
+
 def cmd_render(args) -> int:
+    split = _split_args(args)
     out = _render(_scene(args), args.output, args.quiet, "render", args.frames, args.duration,
-                  args.progress_lines)
+                  args.progress_lines, **split)
     print(f"wrote {out}")
     return 0
 
@@ -236,6 +260,8 @@ def cmd_bench(args) -> int:
     parse_size(args.size)
     if args.skinning:
         return _bench_skinning(args)
+    if args.workers is not None:
+        return _bench_workers(args, _int_list(args.workers, "--workers"))
     result = run_bench(size=args.size, frames=args.frames, grids=grids, models=models,
                        triangles=args.triangles, export=args.export, export_frames=args.export_frames)
     if args.json:
@@ -289,6 +315,28 @@ def _bench_skinning(args) -> int:
     return 0
 
 
+def _bench_workers(args, workers) -> int:
+    """``bench --export --workers 1,2``: one-process and split exports, and a chunk's overheads."""
+    from .api import parse_size
+    from .distributed.bench import run_workers_bench
+    from .distributed.runtime import require_ray
+    if not args.export:
+        raise ParameterError("--workers: only with --export (it times split exports)")
+    require_ray()
+    r = run_workers_bench(workers, frames=args.export_frames, size=parse_size(args.size))
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    print(f"export: {r['source']} -> {r['output']}")
+    print(f"  one process: {r['one_process_s']:.1f} s, {r['one_process_fps']:.2f} fps")
+    for run in r["runs"]:
+        print(f"  {run['workers']} workers, {run['chunks']} chunks: {run['wall_s']:.1f} s, {run['fps']:.2f} fps "
+              f"(x{run['speedup']:.2f}); Ray start {run['runtime_start_s']:.1f} s, a chunk's start-up "
+              f"{run['chunk_startup_s']:.2f} s and seek + warm-up {run['chunk_warmup_s']:.2f} s, "
+              f"{run['chunk_render_fps']:.2f} fps inside a chunk, join {run['join_s']:.2f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uwmr", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -309,6 +357,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="output frame rate (default: output.fps)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.add_argument("--progress-lines", action="store_true", help=argparse.SUPPRESS)
+    split = p.add_argument_group("more machines (Ray; pip install 'uwmr[cluster]')")
+    split.add_argument("--workers", type=int, metavar="N",
+                       help="split the render into time chunks over N local Ray workers (the frames "
+                            "are those of one process)")
+    split.add_argument("--cluster", metavar="ADDRESS",
+                       help="use the existing Ray cluster at ADDRESS (ray start --head prints it)")
+    split.add_argument("--chunk-frames", type=int, metavar="K",
+                       help="frames a chunk (default: two chunks a worker, at least 30 frames each)")
+    split.add_argument("--ship-inputs", action="store_true",
+                       help="send the video and models to the workers through Ray (no shared storage)")
+    split.add_argument("--gpus-per-worker", type=float, metavar="G",
+                       help="GPUs Ray reserves for each chunk; it renders on the one it is given")
     p.set_defaults(func=cmd_render, parser=p)
 
     p = sub.add_parser("still", help="render one frame to a PNG", epilog=SCENE_HELP, formatter_class=fmt,
@@ -394,6 +454,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skinning", action="store_true",
                    help="instead, time the object and shadow passes with 20 fish (--models) skinned to "
                         "24 joints against the same mesh static, at 3840x1920 unless --size is given")
+    p.add_argument("--workers", metavar="N[,N...]",
+                   help="with --export: also split the export over N local Ray workers, one run each, "
+                        "and report a chunk's overheads (needs uwmr[cluster])")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_bench, parser=p)
     return parser
