@@ -18,6 +18,7 @@ import pytest
 
 from uwmr import api
 from uwmr.errors import InputError, ParameterError
+from uwmr.scene import ObjectParams
 
 from .distributed_util import audio_seconds, max_difference, sun_video
 
@@ -188,7 +189,10 @@ def test_a_worker_killed_mid_chunk_is_retried_and_the_render_is_identical(ctx, r
 def test_a_user_error_in_a_chunk_ends_the_render_with_one_line(runtime, tmp_path, video):
     bad = tmp_path / "broken.glb"
     bad.write_bytes(b"glTF this is not a model")
-    scene = api.build_scene(video=str(video), models=[str(bad)], size="160x90", fps=10)
+    # Added past build_scene (whose --model placement would refuse the file at once), so that the
+    # chunks are the first to load it.
+    scene = api.build_scene(video=str(video), size="160x90", fps=10)
+    scene.objects = [ObjectParams(model=str(bad), position=[0.0, 0.0, -2.0])]
     out = tmp_path / "out.mp4"
     with pytest.raises(InputError) as err:
         api.render_video(scene, out, frames=12, workers=2, chunk_frames=3)

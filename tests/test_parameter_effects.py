@@ -500,6 +500,43 @@ def test_video_start_offsets_the_frame_shown(ctx, tmp_path):
         assert abs(shown[key] - 120) <= 3, key
 
 
+# -- output.crf and output.preset: the encoder ----------------------------------------------------------
+def test_crf_sets_the_loss_and_preset_the_encoder_tools(ctx, tmp_path):
+    """crf 0 is lossless (the decoded grey is what the encoder was given), a higher crf loses more
+    and writes less; the preset is the x264 one asked for (ultrafast turns CABAC off, veryfast and
+    slower keep it on), as x264 records its options in the stream."""
+    import av
+
+    from uwmr.video import VideoWriter
+    rng = np.random.default_rng(3)
+    # Grey noise (limited range 16-235), so that the 4:2:0 chroma has nothing to lose and the luma is all.
+    grey = [rng.integers(16, 236, (36, 64, 1), dtype=np.uint8) for _ in range(3)]
+    frames = [np.concatenate([g, g, g, np.full((36, 64, 1), 255, np.uint8)], axis=2) for g in grey]
+
+    def encode(crf, preset):
+        out = tmp_path / f"c{crf}{preset}.mp4"
+        with VideoWriter(out, 64, 36, 10.0, crf=crf, preset=preset) as w:
+            for f in frames:
+                w.write(f)
+        with av.open(str(out)) as c:
+            luma = [fr.to_ndarray(format="rgb24")[..., 1].astype(int) for fr in c.decode(video=0)]
+        return out, luma
+
+    ref = [g[..., 0].astype(int) for g in grey]
+    err, size = {}, {}
+    for crf in (0, 23, 40):
+        out, luma = encode(crf, "veryfast")
+        err[crf] = max(np.abs(a - b).max() for a, b in zip(luma, ref))
+        size[crf] = out.stat().st_size
+    assert err[0] <= 2 < err[23] < err[40], err  # 0: the YUV conversion's rounding only
+    assert size[0] > size[23] > size[40], size
+    tools = {}
+    for preset in ("ultrafast", "veryfast"):
+        out, _ = encode(23, preset)
+        tools[preset] = b"cabac=1" in out.read_bytes()
+    assert tools == {"ultrafast": False, "veryfast": True}
+
+
 # -- objects: scale and rotation ------------------------------------------------------------------------
 def silhouette(ctx, assets, objects, **sets):
     sets = {**FRONT_LIGHT, **sets}

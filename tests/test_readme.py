@@ -170,6 +170,8 @@ def test_still_and_the_readme_set_examples(tmp_path, capsys):
     for flags_ in examples:
         if flags_[-1].endswith(".enabled=false"):
             continue  # an effect switched off: below
+        if flags_[-1].startswith("output.crf"):
+            continue  # the encoder's setting: a video, below
         code, _, err = run(capsys, "still", *args, *flags_)
         assert code == 0 and err == "", (flags_, err)
         diff = np.abs(image(out) - base).max(-1)
@@ -183,6 +185,15 @@ def test_still_and_the_readme_set_examples(tmp_path, capsys):
         code, _, err = run(capsys, "still", *args, *behind, "--set", f"{effect}.enabled=false")
         assert code == 0 and err == ""
         assert (np.abs(image(out) - lit).max(-1) > 2).any(), f"{effect}.enabled=false changed nothing"
+    # "--set output.crf=0" is lossless: a bigger file than the default crf 18 from the same frames.
+    sizes = {}
+    for crf in ("0", "18"):
+        video = tmp_path / f"crf{crf}.mp4"
+        code, _, err = run(capsys, "render", "-o", video, "--frames", "2", "--size", SMALL, "-q",
+                           "--set", f"output.crf={crf}")
+        assert code == 0, err
+        sizes[crf] = video.stat().st_size
+    assert sizes["0"] > 1.5 * sizes["18"], sizes
     # --mode: three different images.
     modes = {}
     for mode in ("naive", "mr360", "underwater"):

@@ -43,6 +43,7 @@ class GltfDocument:
         import pygltflib
 
         self.path = Path(path)
+        self._check_container()
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -53,6 +54,27 @@ class GltfDocument:
             raise self.error("not a glTF document")
         self.doc = doc
         self._buffers: dict = {}
+
+    def _check_container(self) -> None:
+        """A .glb must start with the GLB header and a JSON chunk (pygltflib fails obscurely otherwise)."""
+        import struct
+
+        if self.path.suffix.lower() != ".glb":
+            return
+        with open(self.path, "rb") as f:
+            head = f.read(20)
+        if head[:4] != b"glTF":
+            raise self.error("no GLB header: the file does not start with 'glTF'")
+        if len(head) < 20:
+            raise self.error("the GLB header is cut off")
+        version, length, _, kind = struct.unpack_from("<IIII", head, 4)
+        if version != 2:
+            raise self.error(f"GLB version {version}, expected 2")
+        if kind != 0x4E4F534A:
+            raise self.error("the first GLB chunk is not JSON")
+        size = self.path.stat().st_size
+        if length > size:
+            raise self.error(f"the GLB header says {length} bytes, the file has {size} (truncated?)")
 
     # -- buffers -----------------------------------------------------------------------------
     @property

@@ -398,6 +398,16 @@ def load_gltf(path, max_texture: int = 1024, textures: bool = True):
     return model
 
 
+def clip_bounds(model, clip: int, samples: int = 12) -> np.ndarray:
+    """The box holding ``model`` in its rest pose and in ``clip`` at ``samples`` times across it."""
+    lo, hi = model.bounds[0].copy(), model.bounds[1].copy()
+    c = model.rig.clips[clip]
+    for t in np.linspace(c.start, c.end, samples):
+        pos = np.concatenate([p for p, _ in posed_primitives(model, clip, float(t))])
+        lo, hi = np.minimum(lo, pos.min(0)), np.maximum(hi, pos.max(0))
+    return np.stack([lo, hi])
+
+
 def _bake(prim, transform: np.ndarray) -> None:
     """Positions and normals into model space by the node's transform (a static model)."""
     import trimesh

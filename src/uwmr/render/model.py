@@ -80,6 +80,17 @@ class Model:
     missing_textures: list = field(default_factory=list)
     #: Skins, node animation and morph targets (:class:`uwmr.gltf.rig.Rig`); None for a static model.
     rig: object = None
+    _clip_bounds: dict = field(default_factory=dict, repr=False)
+
+    def clip_bounds(self, clip: int | None) -> np.ndarray:
+        """(2, 3) box holding the model all through ``clip`` (sampled) and in its rest pose:
+        ``bounds`` for a static model or no clip. For fits that must not change as it plays."""
+        if self.rig is None or clip is None:
+            return self.bounds
+        if clip not in self._clip_bounds:
+            from ..gltf.loader import clip_bounds
+            self._clip_bounds[clip] = clip_bounds(self, clip)
+        return self._clip_bounds[clip]
 
     @property
     def triangle_count(self) -> int:

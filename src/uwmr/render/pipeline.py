@@ -48,7 +48,11 @@ class Draw:
     pose: ObjectPose
     params: object
     skin: GpuPose | None = None
-    clip_playing: bool = False
+    clip: int | None = None   # the clip it plays (None: rest pose or a static model)
+
+    @property
+    def clip_playing(self) -> bool:
+        return self.clip is not None
 
     @property
     def skinned(self) -> bool:
@@ -416,7 +420,7 @@ class Renderer:
                 palette, weights = gpu.model.rig.pose(clip, self.clip_time(i, t, o))
                 draw.skin = self._pose_buffers(i, gpu)
                 draw.skin.update(palette, weights)
-                draw.clip_playing = clip is not None
+                draw.clip = clip
             draws.append(draw)
         return draws
 
@@ -438,8 +442,8 @@ class Renderer:
         """Centre and radius that hold every object over its whole swim (a fixed fit, no shimmer)."""
         spheres = []
         for d in draws:
-            b = d.gpu.model.bounds  # the rest pose; a clip moves the body within a margin of it
-            r_body = 0.5 * float(np.linalg.norm(b[1] - b[0])) * d.pose.scale * (1.25 if d.skinned else 1.0)
+            b = d.gpu.model.clip_bounds(d.clip)  # all through its clip: the fit does not change with it
+            r_body = 0.5 * float(np.linalg.norm(b[1] - b[0])) * d.pose.scale
             if d.params.animation == "swim":
                 c = np.asarray(d.params.position, float)
                 r = r_body + float(np.linalg.norm(d.params.swim_extent))
