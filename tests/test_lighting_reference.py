@@ -200,13 +200,46 @@ def test_8bit_default_never_worse_than_itm_off(skies, curve):
         assert on[0] <= off[0] + 0.01
 
 
-@pytest.mark.parametrize("name", ["clear_high", "clear_low", "hazy_high"])
+@pytest.mark.parametrize("name", ["clear_high", "clear_low", "hazy_high", "hazy_sunset"])
 def test_sun_direction_from_clipped_copies(skies, name):
+    # hazy_sunset's clipped blob is cut by the horizon: its centroid is 6.1 deg too high, the
+    # centroid of its white core (every channel clipped) 3.6 deg.
     spec = next(s for s in SKIES if s.name == name)
     img, _ = camera_copy(skies[name], "clip", 98.0)
     est = analyse_frame(img).sun  # the 8-bit path with the default expansion
     assert est.found
     assert angle_deg(est.direction, direction(spec.sun_elevation, spec.sun_azimuth)) <= 4.0
+
+
+def test_sun_direction_from_clipped_quarry(quarry):
+    pano = downsample_area(quarry, 256, 128)
+    y = luminance(pano)
+    peak = equirect_directions(256, 128)[np.unravel_index(np.argmax(y), y.shape)]
+    img, _ = camera_copy(quarry, "clip", 98.0)
+    est = analyse_frame(img).sun
+    assert est.found and angle_deg(est.direction, peak) <= 4.0
+
+
+def test_sun_direction_is_the_white_core_of_the_region():
+    # A region whose channels all clipped only in its lower part (a coloured halo clips in red
+    # first): the direction is the white core's centroid; without a white core, the region's.
+    from uwmr.analysis.sun import _core_direction
+
+    h, w = 32, 64
+    hdr = np.zeros((h, w, 3))
+    region = np.zeros((h, w), bool)
+    region[8:14, 20:30] = True
+    hdr[region] = (1.0, 0.7, 0.4)
+    hdr[12:14, 20:30] = 1.0
+    yd = luminance(hdr) * solid_angles(w, h)
+    d = equirect_directions(w, h).astype(np.float64)
+    core = np.zeros_like(region)
+    core[12:14, 20:30] = True
+    want = (d[core] * yd[core, None]).sum(0)
+    np.testing.assert_allclose(_core_direction(hdr, yd, region), want, rtol=1e-9)
+    hdr[12:14, 20:30] = (1.0, 0.7, 0.4)
+    want = (d[region] * yd[region, None]).sum(0)
+    np.testing.assert_allclose(_core_direction(hdr, yd, region), want, rtol=1e-9)
 
 
 def test_hazy_sun_is_found(skies):

@@ -162,6 +162,8 @@ def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
     if e <= 0 or norm <= 0:
         return remainder, det.estimate
     rgb = removed.sum(axis=0) / e  # colour of the removed light, luminance 1
-    est = SunEstimate.from_direction(v, color=rgb, intensity=norm,
+    # The direction is the detection's (the centre of the region's innermost isophote, which a
+    # horizon-cut clipped blob does not pull up as it pulls the removed light's centroid ``V``).
+    est = SunEstimate.from_direction(det.estimate.direction, color=rgb, intensity=norm,
                                      solid_angle=float(dw[region].sum(dtype=np.float64)))
     return remainder, est

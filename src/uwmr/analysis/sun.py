@@ -352,12 +352,41 @@ def _detect_hdr(
     if reject is not None:
         small = _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast)
         return small if small is not None else none(reject)
-    dirs = equirect_directions(w, h)
-    wgt = yd[region].astype(np.float64)
-    dsum = (dirs[region].astype(np.float64) * wgt[:, None]).sum(axis=0)
+    dsum = _core_direction(hdr, yd, region)
     rgb = (hdr[region].astype(np.float64) * dw[region, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
     return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma)
+
+
+#: Tolerance of the innermost isophote: pixels whose smallest channel is within this fraction of
+#: the region's largest smallest-channel value give the sun's direction (module docstring).
+CORE_TOL = 0.05
+#: The core's brightest channel must be at least this fraction of the region's brightest.
+CORE_FRAC = 0.9
+
+
+def _core_direction(hdr: np.ndarray, yd: np.ndarray, region: np.ndarray,
+                    tol: float = CORE_TOL, frac: float = CORE_FRAC) -> np.ndarray:
+    """Direction (unnormalised) ``sum Y dOmega d`` of the region's white core (module docstring).
+
+    The core is the pixels of ``region`` whose smallest RGB channel is within ``tol`` of their
+    largest (clipped in every channel) and whose largest is at least ``frac`` times the region's
+    largest; when there is none (an HDR frame, an unclipped coloured sun) it is the whole region.
+    """
+    h, w = region.shape
+    rows = np.nonzero(region.any(axis=1))[0]
+    r0, r1 = int(rows[0]), int(rows[-1]) + 1  # only the region's rows: a sun is small
+    sub = region[r0:r1]
+    px = hdr[r0:r1][sub].astype(np.float64)
+    low, high = px.min(axis=1), px.max(axis=1)
+    # The expansion multiplies a pixel's channels by one gain, so a pixel white in the 8-bit frame
+    # stays white in the HDR one whatever the gain (which the horizon blend lowers).
+    core = (low >= (1.0 - tol) * high) & (high >= frac * float(high.max()))
+    if not core.any():
+        core = np.ones_like(low, dtype=bool)
+    dirs = equirect_directions(w, h)[r0:r1][sub][core].astype(np.float64)
+    wgt = yd[r0:r1][sub][core].astype(np.float64)
+    return (dirs * wgt[:, None]).sum(axis=0)
 
 
 def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
@@ -381,9 +410,7 @@ def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
     if local < min_peak_contrast:
         return None
     ring_mean = (e / omega) / local
-    dirs = equirect_directions(w, h)
-    wgt = (y * dw)[core].astype(np.float64)
-    dsum = (dirs[core].astype(np.float64) * wgt[:, None]).sum(axis=0)
+    dsum = _core_direction(hdr, y * dw, core)
     rgb = (hdr[core].astype(np.float64) * dw[core, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
     return _Detection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0)
