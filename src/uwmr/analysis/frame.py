@@ -17,11 +17,16 @@ the detection) within ``ring_deg = 10`` degrees of it, and every pixel of it is 
 level, its hue kept (as :func:`uwmr.analysis.ibl.remove_sun` does).
 What was removed, ``R(w) = L(w) - L_clamped(w)``, becomes the sun:
 
-* direction ``l = V / |V|`` with ``V = sum Y_R(w) w dOmega`` (``Y_R`` the removed luminance);
-* irradiance (RGB) ``|V| * sum R dOmega / sum Y_R dOmega``.
+* irradiance (RGB) ``|V| * sum R dOmega / sum Y_R dOmega`` with ``V = sum Y_R(w) w dOmega``
+  (``Y_R`` the removed luminance);
+* direction the detection's (the centroid of the region's white core,
+  :mod:`uwmr.analysis.sun`), which for an unclipped sun is ``V / |V|`` within a fraction of a
+  degree and for a horizon-cut clipped blob is not pulled up as ``V`` is.
 
 For every normal that sees all of the removed region, ``sum R(w) max(0, n.w) dOmega = n.V``
-exactly, so the IBL plus the sun give the frame's own irradiance, with no energy counted twice
+exactly (the sun's ``|V| n.l`` differs from it by ``|V| (1 - cos)`` of the angle between ``l``
+and ``V``, a fraction of a per cent for the few degrees a cut blob's core moves it), so the IBL
+plus the sun give the frame's own irradiance, with no energy counted twice
 (the earlier version kept the clamped part in the IBL *and* counted the region's whole energy
 ``sum Y dOmega`` as the sun). The lower removal level takes the bright aureole out of the SH9 too,
 where its peak made the nine coefficients ring: on the HDR test set (docs/LIGHTING.md) the shape

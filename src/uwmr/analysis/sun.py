@@ -12,9 +12,29 @@ DESIGN ("Per-frame pipeline", item 2):
    deviation ``sigma`` over the sphere give the threshold ``mu + sigma_k sigma``.
 3. Pixels above the threshold form regions (8-connectivity, ``scipy.ndimage.label``); regions that
    touch across the left/right seam (longitude wraps) or meet at a pole are merged.
-4. The region with most energy ``sum Y dOmega`` is the sun: its direction is the normalised
-   ``sum Y dOmega d``, its colour ``sum RGB dOmega / sum Y dOmega`` (luminance 1) and its
-   intensity (irradiance at normal incidence) ``sum Y dOmega``.
+4. The region with most energy ``sum Y dOmega`` is the sun: its colour
+   ``sum RGB dOmega / sum Y dOmega`` (luminance 1), its intensity (irradiance at normal
+   incidence) ``sum Y dOmega`` and its direction the normalised ``sum Y dOmega d`` over the
+   region's *white core* (below), or over the whole region when it has none.
+
+White core (the direction of a clipped sun)
+-------------------------------------------
+The centroid of a clipped blob is pulled away from the sun where something cuts the blob (a
+low sun's blob cut by the horizon: 6.1 deg on the hazy sunset of the test set). The deepest
+isophote an 8-bit frame holds is where *every* channel clipped; the channel that dominates a
+coloured halo clips first, over a wider area. So the direction is taken over the core
+``min(RGB) >= (1 - CORE_TOL) max(RGB)`` and ``max(RGB) >= CORE_FRAC max_region(max(RGB))``
+(``CORE_TOL = 0.05``, ``CORE_FRAC = 0.9``): pixels white and near the region's brightest. The
+expansion multiplies a pixel's channels by one gain, so such a pixel stays white in the expanded
+frame. An HDR sun or an unclipped coloured one rarely has such pixels and keeps the region's
+centroid. On the generated set (docs/LIGHTING.md) this moved the horizon-cut sunset from 6.1 to
+3.6 deg at the 98th-percentile clip (9.3 -> 6.0 deg at the 95th) and quarry's from 2.1 to 2.0 deg
+(4.7 -> 3.9 deg), left every HDR sun within 0.3 deg, and the coral photo's from 6.8 to 5.1 deg;
+``CORE_FRAC = 0.5`` gave the sunset 2.4 deg but put the coral photo's sun 20 deg off (its white
+but dimmer reef), so 0.9 it is. A fit of the halo's radial fall-off (the centre that the
+luminance gradients around the blob point to, on the sphere) was tried first: it found the
+sunset within 2 deg but moved clear_low by 19-86 deg and quarry by 10-46 deg, whose gradients
+outside the blob are the sky's and the horizon blend's rather than the halo's.
 
 No-sun criterion
 ----------------
