@@ -26,8 +26,10 @@ coloured halo clips first, over a wider area. So the direction is taken over the
 ``min(RGB) >= (1 - CORE_TOL) max(RGB)`` and ``max(RGB) >= CORE_FRAC max_region(max(RGB))``
 (``CORE_TOL = 0.05``, ``CORE_FRAC = 0.9``): pixels white and near the region's brightest. The
 expansion multiplies a pixel's channels by one gain, so such a pixel stays white in the expanded
-frame. An HDR sun or an unclipped coloured one rarely has such pixels and keeps the region's
-centroid. On the generated set (docs/LIGHTING.md) this moved the horizon-cut sunset from 6.1 to
+frame. The core is used only when at least 5 % of the region is not white (``CORE_COLOURED``):
+a region white throughout (a grey sun, a frame clipped to grey) says nothing by its colour about
+where it clipped, and an HDR sun or an unclipped coloured one rarely has white pixels; those keep
+the region's luminance-weighted centroid. On the generated set (docs/LIGHTING.md) this moved the horizon-cut sunset from 6.1 to
 3.6 deg at the 98th-percentile clip (9.3 -> 6.0 deg at the 95th) and quarry's from 2.1 to 2.0 deg
 (4.7 -> 3.9 deg), left every HDR sun within 0.3 deg, and the coral photo's from 6.8 to 5.1 deg;
 ``CORE_FRAC = 0.5`` gave the sunset 2.4 deg but put the coral photo's sun 20 deg off (its white
@@ -383,6 +385,8 @@ def _detect_hdr(
 CORE_TOL = 0.05
 #: The core's brightest channel must be at least this fraction of the region's brightest.
 CORE_FRAC = 0.9
+#: The core is used only when at least this share of the region's pixels is not white.
+CORE_COLOURED = 0.05
 
 
 def _core_direction(hdr: np.ndarray, yd: np.ndarray, region: np.ndarray,
@@ -401,8 +405,11 @@ def _core_direction(hdr: np.ndarray, yd: np.ndarray, region: np.ndarray,
     low, high = px.min(axis=1), px.max(axis=1)
     # The expansion multiplies a pixel's channels by one gain, so a pixel white in the 8-bit frame
     # stays white in the HDR one whatever the gain (which the horizon blend lowers).
-    core = (low >= (1.0 - tol) * high) & (high >= frac * float(high.max()))
-    if not core.any():
+    white = low >= (1.0 - tol) * high
+    core = white & (high >= frac * float(high.max()))
+    # A region white throughout (a grey sun, a grey-clipped frame) says nothing by its colour about
+    # where it clipped: it keeps its luminance-weighted centroid (DESIGN).
+    if not core.any() or white.mean() > 1.0 - CORE_COLOURED:
         core = np.ones_like(low, dtype=bool)
     dirs = equirect_directions(w, h)[r0:r1][sub][core].astype(np.float64)
     wgt = yd[r0:r1][sub][core].astype(np.float64)
