@@ -236,10 +236,14 @@ def test_sun_direction_is_the_white_core_of_the_region():
     core = np.zeros_like(region)
     core[12:14, 20:30] = True
     want = (d[core] * yd[core, None]).sum(0)
-    np.testing.assert_allclose(_core_direction(hdr, yd, region), want, rtol=1e-9)
+    got, cored = _core_direction(hdr, yd, region)
+    np.testing.assert_allclose(got, want, rtol=1e-9)
+    assert cored
     hdr[12:14, 20:30] = (1.0, 0.7, 0.4)
     want = (d[region] * yd[region, None]).sum(0)
-    np.testing.assert_allclose(_core_direction(hdr, yd, region), want, rtol=1e-9)
+    got, cored = _core_direction(hdr, yd, region)
+    np.testing.assert_allclose(got, want, rtol=1e-9)
+    assert not cored
 
 
 def test_hazy_sun_is_found(skies):

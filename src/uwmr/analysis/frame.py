@@ -19,9 +19,9 @@ What was removed, ``R(w) = L(w) - L_clamped(w)``, becomes the sun:
 
 * irradiance (RGB) ``|V| * sum R dOmega / sum Y_R dOmega`` with ``V = sum Y_R(w) w dOmega``
   (``Y_R`` the removed luminance);
-* direction the detection's (the centroid of the region's white core,
-  :mod:`uwmr.analysis.sun`), which for an unclipped sun is ``V / |V|`` within a fraction of a
-  degree and for a horizon-cut clipped blob is not pulled up as ``V`` is.
+* direction ``l = V / |V|``, or, where the detection found a white core (a clipped sun,
+  :mod:`uwmr.analysis.sun`), the core's centre, which a horizon-cut clipped blob does not pull
+  up as it pulls ``V``.
 
 For every normal that sees all of the removed region, ``sum R(w) max(0, n.w) dOmega = n.V``
 exactly (the sun's ``|V| n.l`` differs from it by ``|V| (1 - cos)`` of the angle between ``l``
@@ -167,8 +167,9 @@ def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
     if e <= 0 or norm <= 0:
         return remainder, det.estimate
     rgb = removed.sum(axis=0) / e  # colour of the removed light, luminance 1
-    # The direction is the detection's (the centre of the region's innermost isophote, which a
-    # horizon-cut clipped blob does not pull up as it pulls the removed light's centroid ``V``).
-    est = SunEstimate.from_direction(det.estimate.direction, color=rgb, intensity=norm,
+    # Where the detection found a white core (a clipped sun) its centre is the direction: a
+    # horizon-cut clipped blob does not pull it up as it pulls the removed light's centroid V.
+    direction = det.estimate.direction if det.cored else v
+    est = SunEstimate.from_direction(direction, color=rgb, intensity=norm,
                                      solid_angle=float(dw[region].sum(dtype=np.float64)))
     return remainder, est

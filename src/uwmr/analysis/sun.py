@@ -316,6 +316,7 @@ class _Detection:
     reason: str
     mu: float = 0.0  # solid-angle weighted mean and standard deviation of the luminance
     sigma: float = 0.0
+    cored: bool = False  # the direction is the region's white core's, not its centroid
 
 
 def _detect_hdr(
@@ -374,10 +375,11 @@ def _detect_hdr(
     if reject is not None:
         small = _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast)
         return small if small is not None else none(reject)
-    dsum = _core_direction(hdr, yd, region)
+    dsum, cored = _core_direction(hdr, yd, region)
     rgb = (hdr[region].astype(np.float64) * dw[region, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
-    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma)
+    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma,
+                      cored)
 
 
 #: Tolerance of the innermost isophote: pixels whose smallest channel is within this fraction of
@@ -390,8 +392,9 @@ CORE_COLOURED = 0.05
 
 
 def _core_direction(hdr: np.ndarray, yd: np.ndarray, region: np.ndarray,
-                    tol: float = CORE_TOL, frac: float = CORE_FRAC) -> np.ndarray:
-    """Direction (unnormalised) ``sum Y dOmega d`` of the region's white core (module docstring).
+                    tol: float = CORE_TOL, frac: float = CORE_FRAC) -> tuple[np.ndarray, bool]:
+    """Direction (unnormalised) ``sum Y dOmega d`` of the region's white core (module docstring),
+    and whether there was one (otherwise the direction is the whole region's).
 
     The core is the pixels of ``region`` whose smallest RGB channel is within ``tol`` of their
     largest (clipped in every channel) and whose largest is at least ``frac`` times the region's
@@ -409,11 +412,12 @@ def _core_direction(hdr: np.ndarray, yd: np.ndarray, region: np.ndarray,
     core = white & (high >= frac * float(high.max()))
     # A region white throughout (a grey sun, a grey-clipped frame) says nothing by its colour about
     # where it clipped: it keeps its luminance-weighted centroid (DESIGN).
-    if not core.any() or white.mean() > 1.0 - CORE_COLOURED:
+    cored = bool(core.any()) and white.mean() <= 1.0 - CORE_COLOURED
+    if not cored:
         core = np.ones_like(low, dtype=bool)
     dirs = equirect_directions(w, h)[r0:r1][sub][core].astype(np.float64)
     wgt = yd[r0:r1][sub][core].astype(np.float64)
-    return (dirs * wgt[:, None]).sum(axis=0)
+    return (dirs * wgt[:, None]).sum(axis=0), cored
 
 
 def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
@@ -437,10 +441,10 @@ def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
     if local < min_peak_contrast:
         return None
     ring_mean = (e / omega) / local
-    dsum = _core_direction(hdr, y * dw, core)
+    dsum, cored = _core_direction(hdr, y * dw, core)
     rgb = (hdr[core].astype(np.float64) * dw[core, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
-    return _Detection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0)
+    return _Detection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0, cored)
 
 
 def _detect(
