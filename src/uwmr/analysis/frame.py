@@ -17,11 +17,16 @@ the detection) within ``ring_deg = 10`` degrees of it, and every pixel of it is 
 level, its hue kept (as :func:`uwmr.analysis.ibl.remove_sun` does).
 What was removed, ``R(w) = L(w) - L_clamped(w)``, becomes the sun:
 
-* direction ``l = V / |V|`` with ``V = sum Y_R(w) w dOmega`` (``Y_R`` the removed luminance);
-* irradiance (RGB) ``|V| * sum R dOmega / sum Y_R dOmega``.
+* irradiance (RGB) ``|V| * sum R dOmega / sum Y_R dOmega`` with ``V = sum Y_R(w) w dOmega``
+  (``Y_R`` the removed luminance);
+* direction ``l = V / |V|``, or, where the detection found a white core (a clipped sun,
+  :mod:`uwmr.analysis.sun`), the core's centre, which a horizon-cut clipped blob does not pull
+  up as it pulls ``V``.
 
 For every normal that sees all of the removed region, ``sum R(w) max(0, n.w) dOmega = n.V``
-exactly, so the IBL plus the sun give the frame's own irradiance, with no energy counted twice
+exactly (the sun's ``|V| n.l`` differs from it by ``|V| (1 - cos)`` of the angle between ``l``
+and ``V``, a fraction of a per cent for the few degrees a cut blob's core moves it), so the IBL
+plus the sun give the frame's own irradiance, with no energy counted twice
 (the earlier version kept the clamped part in the IBL *and* counted the region's whole energy
 ``sum Y dOmega`` as the sun). The lower removal level takes the bright aureole out of the SH9 too,
 where its peak made the nine coefficients ring: on the HDR test set (docs/LIGHTING.md) the shape
@@ -162,6 +167,9 @@ def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
     if e <= 0 or norm <= 0:
         return remainder, det.estimate
     rgb = removed.sum(axis=0) / e  # colour of the removed light, luminance 1
-    est = SunEstimate.from_direction(v, color=rgb, intensity=norm,
+    # Where the detection found a white core (a clipped sun) its centre is the direction: a
+    # horizon-cut clipped blob does not pull it up as it pulls the removed light's centroid V.
+    direction = det.estimate.direction if det.cored else v
+    est = SunEstimate.from_direction(direction, color=rgb, intensity=norm,
                                      solid_angle=float(dw[region].sum(dtype=np.float64)))
     return remainder, est

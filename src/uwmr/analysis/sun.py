@@ -12,9 +12,31 @@ DESIGN ("Per-frame pipeline", item 2):
    deviation ``sigma`` over the sphere give the threshold ``mu + sigma_k sigma``.
 3. Pixels above the threshold form regions (8-connectivity, ``scipy.ndimage.label``); regions that
    touch across the left/right seam (longitude wraps) or meet at a pole are merged.
-4. The region with most energy ``sum Y dOmega`` is the sun: its direction is the normalised
-   ``sum Y dOmega d``, its colour ``sum RGB dOmega / sum Y dOmega`` (luminance 1) and its
-   intensity (irradiance at normal incidence) ``sum Y dOmega``.
+4. The region with most energy ``sum Y dOmega`` is the sun: its colour
+   ``sum RGB dOmega / sum Y dOmega`` (luminance 1), its intensity (irradiance at normal
+   incidence) ``sum Y dOmega`` and its direction the normalised ``sum Y dOmega d`` over the
+   region's *white core* (below), or over the whole region when it has none.
+
+White core (the direction of a clipped sun)
+-------------------------------------------
+The centroid of a clipped blob is pulled away from the sun where something cuts the blob (a
+low sun's blob cut by the horizon: 6.1 deg on the hazy sunset of the test set). The deepest
+isophote an 8-bit frame holds is where *every* channel clipped; the channel that dominates a
+coloured halo clips first, over a wider area. So the direction is taken over the core
+``min(RGB) >= (1 - CORE_TOL) max(RGB)`` and ``max(RGB) >= CORE_FRAC max_region(max(RGB))``
+(``CORE_TOL = 0.05``, ``CORE_FRAC = 0.9``): pixels white and near the region's brightest. The
+expansion multiplies a pixel's channels by one gain, so such a pixel stays white in the expanded
+frame. The core is used only when at least 5 % of the region is not white (``CORE_COLOURED``):
+a region white throughout (a grey sun, a frame clipped to grey) says nothing by its colour about
+where it clipped, and an HDR sun or an unclipped coloured one rarely has white pixels; those keep
+the region's luminance-weighted centroid. On the generated set (docs/LIGHTING.md) this moved the horizon-cut sunset from 6.1 to
+3.6 deg at the 98th-percentile clip (9.3 -> 6.0 deg at the 95th) and quarry's from 2.1 to 2.0 deg
+(4.7 -> 3.9 deg), left every HDR sun within 0.3 deg, and the coral photo's from 6.8 to 5.1 deg;
+``CORE_FRAC = 0.5`` gave the sunset 2.4 deg but put the coral photo's sun 20 deg off (its white
+but dimmer reef), so 0.9 it is. A fit of the halo's radial fall-off (the centre that the
+luminance gradients around the blob point to, on the sphere) was tried first: it found the
+sunset within 2 deg but moved clear_low by 19-86 deg and quarry by 10-46 deg, whose gradients
+outside the blob are the sky's and the horizon blend's rather than the halo's.
 
 No-sun criterion
 ----------------
@@ -294,6 +316,7 @@ class _Detection:
     reason: str
     mu: float = 0.0  # solid-angle weighted mean and standard deviation of the luminance
     sigma: float = 0.0
+    cored: bool = False  # the direction is the region's white core's, not its centroid
 
 
 def _detect_hdr(
@@ -352,12 +375,49 @@ def _detect_hdr(
     if reject is not None:
         small = _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast)
         return small if small is not None else none(reject)
-    dirs = equirect_directions(w, h)
-    wgt = yd[region].astype(np.float64)
-    dsum = (dirs[region].astype(np.float64) * wgt[:, None]).sum(axis=0)
+    dsum, cored = _core_direction(hdr, yd, region)
     rgb = (hdr[region].astype(np.float64) * dw[region, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
-    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma)
+    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma,
+                      cored)
+
+
+#: Tolerance of the innermost isophote: pixels whose smallest channel is within this fraction of
+#: the region's largest smallest-channel value give the sun's direction (module docstring).
+CORE_TOL = 0.05
+#: The core's brightest channel must be at least this fraction of the region's brightest.
+CORE_FRAC = 0.9
+#: The core is used only when at least this share of the region's pixels is not white.
+CORE_COLOURED = 0.05
+
+
+def _core_direction(hdr: np.ndarray, yd: np.ndarray, region: np.ndarray,
+                    tol: float = CORE_TOL, frac: float = CORE_FRAC) -> tuple[np.ndarray, bool]:
+    """Direction (unnormalised) ``sum Y dOmega d`` of the region's white core (module docstring),
+    and whether there was one (otherwise the direction is the whole region's).
+
+    The core is the pixels of ``region`` whose smallest RGB channel is within ``tol`` of their
+    largest (clipped in every channel) and whose largest is at least ``frac`` times the region's
+    largest; when there is none (an HDR frame, an unclipped coloured sun) it is the whole region.
+    """
+    h, w = region.shape
+    rows = np.nonzero(region.any(axis=1))[0]
+    r0, r1 = int(rows[0]), int(rows[-1]) + 1  # only the region's rows: a sun is small
+    sub = region[r0:r1]
+    px = hdr[r0:r1][sub].astype(np.float64)
+    low, high = px.min(axis=1), px.max(axis=1)
+    # The expansion multiplies a pixel's channels by one gain, so a pixel white in the 8-bit frame
+    # stays white in the HDR one whatever the gain (which the horizon blend lowers).
+    white = low >= (1.0 - tol) * high
+    core = white & (high >= frac * float(high.max()))
+    # A region white throughout (a grey sun, a grey-clipped frame) says nothing by its colour about
+    # where it clipped: it keeps its luminance-weighted centroid (DESIGN).
+    cored = bool(core.any()) and white.mean() <= 1.0 - CORE_COLOURED
+    if not cored:
+        core = np.ones_like(low, dtype=bool)
+    dirs = equirect_directions(w, h)[r0:r1][sub][core].astype(np.float64)
+    wgt = yd[r0:r1][sub][core].astype(np.float64)
+    return (dirs * wgt[:, None]).sum(axis=0), cored
 
 
 def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
@@ -381,12 +441,10 @@ def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
     if local < min_peak_contrast:
         return None
     ring_mean = (e / omega) / local
-    dirs = equirect_directions(w, h)
-    wgt = (y * dw)[core].astype(np.float64)
-    dsum = (dirs[core].astype(np.float64) * wgt[:, None]).sum(axis=0)
+    dsum, cored = _core_direction(hdr, y * dw, core)
     rgb = (hdr[core].astype(np.float64) * dw[core, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
-    return _Detection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0)
+    return _Detection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0, cored)
 
 
 def _detect(
