@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -526,11 +525,7 @@ def test_analyse_frame_small_rgba():
     # SH constants describe the sun-removed map: E(+y) equals sh9_irradiance of it
     e_up = fl.sh9[0] + fl.sh9[1] - fl.sh9[6] - fl.sh9[8]  # P(0,1,0) = [1,1,0,0,0,0,-1,0,-1]
     np.testing.assert_allclose(e_up, sh9_irradiance(sh9_project(fl.radiance), [0, 1, 0]), rtol=1e-5)
-    # cheap: the whole thing per frame (generous bound here; measured ~3 ms on 2 cores)
-    t0 = time.perf_counter()
-    for _ in range(10):
-        analyse_frame(rgba, tracker=tracker)
-    assert (time.perf_counter() - t0) / 10 < 0.05
+    # Its cost per frame is the bench's "ibl" row (uwmr bench), not a timed test.
 
 
 def test_analyse_frame_without_sun_float():
