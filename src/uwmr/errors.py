@@ -6,6 +6,13 @@ The CLI prints the message and exits non-zero, never with a traceback.
 """
 
 
+def first_line(exc: BaseException) -> str:
+    """The first line of an exception's message (its type's name when empty), at most 200 characters:
+    the reason part of a one-line error about a third-party library's failure."""
+    text = str(exc).strip()
+    return (text.splitlines()[0] if text else type(exc).__name__)[:200]
+
+
 class UwmrError(Exception):
     """A user mistake or an unusable input, reported as one line."""
 

@@ -16,18 +16,13 @@ from urllib.parse import unquote
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, first_line
 
 COMPONENT_DTYPES = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
                     5125: np.uint32, 5126: np.float32}
 TYPE_SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 #: Divisors of normalised integer components (glTF 2.0 §3.11 "Animations", "Meshes").
 _NORMALISE = {np.int8: 127.0, np.uint8: 255.0, np.int16: 32767.0, np.uint16: 65535.0}
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return (text.splitlines()[0] if text else type(exc).__name__)[:200]
 
 
 class GltfDocument:
@@ -49,7 +44,7 @@ class GltfDocument:
                 warnings.simplefilter("ignore")
                 doc = pygltflib.GLTF2().load(str(self.path))
         except Exception as exc:  # pygltflib raises many kinds (JSON, struct, KeyError) for bad files
-            raise self.error(_first_line(exc)) from None
+            raise self.error(first_line(exc)) from None
         if doc is None:
             raise self.error("not a glTF document")
         self.doc = doc
@@ -201,7 +196,7 @@ class GltfDocument:
             raise
         except (OSError, ValueError, SyntaxError, IndexError) as exc:
             name = unquote(img.uri) if img.uri and not img.uri.startswith("data:") else f"image {index}"
-            return None, f"{name} ({_first_line(exc)})"
+            return None, f"{name} ({first_line(exc)})"
 
     def node_weights(self) -> dict:
         """``{node index: morph weights}`` of the nodes that give ``weights`` (pygltflib's Node has

@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import InputError
 from ..video.reader import InputWarning
 from .document import GltfDocument
-from .rig import MAX_JOINTS, Clip, Node, Rig, Skin, morph, skin_points
+from .rig import MAX_JOINTS, Clip, Node, Rig, Skin, blend_matrices, morph, skin_points
 from .sampling import INTERPOLATIONS, Channel
 
 _PATH_SIZES = {"translation": 3, "rotation": 4, "scale": 3}
@@ -280,8 +280,10 @@ class _TextureCache:
         self.doc, self.max_size, self.missing, self._done = doc, max_size, missing, {}
 
     def __call__(self, info):
-        from ..render.model import _first_line, _texture
         from PIL import Image
+
+        from ..errors import first_line
+        from ..render.model import _texture
 
         if info is None or info.index is None:
             return None
@@ -297,7 +299,7 @@ class _TextureCache:
                     array = _texture(img, self.max_size)
                 except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
                     name = (self.doc.doc.images[src].uri or f"image {src}")
-                    why = f"{name} ({_first_line(exc)})"
+                    why = f"{name} ({first_line(exc)})"
             if array is None:
                 self.missing.append(why)
             self._done[src] = array
@@ -455,9 +457,9 @@ def posed_primitives(model, clip=None, time: float = 0.0):
         w = weights.get(p.node)
         pos = morph(p.positions, [d[0] for d in p.targets], w) if p.targets else p.positions.astype(np.float64)
         nrm = morph(p.normals, [d[1] for d in p.targets], w) if p.targets else p.normals.astype(np.float64)
-        posed = skin_points(pos, p.joints, p.weights, palette, p.offset)
-        m = np.einsum("ni,nijk->njk", p.weights.astype(np.float64),
-                      palette[p.offset + np.rint(p.joints).astype(np.int64)])[:, :3, :3]
+        skin = blend_matrices(p.joints, p.weights, palette, p.offset)
+        posed = skin_points(pos, skin)
+        m = skin[:, :3, :3]
         cof = np.stack([np.cross(m[:, :, 1], m[:, :, 2]), np.cross(m[:, :, 2], m[:, :, 0]),
                         np.cross(m[:, :, 0], m[:, :, 1])], axis=2)  # columns: the cofactor matrix
         nn = np.einsum("njk,nk->nj", cof, nrm)

@@ -28,16 +28,6 @@ from .sampling import Channel, sample
 MAX_JOINTS = 1024
 
 
-def quat_matrix(q) -> np.ndarray:
-    """3×3 rotation matrix of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = (float(v) for v in q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 def trs_matrices(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
     """(n, 4, 4) T · R · S of n translations, unit quaternions (x, y, z, w) and scales."""
     x, y, z, w = r[:, 0], r[:, 1], r[:, 2], r[:, 3]
@@ -48,14 +38,6 @@ def trs_matrices(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
     m[:, :3, :3] *= s[:, None, :]
     m[:, :3, 3] = t
     m[:, 3, 3] = 1.0
-    return m
-
-
-def trs_matrix(t, r, s) -> np.ndarray:
-    """T · R · S as a 4×4 matrix (glTF's local transform of a node)."""
-    m = np.eye(4)
-    m[:3, :3] = quat_matrix(r) * np.asarray(s, np.float64)[None, :]
-    m[:3, 3] = t
     return m
 
 
@@ -148,9 +130,10 @@ class Rig:
     def clip_names(self) -> list:
         return [c.name for c in self.clips]
 
-    def clip_index(self, spec: str, where: str = "clip") -> int | None:
+    def clip_index(self, spec: str, where: str = "clip", model: str = "the model") -> int | None:
         """The clip named by ``spec`` ("" auto, "none", a name, or an index); raises ValueError
-        with a one-line reason for an unknown name or an index out of range."""
+        with a one-line reason (naming ``where``, and ``model`` for an unknown name) for an unknown
+        name or an index out of range."""
         spec = spec.strip()
         if spec == "":
             return auto_clip(self.clip_names)
@@ -165,7 +148,7 @@ class Rig:
                 return i
             raise ValueError(f"{where}: clip index {i} is out of range; the model has {len(self.clips)} "
                              f"clip(s): {listing}")
-        raise ValueError(f"{where}: {spec!r} is not a clip of the model; its clips: {listing}")
+        raise ValueError(f"{where}: {spec!r} is not a clip of {model}; its clips: {listing}")
 
     def clip_time(self, clip: int | None, t: float, speed: float = 1.0, offset: float = 0.0) -> float:
         """Time within ``clip`` of scene time ``t``: ``t·speed + offset`` looped over the clip."""
@@ -234,10 +217,13 @@ def morph(base: np.ndarray, deltas: list, weights) -> np.ndarray:
     return out
 
 
-def skin_points(points: np.ndarray, joints: np.ndarray, weights: np.ndarray, palette: np.ndarray,
-                offset: int) -> np.ndarray:
-    """Linear blend skinning of (n, 3) ``points``: ``Σ_i weights[:, i] · palette[offset + joints[:, i]]``."""
+def blend_matrices(joints: np.ndarray, weights: np.ndarray, palette: np.ndarray, offset: int) -> np.ndarray:
+    """(n, 4, 4) per-vertex skin matrices: ``Σ_i weights[:, i] · palette[offset + joints[:, i]]``."""
     idx = offset + np.rint(joints).astype(np.int64)
-    m = np.einsum("ni,nijk->njk", weights.astype(np.float64), palette[idx])
+    return np.einsum("ni,nijk->njk", weights.astype(np.float64), palette[idx])
+
+
+def skin_points(points: np.ndarray, matrices: np.ndarray) -> np.ndarray:
+    """(n, 3) ``points`` each moved by its (n, 4, 4) skin matrix (:func:`blend_matrices`)."""
     p = np.concatenate([points, np.ones((len(points), 1))], axis=1)
-    return np.einsum("njk,nk->nj", m, p)[:, :3]
+    return np.einsum("njk,nk->nj", matrices, p)[:, :3]

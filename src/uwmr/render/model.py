@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from ..errors import InputError
+from ..errors import InputError, first_line
 from ..video.reader import InputWarning
 
 MODEL_EXTENSIONS = {".gltf", ".glb", ".obj", ".ply", ".stl", ".off"}
@@ -148,15 +148,10 @@ class _Textures:
             except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
                 name = Path(img.filename).name if getattr(img, "filename", None) else \
                     (f"a {img.format} image" if getattr(img, "format", None) else "an image")
-                self.missing.append(f"{name} ({_first_line(exc)})")
+                self.missing.append(f"{name} ({first_line(exc)})")
                 array = None
             self._done[key] = (img, array)  # the image is kept so that its id is not reused
         return self._done[key][1]
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return (text.splitlines()[0] if text else type(exc).__name__)[:200]
 
 
 def _material(visual, texture) -> Material:
@@ -250,7 +245,7 @@ def load_model(path, max_texture: int = 1024, textures: bool = True) -> Model:
             scene = trimesh.load(str(path), force="scene", process=False)
     except Exception as exc:  # trimesh raises many kinds for broken files
         # Binary junk in a text format sends trimesh looking for an optional encoding detector.
-        reason = "not text" if isinstance(exc, (ImportError, UnicodeDecodeError)) else _first_line(exc)
+        reason = "not text" if isinstance(exc, (ImportError, UnicodeDecodeError)) else first_line(exc)
         raise InputError(f"{path}: cannot load the model ({reason}); expected a valid "
                          f"{_KIND[suffix]} file") from None
 
@@ -264,7 +259,7 @@ def load_model(path, max_texture: int = 1024, textures: bool = True) -> Model:
                 continue
             prims.append(_primitive(geom, transform, texture))
     except (IndexError, KeyError, ValueError, TypeError) as exc:  # faces that index past the vertices
-        raise InputError(f"{path}: the model's meshes are inconsistent ({_first_line(exc)}); expected a "
+        raise InputError(f"{path}: the model's meshes are inconsistent ({first_line(exc)}); expected a "
                          f"valid {_KIND[suffix]} file") from None
     if not prims:
         raise InputError(f"{path}: the model has no triangle meshes (expected at least one mesh with faces)")

@@ -227,12 +227,15 @@ class ObjectPass:
         specular_tex.use(2)
         bound: set = set()
         for draw in draws:
+            placed = set()  # the programs this draw's placement is bound on
             for k, prim in enumerate(draw.gpu.primitives):
                 m = prim.material
                 p = self._program(frame, bound, SKINNED=draw.skinned,
                                   VERTEX_COLORS=prim.color_vbo is not None,
                                   EMISSIVE_TEX=prim.emissive_tex is not None)
-                draw.bind_object(p)
+                if p.glo not in placed:
+                    placed.add(p.glo)
+                    draw.bind_object(p)
                 set_uniform(p, "u_base_color", m.base_color)
                 set_uniform(p, "u_metallic", m.metallic)
                 set_uniform(p, "u_roughness", m.roughness)

@@ -239,7 +239,7 @@ class Renderer:
         """The clip index that object ``i`` plays (None: the rest pose or a static model); raises
         ParameterError naming ``objects[i].clip`` and the model's clips for one it does not have."""
         obj = obj or self.scene.objects[i]
-        model = self._gpu_model(obj.model).model
+        model = self.model_of(obj)
         where = self.scene.where(f"objects[{i}].clip")
         if model.rig is None:
             if obj.clip.strip() and obj.clip.strip().lower() != "none":
@@ -247,9 +247,13 @@ class Renderer:
                                      "animation clips")
             return None
         try:
-            return model.rig.clip_index(obj.clip, where)
+            return model.rig.clip_index(obj.clip, where, model.path.name)
         except ValueError as exc:
-            raise ParameterError(str(exc).replace("of the model", f"of {model.path.name}", 1)) from None
+            raise ParameterError(str(exc)) from None
+
+    def model_of(self, obj):
+        """The loaded :class:`~uwmr.render.model.Model` of object ``obj`` (its parameters)."""
+        return self._gpu_model(obj.model).model
 
     def _pose_buffers(self, i: int, gpu: GpuModel) -> GpuPose:
         pose = self.poses.get(i)
@@ -416,8 +420,9 @@ class Renderer:
                 pose = self.pose_hook(i, o, pose, t)
             draw = Draw(gpu, pose, o)
             if gpu.rigged:
+                rig = gpu.model.rig
                 clip = self.clip_of(i, o)
-                palette, weights = gpu.model.rig.pose(clip, self.clip_time(i, t, o))
+                palette, weights = rig.pose(clip, rig.clip_time(clip, t, o.clip_speed, o.clip_offset))
                 draw.skin = self._pose_buffers(i, gpu)
                 draw.skin.update(palette, weights)
                 draw.clip = clip
@@ -427,7 +432,7 @@ class Renderer:
     def clip_time(self, i: int, t: float, obj=None) -> float:
         """Object ``i``'s time within its clip at scene time ``t`` (0 with no clip)."""
         obj = obj or self.scene.objects[i]
-        rig = self._gpu_model(obj.model).model.rig
+        rig = self.model_of(obj).rig
         return 0.0 if rig is None else rig.clip_time(self.clip_of(i, obj), t, obj.clip_speed, obj.clip_offset)
 
     def posed_vertices(self, draw) -> list:

@@ -164,7 +164,7 @@ class ViewerState:
     def clip_names(self, index: int) -> list:
         """The animation clips of object ``index``'s model (empty for a static model)."""
         try:
-            return self.renderer._gpu_model(self.scene.objects[index].model).model.clip_names
+            return self.renderer.model_of(self.scene.objects[index]).clip_names
         except UwmrError:
             return []
 
@@ -179,7 +179,7 @@ class ViewerState:
             return str(exc)
         if clip is None:
             return "rest pose"
-        rig = self.renderer._gpu_model(self.scene.objects[index].model).model.rig
+        rig = self.renderer.model_of(self.scene.objects[index]).rig
         return (f"{names[clip]}  {self.renderer.clip_time(index, self.t) - rig.clips[clip].start:.2f} / "
                 f"{rig.clips[clip].duration:.2f} s")
 
