@@ -35,6 +35,7 @@ def bind_view(prog, camera) -> None:
     set_uniform(prog, "u_cam_up", camera.up)
     set_uniform(prog, "u_cam_fwd", camera.forward)
     set_uniform(prog, "u_tan_half", camera.tan_half())
+    set_uniform(prog, "u_tan_center", camera.tan_center())
     set_uniform(prog, "u_near_far", (camera.near, camera.far))
 
 
@@ -169,6 +170,7 @@ class BackgroundPass:
         shadow_depth.use(1)
         set_uniform(p, "u_video", 0)
         set_uniform(p, "u_shadow_map", 1)
+        set_uniform(p, "u_src_region", frame.src_region)
         bind_view(p, frame.camera)
         bind_fog(p, frame, 2)
         set_uniform(p, "u_ground_height", frame.scene.lighting.ground_height)

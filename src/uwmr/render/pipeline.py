@@ -139,6 +139,15 @@ class Frame:
     video_mipmapped: bool = True
     soft_shadows: bool = True        # 4-tap shadow filter (1 tap under the CPU budget)
     godrays_bilateral: bool = True   # depth-aware god-ray upsampling (bilinear under the budget)
+    src_region: tuple = (0.0, 0.0, 1.0, 1.0)  # the camera's eye of the uploaded frame (uv)
+
+
+@dataclass
+class Prepared:
+    """A frame's per-frame work (:meth:`Renderer.prepare`): the frame and the objects' draws."""
+
+    frame: Frame
+    draws: list
 
 
 @dataclass
@@ -212,6 +221,7 @@ class Renderer:
         self.video_tex = None
         self.specular_tex = None
         self._size = None
+        self._eye_size = None
         self._last_t = None
         #: ``pose_hook(index, obj, pose, t) -> pose`` may change an object's pose (the viewer's
         #: food and grab interactions); ``None`` draws the poses of the scene.
@@ -266,31 +276,40 @@ class Renderer:
     def resize(self, width: int, height: int) -> None:
         """Targets for an output of ``width`` × ``height``; a perspective stereo output renders each
         eye into half-width (left-right) or half-height (top-bottom) colour and depth targets."""
+        eye = (width, height)
+        if self._side_by_side():
+            eye = (width, height // 2) if self.scene.camera.stereo == "top-bottom" else (width // 2, height)
+        self._eye_targets(eye)
         if self._size == (width, height):
             return
         if self._size is not None:
-            for o in (self.hdr_fbo, self.bg_fbo, self.hdr_tex, self.plain_tex, self.hdr_depth,
-                      self.out_fbo, self.out_tex):
+            for o in (self.out_fbo, self.out_tex):
                 o.release()
         self._size = (width, height)
-        self._eye_size = (width, height)
-        if self._side_by_side():
-            self._eye_size = (width, height // 2) if self.scene.camera.stereo == "top-bottom" else (width // 2, height)
-        ew, eh = self._eye_size
-        self.hdr_tex = self.ctx.texture((ew, eh), 4, dtype="f2")
-        self.hdr_depth = self.ctx.depth_texture((ew, eh))
-        self.hdr_depth.compare_func = ""  # read as distances by the god rays
-        self.hdr_depth.filter = (NEAREST, NEAREST)
-        self.hdr_fbo = self.ctx.framebuffer([self.hdr_tex], self.hdr_depth)
-        # The background pass also writes the video alone, for the viewer's before/after split.
-        self.plain_tex = self.ctx.texture((ew, eh), 4, dtype="f2")
-        self.bg_fbo = self.ctx.framebuffer([self.hdr_tex, self.plain_tex], self.hdr_depth)
         # An sRGB target: the encode happens as the output pass stores (GL_FRAMEBUFFER_SRGB), half
         # the cost of pow() in the shader on llvmpipe; the viewer, which shows the texture through
         # ImGui (no sRGB decode wanted), keeps a plain RGBA8 target and encodes in the shader.
         self.out_tex = self.ctx.texture((width, height), 4,
                                         internal_format=GL_SRGB8_ALPHA8 if self.srgb_target else None)
         self.out_fbo = self.ctx.framebuffer([self.out_tex])
+
+    def _eye_targets(self, size) -> None:
+        """The HDR colour, video-alone and depth targets one camera draws into, ``size`` px."""
+        size = tuple(int(v) for v in size)
+        if getattr(self, "_eye_size", None) == size:
+            return
+        if getattr(self, "_eye_size", None) is not None:
+            for o in (self.hdr_fbo, self.bg_fbo, self.hdr_tex, self.plain_tex, self.hdr_depth):
+                o.release()
+        self._eye_size = size
+        self.hdr_tex = self.ctx.texture(size, 4, dtype="f2")
+        self.hdr_depth = self.ctx.depth_texture(size)
+        self.hdr_depth.compare_func = ""  # read as distances by the god rays
+        self.hdr_depth.filter = (NEAREST, NEAREST)
+        self.hdr_fbo = self.ctx.framebuffer([self.hdr_tex], self.hdr_depth)
+        # The background pass also writes the video alone, for the viewer's before/after split.
+        self.plain_tex = self.ctx.texture(size, 4, dtype="f2")
+        self.bg_fbo = self.ctx.framebuffer([self.hdr_tex, self.plain_tex], self.hdr_depth)
 
     @property
     def fog(self):
@@ -526,6 +545,41 @@ class Renderer:
         finally:
             self.scene = user_scene
 
+    def prepare(self, image, t: float, index: int = 0) -> "Prepared":
+        """The per-frame work of output frame ``index`` at time ``t`` over video frame ``image``,
+        done once whatever the view: upload, analysis (IBL, sun, fog), water, caustic map, shadow
+        map and the objects' poses. ``image=None`` keeps the uploaded frame. Draw it with
+        :meth:`draw`, into as many views and eyes as wanted."""
+        user_scene = self.scene
+        self.scene = budgeted(user_scene, self.software)
+        try:
+            self.resize(*(self.size_override or (self.scene.output.width, self.scene.output.height)))
+            frame, draws = self._prepare(image, t, index)
+            return Prepared(frame, draws)
+        finally:
+            self.scene = user_scene
+
+    def draw(self, prepared: "Prepared", view) -> None:
+        """Draw a prepared frame into ``view`` (:class:`uwmr.render.view.View`): each of its eyes,
+        a :class:`~uwmr.render.view.Eye` with its own camera (pose, possibly asymmetric field of
+        view), viewport in ``view.target`` and ``source_eye`` (which eye of a stereo-packed source
+        is its background), through the passes background, objects, particles, god rays, output.
+
+        A headset draws its two eyes side by side into one swapchain image::
+
+            prepared = renderer.prepare(image, t, index)
+            renderer.draw(prepared, View([Eye(Camera.from_pose(p0, q0, fov0), (0, 0, w, h), 0),
+                                          Eye(Camera.from_pose(p1, q1, fov1), (w, 0, w, h), 1)],
+                                         target=swapchain_fbo))
+        """
+        target = self.out_fbo if view.target is None else view.target
+        for eye in view.eyes:
+            self._eye_targets(eye.viewport[2:])
+            frame = dataclasses.replace(prepared.frame, camera=eye.camera,
+                                        src_region=self.source_region(eye.source_eye))
+            self._perspective(frame, prepared.draws, tuple(eye.viewport), target)
+        self.last_frame = prepared.frame
+
     def _render(self, image, t: float, index: int, readback: bool):
         scene = self.scene
         self.resize(*(self.size_override or (scene.output.width, scene.output.height)))
@@ -550,11 +604,14 @@ class Renderer:
         else:
             self._perspective(frame, draws)
         self.last_frame = frame
-        if not readback:
-            return None
+        return self.read() if readback else None
+
+    def read(self, target=None) -> np.ndarray:
+        """The image in ``target`` (default :attr:`out_fbo`) as (h, w, 4) uint8 RGBA, top row first."""
+        target = self.out_fbo if target is None else target
         with self._timed("readback"):
-            data = self.out_fbo.read(components=4)
-        w, h = self._size
+            data = target.read(components=4)
+        w, h = target.size
         return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
 
     def _prepare(self, image, t: float, index: int):
@@ -640,8 +697,10 @@ class Renderer:
             self._water_key = (key, t)
         return due
 
-    def _perspective(self, frame, draws, viewport=None) -> None:
-        """The perspective view of ``frame`` into :attr:`out_fbo` (``viewport``: one eye's half)."""
+    def _perspective(self, frame, draws, viewport=None, target=None) -> None:
+        """The perspective view of ``frame`` into ``target`` (default :attr:`out_fbo`;
+        ``viewport``: one eye's part of it)."""
+        target = self.out_fbo if target is None else target
         effects = frame.effects
         with self._timed("background"):
             fbo = self.bg_fbo if self.split is not None else self.hdr_fbo
@@ -659,12 +718,12 @@ class Renderer:
             if effects.godrays:
                 godray_tex = self.godrays.render(frame, self.hdr_depth, self._eye_size)
         with self._timed("output"):
-            self.out_fbo.use()
+            target.use()
             if viewport is not None:
-                self.out_fbo.viewport = viewport
+                target.viewport = viewport
             self.output.render(frame, self.hdr_tex, self.hdr_depth, godray_tex,
                                self.plain_tex if self.split is not None else None, self.split or 0.0)
-            self.out_fbo.viewport = (0, 0) + self._size
+            target.viewport = (0, 0) + target.size
 
     def textures(self) -> dict:
         """The textures generated for the last rendered frame, as float32 numpy arrays.

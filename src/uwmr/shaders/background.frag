@@ -8,8 +8,8 @@
 #include "lib/equirect.glsl"
 #include "lib/cube_layers.glsl"
 uniform vec2 u_out_size;        // the whole output (both eyes), px
-uniform vec4 u_src_region;      // this eye's part of the source frame: offset.xy, scale.zw (uv)
 #endif
+uniform vec4 u_src_region;      // this eye's part of the source frame: offset.xy, scale.zw (uv)
 
 in vec2 v_ndc;
 layout(location = 0) out vec4 f_color;
@@ -38,11 +38,15 @@ void main() {
     vec2 dx = dFdx(uv), dy = dFdy(uv);
 #else
     vec3 d = view_dir(v_ndc);
-    vec2 uv = dir_to_equirect(d);
+    vec2 e = dir_to_equirect(d);
     // Derivatives across the longitude seam wrap, so the seam does not pick the coarsest mip.
-    vec2 dx = dFdx(uv), dy = dFdy(uv);
+    vec2 dx = dFdx(e), dy = dFdy(e);
     dx.x -= round(dx.x);
     dy.x -= round(dy.x);
+    // One eye's half of a stereo-packed source (a headset eye's own background).
+    vec2 uv = u_src_region.xy + e * u_src_region.zw;
+    dx *= u_src_region.zw;
+    dy *= u_src_region.zw;
 #endif
     // sRGB video textures decode to linear here
 #if MIPMAPPED == 1

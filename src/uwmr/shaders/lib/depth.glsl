@@ -1,11 +1,13 @@
 // View rays and distances from the perspective depth buffer, shared by the god-ray march and its
 // depth-aware upsampling.
 uniform vec3 u_cam_right, u_cam_up, u_cam_fwd;
-uniform vec2 u_tan_half;        // tan(fov/2) * aspect, tan(fov/2)
+uniform vec2 u_tan_half;        // half the frustum's extent in tangents: tan(fov/2) * aspect, tan(fov/2)
+uniform vec2 u_tan_center;      // its centre in tangents: 0 for a symmetric frustum (Camera.tan_center)
 uniform vec2 u_near_far;
 
 vec3 view_dir(vec2 ndc) {
-    return normalize(u_cam_fwd + ndc.x * u_tan_half.x * u_cam_right + ndc.y * u_tan_half.y * u_cam_up);
+    return normalize(u_cam_fwd + (ndc.x * u_tan_half.x + u_tan_center.x) * u_cam_right
+                     + (ndc.y * u_tan_half.y + u_tan_center.y) * u_cam_up);
 }
 
 // Distance from the camera along direction d to the surface at depth-buffer value z (1e30 if none).
