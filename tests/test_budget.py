@@ -37,8 +37,8 @@ def test_caustic_map_updates_every_n_frames(ctx):
         image = src.frame_at(0.0)
     r = Renderer(ctx, scene)
     calls = []
-    original = r.water.render
-    r.water.render = lambda water, t: (calls.append(round(t * 30)), original(water, t))[1]
+    original = r.water.draw
+    r.water.draw = lambda water, t: (calls.append(round(t * 30)), original(water, t))[1]
     try:
         for i in range(7):
             r.render(image, i / 30, i)
@@ -54,8 +54,8 @@ def test_caustic_map_updates_every_n_frames(ctx):
         r.release()
     # A renderer that starts inside a slot (a chunk of a split render) draws the slot's water.
     r = Renderer(ctx, scene)
-    fresh = r.water.render
-    r.water.render = lambda water, t: (calls.append(round(t * 30)), fresh(water, t))[1]
+    fresh = r.water.draw
+    r.water.draw = lambda water, t: (calls.append(round(t * 30)), fresh(water, t))[1]
     try:
         calls.clear()
         for i in range(4, 8):

@@ -90,7 +90,7 @@ def test_an_asymmetric_posed_camera_sees_the_video_through_its_frustum(ctx, tmp_
     with api.open_video(scene, packed=True) as src:
         r = Renderer(ctx, scene)
         try:
-            r.packed_source = "top-bottom"
+            r.options.packed_source = "top-bottom"
             r.draw(r.prepare(src.frame_at(0.0), 0.0), View(eyes))
             img = r.read()[..., :3].astype(float)
         finally:

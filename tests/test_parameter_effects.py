@@ -441,7 +441,7 @@ def test_godray_scale_sets_the_buffer_and_keeps_the_light(ctx, assets, godray_of
             r = Renderer(ctx, scene)
             try:
                 img = srgb_to_linear(r.render(src.frame_at(0.0), 0.0)[..., :3])
-                assert r.godrays.size == (round(W * scale), round(H * scale))
+                assert r.schedule["godrays"].size == (round(W * scale), round(H * scale))
             finally:
                 r.release()
         means[scale] = (img - godray_off).mean()
@@ -588,7 +588,7 @@ def test_detail_strength_and_scale_set_the_ripples_slope_and_size(ctx):
     water = WaterPass(ctx, res)
     try:
         def normals(**kw):
-            water.render(WaterParams(resolution=res, amplitude=0.0, **kw), 1.0)
+            water.draw(WaterParams(resolution=res, amplitude=0.0, **kw), 1.0)
             return water.read()[1]
         slope = {s: np.sqrt(1.0 / normals(detail_strength=s)[..., 1] ** 2 - 1.0).mean() for s in (0.25, 0.5)}
         assert slope[0.5] == pytest.approx(2 * slope[0.25], rel=0.03)  # slopes add linearly

@@ -50,7 +50,7 @@ def draw(gl, frame, clear=(0.0, 0.0, 0.0, 0.0), depth=1.0, target="f4", keep=Fal
     fbo.use()
     if not keep:
         fbo.clear(*clear, depth=depth)
-    gl.pp.render(frame, **kw)
+    gl.pp.draw(frame, **kw)
     return np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(H, W, 4).copy()
 
 

@@ -340,8 +340,8 @@ def check_render(renderer, frame, scene, t=0.5) -> None:
     """Render ``frame`` at ``t``; every float target it wrote is finite, the output not black."""
     image = renderer.render(frame, t)
     last = renderer.last_frame
-    where = {"hdr_tex": np.frombuffer(renderer.hdr_tex.read(), np.float16)}
-    godrays = renderer.equirect.godrays if scene.camera.projection == "equirect" else renderer.godrays
+    where = {"hdr_tex": np.frombuffer(renderer.last_targets.hdr.read(), np.float16)}
+    godrays = renderer.schedule["godrays"]
     if last.effects.godrays:
         where["godrays.tex"] = np.frombuffer(godrays.tex.read(), np.float16)
     if last.effects.water:

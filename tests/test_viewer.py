@@ -202,7 +202,7 @@ def test_window_screenshot_shows_the_panel_and_the_preview(tmp_path):
 
 def test_before_after_split_shows_the_video_alone_on_the_left(state):
     full = state.render(readback=True)
-    state.renderer.split = 0.5
+    state.renderer.options.split = 0.5
     split = state.render(readback=True)
     state.set("lighting.mode", "mr360")
     for e in ("caustics", "godrays", "fog", "particles"):

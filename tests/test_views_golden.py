@@ -34,9 +34,9 @@ def _render(ctx, scene, packed=False, **options):
         r = Renderer(ctx, scene, srgb_target=options.pop("srgb_target", True))
         try:
             if packed:
-                r.packed_source = scene.video.layout
+                r.options.packed_source = scene.video.layout
             for k, v in options.items():
-                setattr(r, k, v)
+                setattr(r.options, k, v)
             return r.render(src.frame_at(T), T)[..., :3]
         finally:
             r.release()

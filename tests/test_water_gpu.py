@@ -34,7 +34,7 @@ def caustic_map(water, caustics, t=0.0, sun=(0.0, 1.0, 0.0), resolution=256, gri
     wp = WaterParams(resolution=RES, **kw)
     cp = CausticsParams(resolution=resolution, grid=grid)
     s = np.asarray(sun, float) / np.linalg.norm(sun)
-    caustics.render(water.render(wp, t), wp, cp, s, normalize=normalize)
+    caustics.draw(water.draw(wp, t), wp, cp, s, normalize=normalize)
     return caustics.read()
 
 
@@ -46,7 +46,7 @@ def test_gpu_height_matches_the_reference_at_three_times(water, params):
     waves = make_waves(wp)
     amplitude = max(w.amplitude for w in waves)
     for t in (0.0, 2.5, 600.25):
-        water.render(wp, t)
+        water.draw(wp, t)
         height, normal = water.read()
         ref_h, ref_n = height_field(waves, wp.tile_size, RES, t)
         assert np.abs(height - ref_h).max() < 1e-3 * amplitude, t
@@ -56,18 +56,18 @@ def test_gpu_height_matches_the_reference_at_three_times(water, params):
 def test_detail_maps_tilt_the_normals_only(water):
     base = WaterParams(resolution=RES, detail_strength=0.0)
     detail = WaterParams(resolution=RES, detail_strength=0.5)
-    water.render(base, 1.0)
+    water.draw(base, 1.0)
     h0, n0 = water.read()
-    water.render(detail, 1.0)
+    water.draw(detail, 1.0)
     h1, n1 = water.read()
     assert np.array_equal(h0, h1)
     tilt = np.degrees(np.arccos(np.clip((n0 * n1).sum(-1), -1, 1)))
     assert 0.5 < tilt.mean() < 10
     # They scroll: the normals change with time even without Gerstner waves.
     still = WaterParams(resolution=RES, amplitude=0.0, detail_strength=0.5)
-    water.render(still, 0.0)
+    water.draw(still, 0.0)
     a = water.read()[1]
-    water.render(still, 1.0)
+    water.draw(still, 1.0)
     b = water.read()[1]
     assert np.abs(a - b).max() > 0.01
 
@@ -111,7 +111,7 @@ def test_gpu_ray_offsets_match_the_reference(water, caustics, focus_depth):
     sun = np.array([0.3, 0.85, -0.2])
     sun /= np.linalg.norm(sun)
     cp = CausticsParams(resolution=256, grid=RES, focus_depth=focus_depth)
-    caustics.render(water.render(wp, 0.7), wp, cp, sun)
+    caustics.draw(water.draw(wp, 0.7), wp, cp, sun)
     height, normal = water.read()
     light, air = caustic_light(sun)
     # Grid point k samples the water at uv = k / grid; with grid == resolution that is the

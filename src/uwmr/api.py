@@ -176,7 +176,7 @@ def make_renderer(ctx, scene: Scene):
     from .render.pipeline import Renderer
     renderer = Renderer(ctx, scene)
     if needs_packed_source(scene):
-        renderer.packed_source = scene.video.layout
+        renderer.options.packed_source = scene.video.layout
     changed = capped(scene, renderer.software)
     if changed:
         where = " on a software renderer" if scene.output.quality == "auto" else ""
@@ -382,7 +382,7 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
         ctx = ctx or _context()
         with _gl_errors():
             renderer = make_renderer(ctx, scene)
-        if not source.is_still and renderer.packed_source is None:
+        if not source.is_still and renderer.options.packed_source is None:
             source.decode_width = renderer.needed_source_width(source.width)
         prefetch = FramePrefetcher(source, times)
         c = scene.camera

@@ -184,7 +184,7 @@ def _time_scene(ctx, scene, objects, model, image, frames: int, warmup: int) -> 
                     samples.setdefault(name, []).append(ms)
                 for name, ms in renderer.times.gpu_ms.items():
                     gpu.setdefault(name, []).append(ms)
-        renderer.profile = False
+        renderer.options.profile = False
         start = time.perf_counter()
         for i in range(frames):
             renderer.render(image, i / fps, i)

@@ -53,7 +53,7 @@ def render_chunk(scene: Scene, times: list, first: int, last: int, out, report=N
         with api._gl_errors():
             renderer = api.make_renderer(ctx, scene)
         try:
-            if not source.is_still and renderer.packed_source is None:
+            if not source.is_still and renderer.options.packed_source is None:
                 source.decode_width = renderer.needed_source_width(source.width)
             t1 = time.perf_counter()
             warm, draw = renderer.lead_in(first)

@@ -1,7 +1,8 @@
 """Equirectangular (360°) output, mono or stereo (issue 5; DESIGN item 10).
 
 The virtual layers (objects, particles) are rendered into the six faces of a cube around the eye,
-laid out 3×2 in one atlas; the composite pass then runs once per output pixel in equirect space:
+laid out 3×2 in one atlas (the schedule's camera passes, one camera per face); the composite pass
+(the schedule's eye stage) then runs once per output pixel in equirect space:
 the background is the source frame's own pixel in that direction (no resampling of the video when
 the output has the source's size), darkened by the ground shadows, with the cube layers over it.
 God rays are marched per equirect direction and upsampled against the layers' distances.
@@ -21,8 +22,9 @@ import numpy as np
 from ..scene import STEREO_CODES
 from .camera import Camera
 from .gl_utils import LINEAR, NEAREST, set_uniform
-from .godrays import GodrayPass
-from .passes import BackgroundPass, OutputPass
+from .passes import EYE, BackgroundPass
+from .units import Unit
+from .view import source_region
 
 #: (yaw, pitch) of the cube faces, in atlas order (column = i % 3, row = i // 3).
 FACES = ((0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (-90.0, 0.0), (0.0, 90.0), (0.0, -90.0))
@@ -91,7 +93,7 @@ class CubeLayers:
         tile = self.size + 2 * MARGIN
         return ((i % 3) * tile, (i // 3) * tile, tile, tile)
 
-    def bind(self, prog, cams, color_unit: int, depth_unit: int) -> None:
+    def bind(self, prog, cams, color_unit: int = Unit.LAYERS, depth_unit: int = Unit.LAYERS_DEPTH) -> None:
         self.color.use(color_unit)
         self.depth.use(depth_unit)
         set_uniform(prog, "u_layers", color_unit)
@@ -109,85 +111,92 @@ class CubeLayers:
                 o.release()
 
 
-class EquirectView:
-    """The passes of an equirect frame: cube layers, the composite, god rays and output variants."""
+class CompositePass:
+    """The equirect composite of one eye (the schedule's eye stage): the source's own pixel in each
+    direction, darkened by the ground shadows, with the eye's cube layers over it; writes the
+    colour and the distance to the layers (for the god rays) into the eye's part of the surface."""
+
+    name, stage = "composite", EYE
 
     def __init__(self, ctx):
         self.ctx = ctx
-        defines = {"EQUIRECT": 1}
-        self.layers = CubeLayers(ctx)
-        self.background = BackgroundPass(ctx, defines)
-        self.godrays = GodrayPass(ctx, defines)
-        self.output = OutputPass(ctx, defines)
-        self.size = None
+        self.background = BackgroundPass(ctx, {"EQUIRECT": 1})
 
-    def resize(self, hdr_tex) -> None:
-        """Targets for the renderer's HDR texture: its framebuffer with the distances beside it."""
-        if self.size == hdr_tex.glo:
-            return
-        if self.size is not None:
-            for o in (self.fbo, self.distance):
-                o.release()
-        self.size = hdr_tex.glo
-        self.distance = self.ctx.texture(hdr_tex.size, 1, dtype="f4")
-        self.distance.filter = (LINEAR, LINEAR)
-        self.distance.repeat_x = self.distance.repeat_y = False
-        self.fbo = self.ctx.framebuffer([hdr_tex, self.distance])
+    def resize(self, size) -> None:
+        pass
 
-    def render(self, renderer, frame, draws, hdr_tex, out_fbo) -> None:
-        """Render ``frame`` (the renderer's prepared frame) as an equirect image into ``out_fbo``."""
-        scene = frame.scene
-        w, h = hdr_tex.size
-        self.resize(hdr_tex)
-        stereo = scene.camera.stereo
-        fbo = self.fbo
-        viewports = eye_viewports(stereo, w, h)
-        eye_w = viewports[0][2]
-        self.layers.resize(face_size(eye_w))
-        for eye, (offset, vp) in enumerate(zip(eye_offsets(stereo, scene.camera.ipd), viewports)):
-            cams = self.layers.cameras(offset, frame.camera.near, frame.camera.far)
-            with renderer._timed("objects"):
-                self.layers.fbo.use()
-                self.layers.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-                for i, cam in enumerate(cams):
-                    self.layers.fbo.viewport = self.layers.viewport(i)
-                    face = renderer.frame_with_camera(frame, cam)
-                    renderer.objects.render(face, draws, renderer.shadow.depth, renderer.specular_tex)
-                    if frame.effects.particles:
-                        renderer.particles.render(face)
-                self.layers.fbo.viewport = (0, 0) + self.layers.fbo.size
-            with renderer._timed("background"):
-                fbo.use()
-                fbo.viewport = vp
-                self._composite(renderer, frame, cams, eye, (w, h))
-        fbo.viewport = (0, 0, w, h)
-        godray_tex = None
-        with renderer._timed("godrays"):
-            if frame.effects.godrays:
-                self._bind_stereo(self.godrays.prog, stereo)
-                godray_tex = self.godrays.render(frame, self.distance, (w, h))
-        with renderer._timed("output"):
-            out_fbo.use()
-            self.output.render(frame, hdr_tex, self.distance, godray_tex)
+    def enabled(self, frame) -> bool:
+        return frame.projection == "equirect"
 
-    @staticmethod
-    def _bind_stereo(prog, stereo: str) -> None:
-        set_uniform(prog, "u_stereo", STEREO_CODES[stereo])
-
-    def _composite(self, renderer, frame, cams, eye: int, out_size) -> None:
+    def render(self, frame, targets) -> None:
+        fbo = targets.surface_fbo
+        fbo.use()
+        fbo.viewport = targets.eye_viewport
         bg = self.background
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         p = bg.program(frame)
-        bg.bind(p, frame, renderer.shadow.depth)
-        self.layers.bind(p, cams, 3, 4)
-        set_uniform(p, "u_out_size", tuple(float(v) for v in out_size))
-        set_uniform(p, "u_src_region", renderer.source_region(eye))
-        self._bind_stereo(p, frame.scene.camera.stereo)
+        bg.bind(p, frame, targets.shadow_depth)
+        targets.layers.bind(p, targets.eye_cameras)
+        set_uniform(p, "u_out_size", tuple(float(v) for v in targets.size))
+        set_uniform(p, "u_stereo", STEREO_CODES[frame.stereo])
         bg.variants.fullscreen(p).render(vertices=3)
+        fbo.viewport = (0, 0) + tuple(targets.size)
 
     def release(self) -> None:
-        for p in (self.layers, self.background, self.godrays, self.output):
-            p.release()
+        self.background.release()
+
+
+class EquirectLayout:
+    """Plans an equirect view (one surface, an eye or two, six cube faces each) and owns its
+    targets: the cube-face atlas, the HDR image and the distances beside it."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.layers = CubeLayers(ctx)
+        self.size = None
+
+    def surfaces(self, frame, view, options) -> list:
+        from .schedule import EyePlan, Shot, SurfacePlan
+        w, h = view.target.size
+        viewports = eye_viewports(view.stereo, w, h)
+        self.layers.resize(face_size(viewports[0][2]))
+        eyes = []
+        for eye, (offset, vp) in enumerate(zip(eye_offsets(view.stereo, view.ipd), viewports)):
+            cams = self.layers.cameras(offset, frame.camera.near, frame.camera.far)
+            shots = [Shot(c, self.layers.viewport(i), (0.0, 0.0, 0.0, 0.0)) for i, c in enumerate(cams)]
+            eyes.append(EyePlan(shots, source_region(options.packed_source, eye), vp, eye))
+        return [SurfacePlan(frame.camera, (w, h), eyes, view.target, (0, 0, w, h))]
+
+    def resize(self, size) -> None:
+        """The HDR image and its distances, ``size`` (w, h) px."""
+        size = tuple(int(v) for v in size)
+        if self.size == size:
+            return
+        self._release_surface()
+        self.size = size
+        self.hdr = self.ctx.texture(size, 4, dtype="f2")
+        self.distance = self.ctx.texture(size, 1, dtype="f4")
+        self.distance.filter = (LINEAR, LINEAR)
+        self.distance.repeat_x = self.distance.repeat_y = False
+        self.fbo = self.ctx.framebuffer([self.hdr, self.distance])
+
+    def bind_surface(self, plan, targets, options) -> None:
+        self.resize(plan.size)
+        targets.fbo, targets.bg_fbo, targets.layers = self.layers.fbo, None, self.layers
+        targets.hdr, targets.depth, targets.surface_fbo = self.hdr, self.distance, self.fbo
+        targets.plain, targets.split = None, None
+        targets.out, targets.out_viewport, targets.size = plan.out, plan.out_viewport, plan.size
+
+    def bind_eye(self, eye, targets) -> None:
+        targets.eye_cameras = [s.camera for s in eye.shots]
+        targets.eye_viewport = eye.viewport
+
+    def _release_surface(self) -> None:
         if self.size is not None:
-            self.fbo.release()
-            self.distance.release()
+            for o in (self.fbo, self.hdr, self.distance):
+                o.release()
+            self.size = None
+
+    def release(self) -> None:
+        self.layers.release()
+        self._release_surface()

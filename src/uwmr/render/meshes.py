@@ -7,9 +7,10 @@ import numpy as np
 
 from ..gltf.rig import morph
 from .gl_utils import NEAREST, rgba8_texture
+from .units import Unit
 
 #: Texture unit of the joint texture in every pass that draws objects.
-JOINT_UNIT = 8
+JOINT_UNIT = int(Unit.JOINTS)
 _NAMES = ["in_pos", "in_normal", "in_uv", "in_tangent"]
 _FORMATS = ["3f", "3f", "2f", "4f"]
 

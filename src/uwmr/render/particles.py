@@ -44,6 +44,7 @@ import numpy as np
 
 from . import shaders
 from .gl_utils import set_uniform
+from .passes import CAMERA
 
 #: Half-size R of the box around the camera that particles are spawned in, in metres. 4 m keeps
 #: them within the few metres where specks are visible in murky water; the far ones are sub-pixel.
@@ -204,6 +205,8 @@ class ParticlePass:
                 "u_speed", "u_size", "u_box", "u_vertical", "u_tan_half_y", "u_viewport",
                 "u_sprite_px", "u_albedo", "u_sh", "u_ambient")
 
+    name, stage = "particles", CAMERA
+
     def __init__(self, ctx):
         self.ctx = ctx
         self.prog = shaders.program(ctx, "particles.vert", "particles.frag")
@@ -236,7 +239,17 @@ class ParticlePass:
         rows = np.asarray(frame.sh9, np.float32).reshape(9, 3)[: sh.array_length]
         sh.write(np.ascontiguousarray(rows).tobytes())
 
-    def render(self, frame, count: int | None = None, *, first: int = 0) -> None:
+    def resize(self, size) -> None:
+        pass
+
+    def enabled(self, frame) -> bool:
+        return frame.effects.particles
+
+    def render(self, frame, targets) -> None:
+        """Add the particles to the bound framebuffer (the camera's colour and depth)."""
+        self.draw(frame)
+
+    def draw(self, frame, count: int | None = None, *, first: int = 0) -> None:
         """Add the particles to the bound framebuffer (colour + the objects' depth).
 
         Parameters

@@ -1,5 +1,9 @@
-"""The render passes. Each owns its GL objects: ``setup`` in the constructor, ``resize``,
-``render(frame)`` and ``release`` (DESIGN "Style we follow")."""
+"""The render passes of the frame (the order is :data:`uwmr.render.schedule.PASSES`).
+
+Every pass has one interface: ``stage`` (when the schedule runs it: once per frame, per camera,
+per eye or per surface), ``resize(size)``, ``enabled(frame)``, ``render(frame, targets)`` (reading
+and writing the :class:`~uwmr.render.frame.FrameTargets`) and ``release()``; it owns its GL
+objects and reaches into no other pass."""
 
 from __future__ import annotations
 
@@ -11,6 +15,11 @@ from ..scene import STEREO_CODES
 from . import shaders
 from .camera import look_at
 from .gl_utils import LINEAR, set_uniform
+from .units import Unit
+
+#: When the schedule runs a pass: once per frame (before any camera), for each camera of a view,
+#: once per eye after its cameras, once per surface (a perspective eye, or a whole equirect image).
+FRAME, CAMERA, EYE, SURFACE = "frame", "camera", "eye", "surface"
 
 
 def bind_lighting(prog, frame) -> None:
@@ -39,7 +48,7 @@ def bind_view(prog, camera) -> None:
     set_uniform(prog, "u_near_far", (camera.near, camera.far))
 
 
-def bind_caustics(prog, frame, unit: int) -> None:
+def bind_caustics(prog, frame, unit: int = Unit.CAUSTICS) -> None:
     """Uniforms of ``lib/caustics.glsl`` from the frame (its caustic map on texture ``unit``)."""
     frame.caustic_tex.use(unit)
     set_uniform(prog, "u_caustics", unit)
@@ -48,8 +57,8 @@ def bind_caustics(prog, frame, unit: int) -> None:
     set_uniform(prog, "u_tile_size", frame.scene.water.tile_size)
 
 
-def bind_fog(prog, frame, unit: int) -> None:
-    """Fog uniforms of the object and background shaders (fog texture on ``unit``)."""
+def bind_fog(prog, frame, unit: int = Unit.FOG) -> None:
+    """Fog uniforms of ``lib/fog.glsl`` (the object and background shaders)."""
     set_uniform(prog, "u_fog_on", int(frame.effects.fog))
     fog = frame.scene.fog
     set_uniform(prog, "u_fog_range", (fog.start, fog.end))
@@ -81,8 +90,8 @@ class AnalysisPass:
         set_uniform(self.prog, "u_footprint", (region[2] / self.size[0], region[3] / self.size[1]))
         self.fbo.use()
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
-        video_tex.use(0)
-        set_uniform(self.prog, "u_video", 0)
+        video_tex.use(Unit.VIDEO)
+        set_uniform(self.prog, "u_video", Unit.VIDEO)
         set_uniform(self.prog, "u_lod", lod)
         set_uniform(self.prog, "u_src_region", region)
         self.vao.render(vertices=3)
@@ -96,6 +105,8 @@ class AnalysisPass:
 
 class ShadowPass:
     """Depth of the objects seen from the sun, orthographic, fitted to the objects and their shadow."""
+
+    name, stage = "shadow", FRAME
 
     def __init__(self, ctx, size: int):
         self.ctx = ctx
@@ -123,7 +134,17 @@ class ShadowPass:
         proj[2, 3] = -(far + near) / (far - near)
         return proj @ view
 
-    def render(self, frame, draws) -> None:
+    def enabled(self, frame) -> bool:
+        return True  # cleared every frame, drawn when the frame has shadows
+
+    def render(self, frame, targets) -> None:
+        if self.size != frame.scene.lighting.shadow_map_size:
+            self.resize(frame.scene.lighting.shadow_map_size)
+        self.draw(frame, frame.draws if frame.shadows else [])
+        targets.shadow_depth = self.depth
+
+    def draw(self, frame, draws) -> None:
+        """The shadow map of ``draws`` from the frame's light."""
         self.fbo.use()
         self.fbo.clear(depth=1.0)
         if not frame.shadows or not draws:
@@ -142,8 +163,8 @@ class ShadowPass:
                 set_uniform(prog, "u_alpha_cutoff", m.alpha_cutoff)
                 set_uniform(prog, "u_base_alpha", m.base_color[3])
                 if mask:
-                    prim.base_tex.use(0)
-                    set_uniform(prog, "u_base_tex", 0)
+                    prim.base_tex.use(Unit.BASE)
+                    set_uniform(prog, "u_base_tex", Unit.BASE)
                 draw.vao(ctx, prog, k).render()
 
     def release(self):
@@ -156,9 +177,17 @@ class BackgroundPass:
     """The perspective view into the video frame, with the objects' shadows on the ground plane
     (``defines={"EQUIRECT": 1}``: the equirect composite, see :mod:`uwmr.render.equirect`)."""
 
+    name, stage = "background", CAMERA
+
     def __init__(self, ctx, defines=None):
         self.ctx = ctx
         self.variants = shaders.Variants(ctx, "fullscreen.vert", "background.frag", defines)
+
+    def resize(self, size) -> None:
+        pass  # draws into the targets it is given
+
+    def enabled(self, frame) -> bool:
+        return frame.projection == "perspective"  # an equirect view's video is in its composite
 
     def program(self, frame):
         """The variant for this frame's shadows, fog and video mip chain."""
@@ -166,24 +195,30 @@ class BackgroundPass:
                                  MIPMAPPED=frame.video_mipmapped, SOFT_SHADOWS=frame.soft_shadows)
 
     def bind(self, p, frame, shadow_depth) -> None:
-        frame.video_tex.use(0)
-        shadow_depth.use(1)
-        set_uniform(p, "u_video", 0)
-        set_uniform(p, "u_shadow_map", 1)
+        frame.video_tex.use(Unit.VIDEO)
+        shadow_depth.use(Unit.SHADOW_MAP)
+        set_uniform(p, "u_video", Unit.VIDEO)
+        set_uniform(p, "u_shadow_map", Unit.SHADOW_MAP)
         set_uniform(p, "u_src_region", frame.src_region)
         bind_view(p, frame.camera)
-        bind_fog(p, frame, 2)
+        bind_fog(p, frame)
         set_uniform(p, "u_ground_height", frame.scene.lighting.ground_height)
         set_uniform(p, "u_shadow_strength", frame.scene.lighting.shadow_strength)
         set_uniform(p, "u_ground_ambient",
                     np.maximum(sh_irradiance_up(frame.sh9) * frame.ambient, 1e-6))
         bind_lighting(p, frame)
 
-    def render(self, frame, shadow_depth) -> None:
+    def render(self, frame, targets) -> None:
+        """The video behind the camera into ``targets.bg_fbo`` (colour + the video alone, for the
+        viewer's split) or ``targets.fbo``; the camera passes after it draw into ``targets.fbo``."""
+        if targets.bg_fbo is not None:
+            targets.bg_fbo.use()
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         p = self.program(frame)
-        self.bind(p, frame, shadow_depth)
+        self.bind(p, frame, targets.shadow_depth)
         self.variants.fullscreen(p).render(vertices=3)
+        if targets.bg_fbo is not None:
+            targets.fbo.use()
 
     def release(self):
         self.variants.release()
@@ -192,12 +227,17 @@ class BackgroundPass:
 class ObjectPass:
     """The virtual objects, PBR-lit by the frame's IBL and sun (or the naive constant ambient)."""
 
-    #: Texture unit of a material's emissive texture (1-7 hold the frame's and the material's others).
-    EMISSIVE_UNIT = 9
+    name, stage = "objects", CAMERA
 
     def __init__(self, ctx):
         self.ctx = ctx
         self.variants = shaders.Variants(ctx, "object.vert", "object.frag")
+
+    def resize(self, size) -> None:
+        pass
+
+    def enabled(self, frame) -> bool:
+        return True
 
     def _program(self, frame, bound: set, **flags):
         """The variant for this frame and ``flags`` (per draw and primitive), with the frame's
@@ -208,27 +248,28 @@ class ObjectPass:
                               SOFT_SHADOWS=frame.soft_shadows, **flags)
         if p.glo not in bound:
             bound.add(p.glo)
-            set_uniform(p, "u_shadow_map", 1)
-            set_uniform(p, "u_specular", 2)
+            set_uniform(p, "u_shadow_map", Unit.SHADOW_MAP)
+            set_uniform(p, "u_specular", Unit.SPECULAR)
             set_uniform(p, "u_specular_lods", frame.specular_lods)
             set_uniform(p, "u_view_proj", frame.camera.view_proj())
             set_uniform(p, "u_cam_pos", frame.camera.position)
             set_uniform(p, "u_naive_ambient", frame.scene.lighting.naive_ambient)
             bind_lighting(p, frame)
-            bind_fog(p, frame, 6)
+            bind_fog(p, frame)
             if frame.effects.caustics:
-                bind_caustics(p, frame, 7)
+                bind_caustics(p, frame)
                 set_uniform(p, "u_caustic_intensity", frame.scene.caustics.intensity)
         return p
 
-    def render(self, frame, draws, shadow_depth, specular_tex) -> None:
+    def render(self, frame, targets) -> None:
+        """The frame's draws into the bound framebuffer (depth-tested)."""
         ctx = self.ctx
         ctx.enable(ctx.DEPTH_TEST)
         ctx.disable(ctx.BLEND)
-        shadow_depth.use(1)
-        specular_tex.use(2)
+        targets.shadow_depth.use(Unit.SHADOW_MAP)
+        targets.specular.use(Unit.SPECULAR)
         bound: set = set()
-        for draw in draws:
+        for draw in frame.draws:
             placed = set()  # the programs this draw's placement is bound on
             for k, prim in enumerate(draw.gpu.primitives):
                 m = prim.material
@@ -244,15 +285,16 @@ class ObjectPass:
                 set_uniform(p, "u_emissive", m.emissive)
                 set_uniform(p, "u_alpha_mask", int(m.alpha_mode == "MASK"))
                 set_uniform(p, "u_alpha_cutoff", m.alpha_cutoff)
-                for unit, name, tex in ((3, "base", prim.base_tex), (4, "mr", prim.mr_tex),
-                                        (5, "normal", prim.normal_tex)):
+                for unit, name, tex in ((Unit.BASE, "base", prim.base_tex),
+                                        (Unit.METAL_ROUGH, "mr", prim.mr_tex),
+                                        (Unit.NORMAL, "normal", prim.normal_tex)):
                     set_uniform(p, f"u_has_{name}_tex", int(tex is not None))
                     if tex is not None:
                         tex.use(unit)
                         set_uniform(p, f"u_{name}_tex", unit)
                 if prim.emissive_tex is not None:
-                    prim.emissive_tex.use(self.EMISSIVE_UNIT)
-                    set_uniform(p, "u_emissive_tex", self.EMISSIVE_UNIT)
+                    prim.emissive_tex.use(Unit.EMISSIVE)
+                    set_uniform(p, "u_emissive_tex", Unit.EMISSIVE)
                 if m.double_sided:
                     ctx.disable(ctx.CULL_FACE)
                 else:
@@ -265,47 +307,66 @@ class ObjectPass:
 
 
 class OutputPass:
-    """Exposure, tone curve and sRGB encoding of the linear image into the 8-bit output."""
+    """Exposure, tone curve and sRGB encoding of the linear image into the 8-bit output, with the
+    god rays upsampled and added (per surface: a perspective eye, or a whole equirect image)."""
 
+    name, stage = "output", SURFACE
     TONEMAPS = {"none": 0, "reinhard": 1, "aces": 2}
     GL_FRAMEBUFFER_SRGB = 0x8DB9
 
-    def __init__(self, ctx, defines=None):
+    def __init__(self, ctx):
         self.ctx = ctx
         #: The target is sRGB and GL encodes on store; False: the shader encodes (pow).
         self.srgb_store = False
-        self.variants = shaders.Variants(ctx, "fullscreen.vert", "output.frag", defines)
+        self.variants = {False: shaders.Variants(ctx, "fullscreen.vert", "output.frag"),
+                         True: shaders.Variants(ctx, "fullscreen.vert", "output.frag", {"EQUIRECT": 1})}
 
-    def program(self, godrays: bool, split: bool, bilateral: bool = True):
-        return self.variants.get(GODRAYS_ON=godrays, SPLIT_ON=split, ENCODE_SRGB=not self.srgb_store,
-                                 GODRAYS_BILATERAL=bilateral)
+    def resize(self, size) -> None:
+        pass
 
-    def render(self, frame, hdr_tex, depth_tex=None, godray_tex=None, plain_tex=None, split=0.0) -> None:
+    def enabled(self, frame) -> bool:
+        return True
+
+    def program(self, equirect: bool, godrays: bool, split: bool, bilateral: bool = True):
+        return self.variants[equirect].get(GODRAYS_ON=godrays, SPLIT_ON=split,
+                                           ENCODE_SRGB=not self.srgb_store, GODRAYS_BILATERAL=bilateral)
+
+    def render(self, frame, targets) -> None:
+        """``targets.hdr`` (+ ``targets.godrays`` against ``targets.depth``, ``targets.plain`` left
+        of ``targets.split``) into ``targets.out`` at ``targets.out_viewport``."""
+        out = targets.out
+        out.use()
+        if targets.out_viewport is not None:
+            out.viewport = targets.out_viewport
+        equirect = frame.projection == "equirect"
+        godray_tex = targets.godrays
+        plain = targets.plain if targets.split is not None else None
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
-        p = self.program(godray_tex is not None, plain_tex is not None, frame.godrays_bilateral)
-        hdr_tex.use(0)
-        set_uniform(p, "u_hdr", 0)
-        if plain_tex is not None:
-            plain_tex.use(3)
-            set_uniform(p, "u_plain", 3)
-            set_uniform(p, "u_split", float(split))
+        p = self.program(equirect, godray_tex is not None, plain is not None, frame.godrays_bilateral)
+        targets.hdr.use(Unit.HDR)
+        set_uniform(p, "u_hdr", Unit.HDR)
+        if plain is not None:
+            plain.use(Unit.PLAIN)
+            set_uniform(p, "u_plain", Unit.PLAIN)
+            set_uniform(p, "u_split", float(targets.split))
         if godray_tex is not None:
-            godray_tex.use(1)
-            depth_tex.use(2)
-            set_uniform(p, "u_godrays", 1)
-            set_uniform(p, "u_depth", 2)
-            set_uniform(p, "u_distance_tex", 2)  # the equirect variant reads distances instead
+            godray_tex.use(Unit.GODRAYS)
+            targets.depth.use(Unit.DEPTH)
+            set_uniform(p, "u_godrays", Unit.GODRAYS)
+            set_uniform(p, "u_depth", Unit.DEPTH)
+            set_uniform(p, "u_distance_tex", Unit.DEPTH)  # the equirect variant reads distances
             set_uniform(p, "u_godray_distance", frame.scene.godrays.distance)
             bind_view(p, frame.camera)
         set_uniform(p, "u_exposure", frame.scene.output.exposure)
         set_uniform(p, "u_tonemap", self.TONEMAPS[frame.scene.output.tonemap])
-        set_uniform(p, "u_stereo", STEREO_CODES[frame.scene.camera.stereo]
-                    if frame.scene.camera.projection == "equirect" else 0)
+        set_uniform(p, "u_stereo", STEREO_CODES[frame.stereo] if equirect else 0)
         if self.srgb_store:
             self.ctx.enable_direct(self.GL_FRAMEBUFFER_SRGB)
-        self.variants.fullscreen(p).render(vertices=3)
+        self.variants[equirect].fullscreen(p).render(vertices=3)
         if self.srgb_store:
             self.ctx.disable_direct(self.GL_FRAMEBUFFER_SRGB)
+        out.viewport = (0, 0) + out.size
 
     def release(self):
-        self.variants.release()
+        for v in self.variants.values():
+            v.release()

@@ -1,13 +1,16 @@
-"""What a view draws: cameras with viewports into a target (the flat view, stereo eyes, a headset).
+"""What a view draws: cameras with viewports into a target (the flat view, stereo eyes, a headset,
+the 360° image), and the options a caller sets on a renderer's views.
 
-A :class:`View` is a list of :class:`Eye` and a framebuffer. Each eye has its own
+A perspective :class:`View` is a list of :class:`Eye` and a framebuffer. Each eye has its own
 :class:`~uwmr.render.camera.Camera` (pose and field of view, asymmetric for a headset), the
-viewport it fills in the target, and which eye of a stereo-packed source is its background.
+viewport it fills in the target, and which eye of a stereo-packed source is its background. An
+equirect view (:meth:`View.equirect`) is the whole sphere around the camera, mono or stereo.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 from .camera import Camera
 
@@ -23,7 +26,7 @@ class Eye:
     viewport : tuple
         ``(x, y, width, height)`` in the target's pixels, GL convention (y up from the bottom).
     source_eye : int
-        The eye of a stereo-packed source (``Renderer.packed_source``) drawn as its background:
+        The eye of a stereo-packed source (``ViewOptions.packed_source``) drawn as its background:
         0 left (top of top-bottom), 1 right; ignored for a mono source.
     """
 
@@ -34,8 +37,66 @@ class Eye:
 
 @dataclass
 class View:
-    """Eyes drawn into one target: ``target`` a ``moderngl.Framebuffer`` (``None``: the
-    renderer's own output, :attr:`Renderer.out_fbo`)."""
+    """Eyes drawn into one target.
+
+    Parameters
+    ----------
+    eyes : list of Eye
+        The perspective cameras (empty for an equirect view, whose cameras are its cube faces).
+    target : moderngl.Framebuffer, optional
+        Where the output goes; ``None``: the renderer's own output (``Renderer.out_fbo``).
+    projection : str
+        ``"perspective"`` or ``"equirect"``.
+    stereo, ipd :
+        An equirect view's packing of its eyes (``mono``, ``top-bottom``, ``left-right``) and the
+        distance between them (m).
+    """
 
     eyes: list = field(default_factory=list)
     target: object = None
+    projection: str = "perspective"
+    stereo: str = "mono"
+    ipd: float = 0.0
+
+    @classmethod
+    def equirect(cls, stereo: str = "mono", ipd: float = 0.064, target=None) -> "View":
+        """The full sphere as an equirect image filling ``target`` (both eyes packed as ``stereo``)."""
+        return cls([], target, "equirect", stereo, ipd)
+
+
+@dataclass
+class ViewOptions:
+    """What a caller sets on a renderer's views (``Renderer.options``).
+
+    Attributes
+    ----------
+    split : float or None
+        The viewer's before/after split: left of this share of the width a perspective output shows
+        the video alone (no objects, no effects); ``None`` for no split.
+    pose_hook : callable or None
+        ``pose_hook(index, obj, pose, t) -> pose`` may change an object's pose (the viewer's food
+        and grab interactions); ``None`` draws the poses of the scene.
+    size_override : tuple or None
+        ``(width, height)`` to render at instead of ``output.width/height`` (the viewer's preview
+        scale); ``None`` renders the scene's output size.
+    packed_source : str or None
+        ``"top-bottom"``/``"left-right"`` when the uploaded frame holds both eyes of a stereo
+        source (each eye's background from its half); ``None`` when it holds one eye.
+    profile : bool
+        Finish the GPU after each pass and record its time (``Renderer.times``).
+    """
+
+    split: float | None = None
+    pose_hook: Callable | None = None
+    size_override: tuple | None = None
+    packed_source: str | None = None
+    profile: bool = False
+
+
+def source_region(packed: str | None, eye: int = 0) -> tuple:
+    """uv (offset x, y, scale x, y) of an eye's image in the uploaded frame (v from the top)."""
+    if packed is None:
+        return (0.0, 0.0, 1.0, 1.0)
+    if packed == "top-bottom":
+        return (0.0, 0.5 * eye, 1.0, 0.5)
+    return (0.5 * eye, 0.0, 0.5, 1.0)

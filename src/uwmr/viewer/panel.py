@@ -140,11 +140,12 @@ class Panel:
         if self.split_on:
             imgui.same_line()
             imgui.set_next_item_width(150)
-            _, v = imgui.slider_float("##split", st.renderer.split if st.renderer.split is not None else 0.5,
+            split = st.renderer.options.split
+            _, v = imgui.slider_float("##split", split if split is not None else 0.5,
                                       0.0, 1.0)
-            st.renderer.split = v
+            st.renderer.options.split = v
         else:
-            st.renderer.split = None
+            st.renderer.options.split = None
 
         _, st.preview_scale = imgui.slider_float("preview scale", st.preview_scale, 0.25, 1.0, "%.2f")
         imgui.separator_text("Files")

@@ -58,7 +58,7 @@ class ViewerState:
         # The panel shows out_tex through ImGui, which must not sRGB-decode it: a plain RGBA8
         # target, encoded in the shader (the same bytes as an export's, within a level).
         renderer = Renderer(self.ctx, scene, srgb_target=False)
-        renderer.pose_hook = self.interaction.pose_hook
+        renderer.options.pose_hook = self.interaction.pose_hook
         return renderer
 
     # -- messages ----------------------------------------------------------------------------
@@ -320,8 +320,8 @@ class ViewerState:
                 self._frame_key = key
             w, h = self.scene.output.width, self.scene.output.height
             s = self.preview_scale
-            self.renderer.size_override = None if s == 1.0 else (max(2, round(w * s / 2) * 2),
-                                                                 max(2, round(h * s / 2) * 2))
+            self.renderer.options.size_override = None if s == 1.0 else (
+                max(2, round(w * s / 2) * 2), max(2, round(h * s / 2) * 2))
             out = self.renderer.render(image, self.t, readback=readback)
         except UwmrError as exc:
             self.error(str(exc))

@@ -137,6 +137,9 @@ def vertex_intensity(offsets, spacing: float) -> np.ndarray:
 class CausticPass:
     """Renders the repeating caustic map (:attr:`tex`, ``resolution``², one float channel)."""
 
+    #: Run once per frame by the render schedule (uwmr.render.passes.FRAME), after the water.
+    name, stage = "caustics", "frame"
+
     def __init__(self, ctx, resolution: int, grid: int):
         self.ctx = ctx
         self.offset_prog = shaders.program(ctx, "fullscreen.vert", "water/caustic_offsets.frag")
@@ -181,7 +184,17 @@ class CausticPass:
             self.tex.repeat_x = self.tex.repeat_y = True
             self.fbo = ctx.framebuffer([self.tex])
 
-    def render(self, water_tex, water, caustics, sun_dir, normalize: bool = True):
+    def enabled(self, frame) -> bool:
+        return frame.effects.water
+
+    def render(self, frame, targets) -> None:
+        """Redraw the map from ``targets.water`` when the water is due; the frame's caustics and god
+        rays read it with the light direction it was made with (``frame.caustic_light``)."""
+        if frame.water_due:
+            self.draw(targets.water, frame.scene.water, frame.scene.caustics, frame.sun_dir)
+        frame.caustic_light = self.light
+
+    def draw(self, water_tex, water, caustics, sun_dir, normalize: bool = True):
         """Render the map for the water texture, ``water``/``caustics`` params and the sun; -> tex.
 
         ``normalize=False`` leaves the raw sum of the caustic triangles (to measure how well the

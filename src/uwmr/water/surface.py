@@ -44,6 +44,9 @@ class WaterPass:
     the mean surface; texel ``[j, i]`` lies above world ``x = (i + .5) L / N``, ``z = (j + .5) L / N``.
     """
 
+    #: Run once per frame by the render schedule (uwmr.render.passes.FRAME), before any camera.
+    name, stage = "water", "frame"
+
     def __init__(self, ctx, resolution: int):
         self.ctx = ctx
         self.prog = shaders.program(ctx, "fullscreen.vert", "water/surface.frag")
@@ -76,7 +79,15 @@ class WaterPass:
             self._waves_key = key
         return self._waves
 
-    def render(self, water, t: float):
+    def enabled(self, frame) -> bool:
+        """Drawn when the frame needs the water and it is due (``caustics.update_every``)."""
+        return frame.effects.water and frame.water_due
+
+    def render(self, frame, targets) -> None:
+        """The frame's water (at ``frame.water_t``) into ``targets.water``."""
+        targets.water = self.draw(frame.scene.water, frame.water_t)
+
+    def draw(self, water, t: float):
         """Render the surface of ``water`` (a ``WaterParams``) at time ``t``; returns :attr:`tex`."""
         self.resize(water.resolution)
         waves = self.waves(water)[:MAX_WAVES]

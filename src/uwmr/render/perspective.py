@@ -1,0 +1,60 @@
+"""The targets of a perspective view: each eye (the flat view, a stereo eye, a headset eye) is a
+surface of its own, drawn into an HDR colour + depth target of its viewport's size, and its output
+written into its viewport of the view's target."""
+
+from __future__ import annotations
+
+from .gl_utils import NEAREST
+from .view import source_region
+
+
+class PerspectiveLayout:
+    """Plans a perspective view's surfaces and owns the HDR targets an eye draws into."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.size = None
+
+    def surfaces(self, frame, view, options) -> list:
+        from .schedule import EyePlan, Shot, SurfacePlan
+        plans = []
+        for eye in view.eyes:
+            x, y, w, h = (int(v) for v in eye.viewport)
+            shot = Shot(eye.camera, (0, 0, w, h))
+            plans.append(SurfacePlan(eye.camera, (w, h),
+                                     [EyePlan([shot], source_region(options.packed_source, eye.source_eye))],
+                                     view.target, (x, y, w, h)))
+        return plans
+
+    def resize(self, size) -> None:
+        """Colour, video-alone and depth targets of ``size`` (w, h) px."""
+        size = tuple(int(v) for v in size)
+        if self.size == size:
+            return
+        self.release()
+        self.size = size
+        self.hdr = self.ctx.texture(size, 4, dtype="f2")
+        self.depth = self.ctx.depth_texture(size)
+        self.depth.compare_func = ""  # read as distances by the god rays
+        self.depth.filter = (NEAREST, NEAREST)
+        self.fbo = self.ctx.framebuffer([self.hdr], self.depth)
+        # The background pass also writes the video alone, for the viewer's before/after split.
+        self.plain = self.ctx.texture(size, 4, dtype="f2")
+        self.bg_fbo = self.ctx.framebuffer([self.hdr, self.plain], self.depth)
+
+    def bind_surface(self, plan, targets, options) -> None:
+        self.resize(plan.size)
+        targets.fbo, targets.hdr, targets.depth = self.fbo, self.hdr, self.depth
+        targets.bg_fbo = self.bg_fbo if options.split is not None else None
+        targets.plain, targets.split = self.plain, options.split
+        targets.out, targets.out_viewport, targets.size = plan.out, plan.out_viewport, plan.size
+        targets.layers, targets.surface_fbo = None, None
+
+    def bind_eye(self, eye, targets) -> None:
+        pass
+
+    def release(self) -> None:
+        if self.size is not None:
+            for o in (self.fbo, self.bg_fbo, self.hdr, self.plain, self.depth):
+                o.release()
+            self.size = None
