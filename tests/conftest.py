@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,10 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = ROOT.parent / "shared" / "data"
 GOLDENS = Path(__file__).with_name("goldens")
 FAILURES = Path(__file__).with_name("_failures")
+
+# A uniform name that no shader of its program declares (a typo) fails the test that sets it
+# (uwmr.render.gl_utils.set_uniform); child processes (distributed renders) inherit it.
+os.environ.setdefault("UWMR_STRICT_UNIFORMS", "1")
 
 
 def pytest_addoption(parser):

@@ -11,7 +11,7 @@ import numpy as np
 from ..animation import ObjectPose, euler_xyz
 from ..scene import Scene
 from .camera import Camera
-from .gl_utils import set_uniform
+from .gl_utils import declares, set_uniform
 from .meshes import JOINT_UNIT, GpuModel, GpuPose
 
 
@@ -37,7 +37,8 @@ class Draw:
     def bind_object(self, prog) -> None:
         m = self.pose.model_matrix
         set_uniform(prog, "u_model", m)
-        set_uniform(prog, "u_normal_matrix", np.linalg.inv(m[:3, :3]).T)
+        if declares(prog, "u_normal_matrix"):  # not the shadow pass's (no normals)
+            set_uniform(prog, "u_normal_matrix", np.linalg.inv(m[:3, :3]).T)
         if self.skin is not None:
             self.skin.joints.use(JOINT_UNIT)
             set_uniform(prog, "u_joints", JOINT_UNIT)

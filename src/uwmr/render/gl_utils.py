@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import re
+
 import numpy as np
 
 GL_SRGB8_ALPHA8 = 0x8C43
@@ -14,9 +17,44 @@ def build_mipmaps(tex) -> None:
     tex.filter = (LINEAR_MIPMAP_LINEAR, LINEAR)
 
 
+#: Per program (its GL name), the uniforms its composed shader sources declare (see
+#: :func:`declare_uniforms`): a name the linker dropped as unused is in it, a misspelt one is not.
+_DECLARED: dict = {}
+_UNIFORM = re.compile(r"^\s*uniform\s+\w+\s+([^;]+);", re.M)
+
+
+def declare_uniforms(prog, sources) -> None:
+    """Record the uniforms declared in ``sources`` (the composed GLSL of ``prog``'s stages)."""
+    names = set()
+    for src in sources:
+        for decl in _UNIFORM.findall(src):
+            names.update(n.split("[")[0].strip() for n in decl.split(","))
+    _DECLARED[prog.glo] = frozenset(names)
+
+
+def declares(prog, name: str) -> bool:
+    """Whether ``prog``'s shaders declare uniform ``name`` (used or not); True when unknown."""
+    declared = _DECLARED.get(prog.glo)
+    return declared is None or name in declared
+
+
+def strict_uniforms() -> bool:
+    """Whether :func:`set_uniform` raises on a name the program's shaders do not declare
+    (``UWMR_STRICT_UNIFORMS=1``; the test suite sets it)."""
+    return os.environ.get("UWMR_STRICT_UNIFORMS") == "1"
+
+
 def set_uniform(prog, name: str, value) -> None:
-    """Set a uniform if the program uses it (drivers drop unused ones), matrices column-major."""
+    """Set a uniform if the program uses it (drivers drop unused ones), matrices column-major.
+
+    A name that the program's shaders do not declare at all is a typo: with
+    :func:`strict_uniforms` it raises ``KeyError`` (a uniform that is declared but compiled out,
+    e.g. inside a switched-off ``#if``, is skipped silently)."""
     if name not in prog:
+        declared = _DECLARED.get(prog.glo)
+        if declared is not None and name not in declared and strict_uniforms():
+            raise KeyError(f"uniform {name!r} is not declared in the shaders of this program "
+                           f"(declared: {', '.join(sorted(declared))})")
         return
     arr = np.asarray(value, dtype=np.float32) if not isinstance(value, (int, bool)) else value
     if isinstance(arr, np.ndarray) and arr.ndim == 2 and arr.shape[0] == arr.shape[1]:

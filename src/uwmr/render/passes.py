@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 
-from ..scene import STEREO_CODES
 from . import shaders
 from .camera import look_at
 from .gl_utils import LINEAR, set_uniform
@@ -29,7 +28,6 @@ def bind_lighting(prog, frame) -> None:
     set_uniform(prog, "u_sun_irradiance", frame.sun_irradiance)
     set_uniform(prog, "u_ambient", frame.ambient)
     set_uniform(prog, "u_light_vp", frame.light_vp)
-    set_uniform(prog, "u_shadows", int(frame.shadows))
 
 
 def sh_irradiance_up(sh9) -> np.ndarray:
@@ -59,7 +57,6 @@ def bind_caustics(prog, frame, unit: int = Unit.CAUSTICS) -> None:
 
 def bind_fog(prog, frame, unit: int = Unit.FOG) -> None:
     """Fog uniforms of ``lib/fog.glsl`` (the object and background shaders)."""
-    set_uniform(prog, "u_fog_on", int(frame.effects.fog))
     fog = frame.scene.fog
     set_uniform(prog, "u_fog_range", (fog.start, fog.end))
     if frame.effects.fog:
@@ -359,7 +356,6 @@ class OutputPass:
             bind_view(p, frame.camera)
         set_uniform(p, "u_exposure", frame.scene.output.exposure)
         set_uniform(p, "u_tonemap", self.TONEMAPS[frame.scene.output.tonemap])
-        set_uniform(p, "u_stereo", STEREO_CODES[frame.stereo] if equirect else 0)
         if self.srgb_store:
             self.ctx.enable_direct(self.GL_FRAMEBUFFER_SRGB)
         self.variants[equirect].fullscreen(p).render(vertices=3)

@@ -7,6 +7,8 @@ from importlib import resources
 
 import moderngl
 
+from .gl_utils import declare_uniforms
+
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _VERSION = "#version 430 core\n"
 
@@ -55,18 +57,22 @@ def program(ctx: moderngl.Context, vertex: str, fragment: str | None = None,
     if fragment:
         sources["fragment_shader"] = compose(fragment, defines)
     try:
-        return ctx.program(**sources, **kwargs)
+        prog = ctx.program(**sources, **kwargs)
     except moderngl.Error as exc:
         listing = "\n\n".join(f"--- {k} ---\n{_numbered(v)}" for k, v in sources.items())
         raise RuntimeError(f"shader compile error in {vertex}/{fragment}:\n{exc}\n{listing}") from None
+    declare_uniforms(prog, sources.values())
+    return prog
 
 
 def compute(ctx: moderngl.Context, name: str, defines: dict | None = None) -> moderngl.ComputeShader:
     src = compose(name, defines)
     try:
-        return ctx.compute_shader(src)
+        prog = ctx.compute_shader(src)
     except moderngl.Error as exc:
         raise RuntimeError(f"shader compile error in {name}:\n{exc}\n{_numbered(src)}") from None
+    declare_uniforms(prog, [src])
+    return prog
 
 
 class Variants:

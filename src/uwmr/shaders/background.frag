@@ -4,6 +4,7 @@
 #include "lib/common.glsl"
 #include "lib/lighting.glsl"
 #include "lib/depth.glsl"
+#include "lib/fog.glsl"
 #ifdef EQUIRECT
 #include "lib/equirect.glsl"
 #include "lib/cube_layers.glsl"
@@ -25,7 +26,6 @@ uniform float u_shadow_strength;
 uniform vec3 u_ground_ambient;  // the IBL irradiance on the ground plane (facing up)
 // Compile-time flags (uwmr.render.shaders.Variants): MIPMAPPED (0: the video has level 0 only),
 // FOG_ON, SHADOWS_ON (lib/lighting.glsl).
-uniform vec2 u_fog_range;       // fog.start, fog.end (m)
 
 void main() {
 #ifdef EQUIRECT
@@ -69,7 +69,7 @@ void main() {
         float strength = u_shadow_strength;
         // A shadow far away is inside the same fog as the object that casts it.
 #if FOG_ON == 1
-        strength *= 1.0 - clamp((length(ground) - u_fog_range.x) / (u_fog_range.y - u_fog_range.x), 0.0, 1.0);
+        strength *= 1.0 - fog_amount(length(ground));
 #endif
         c *= mix(vec3(1.0), ratio, strength);
     }

@@ -3,6 +3,7 @@
 #include "lib/common.glsl"
 #include "lib/lighting.glsl"
 #include "lib/caustics.glsl"
+#include "lib/fog.glsl"
 
 in vec3 v_world;
 in vec3 v_normal;
@@ -28,8 +29,6 @@ uniform float u_naive_ambient;
 uniform sampler2D u_specular;   // radiance of the frame (linear, with mips) for glossy reflections
 uniform float u_specular_lods;
 uniform float u_caustic_intensity;  // caustics.intensity: 0 none, 1 the map as rendered
-uniform sampler2D u_fog;             // 16x8 equirect fog colours (linear), paper eq. 2
-uniform vec2 u_fog_range;            // fog.start, fog.end (m)
 
 float ggx_d(float ndh, float a) {
     float a2 = a * a;
@@ -119,14 +118,7 @@ void main() {
     }
     color += emissive;
 #if FOG_ON == 1
-    {
-        // Linear fog towards the video's colour in this view direction (§3.2, Fig. 5): far objects
-        // become silhouettes of the water behind them (uwmr.analysis.fog.apply_fog).
-        vec3 to_obj = v_world - u_cam_pos;
-        float f = clamp((length(to_obj) - u_fog_range.x) / (u_fog_range.y - u_fog_range.x), 0.0, 1.0);
-        vec3 fog = texture(u_fog, dir_to_equirect(normalize(to_obj))).rgb;
-        color = (1.0 - f) * color + f * fog;
-    }
+    color = apply_fog(color, v_world - u_cam_pos);  // lib/fog.glsl
 #endif
     f_color = vec4(color, 1.0);
 }
