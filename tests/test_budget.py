@@ -63,3 +63,28 @@ def test_caustic_map_updates_every_n_frames(ctx):
         assert calls == [3, 6]
     finally:
         r.release()
+
+
+def test_the_budget_is_applied_when_the_scene_changes_not_each_frame(ctx):
+    """The renderer keeps the user's scene (no swap during a frame) and makes its budgeted copy
+    again only when a value changes."""
+    scene = api.build_scene(size="160x90")
+    apply_override(scene, 'output.quality="fast"')
+    with api.open_video(scene) as src:
+        image = src.frame_at(0.0)
+    r = Renderer(ctx, scene)
+    seen = []
+    r.options.pose_hook = lambda i, obj, pose, t: (seen.append(r.scene), pose)[1]
+    try:
+        r.render(image, 0.0, 0)
+        first = r.last_frame.scene
+        r.render(image, 1 / 30, 1)
+        assert r.last_frame.scene is first                   # the same copy: nothing changed
+        assert first is not scene and first.water.resolution == 128
+        assert seen and all(s is scene for s in seen)        # the user's scene, never swapped
+        apply_override(scene, "water.resolution=64")
+        r.render(image, 2 / 30, 2)
+        assert r.last_frame.scene is not first and r.last_frame.scene.water.resolution == 64
+        assert r.water.resolution == 64
+    finally:
+        r.release()

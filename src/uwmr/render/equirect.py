@@ -24,7 +24,7 @@ from .camera import Camera
 from .gl_utils import LINEAR, NEAREST, set_uniform
 from .passes import EYE, BackgroundPass
 from .units import Unit
-from .view import source_region
+from .view import EyePlan, Shot, SurfacePlan, source_region
 
 #: (yaw, pitch) of the cube faces, in atlas order (column = i % 3, row = i // 3).
 FACES = ((0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (-90.0, 0.0), (0.0, 90.0), (0.0, -90.0))
@@ -156,7 +156,6 @@ class EquirectLayout:
         self.size = None
 
     def surfaces(self, frame, view, options) -> list:
-        from .schedule import EyePlan, Shot, SurfacePlan
         w, h = view.target.size
         viewports = eye_viewports(view.stereo, w, h)
         self.layers.resize(face_size(viewports[0][2]))

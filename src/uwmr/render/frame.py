@@ -131,7 +131,8 @@ class Frame:
 class FrameTargets:
     """The textures and framebuffers the passes of one frame read and write.
 
-    Per frame: ``specular`` (the IBL radiance with mips) and ``shadow_depth`` (the shadow pass's).
+    Per frame: ``specular`` (the IBL radiance with mips), ``water`` (the water pass's surface, when
+    drawn this frame) and ``shadow_depth`` (the shadow pass's).
     Per surface (one perspective eye, or a whole equirect image): ``fbo`` (what the camera passes
     draw into: colour + depth), ``bg_fbo`` (the background's, with the video alone beside the colour
     for the viewer's split, or ``None``), ``hdr`` and ``depth`` (read by the god rays and the output;
@@ -143,6 +144,7 @@ class FrameTargets:
 
     specular: object = None
     shadow_depth: object = None
+    water: object = None
     fbo: object = None
     bg_fbo: object = None
     hdr: object = None

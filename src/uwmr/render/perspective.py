@@ -5,7 +5,7 @@ written into its viewport of the view's target."""
 from __future__ import annotations
 
 from .gl_utils import NEAREST
-from .view import source_region
+from .view import EyePlan, Shot, SurfacePlan, source_region
 
 
 class PerspectiveLayout:
@@ -16,7 +16,6 @@ class PerspectiveLayout:
         self.size = None
 
     def surfaces(self, frame, view, options) -> list:
-        from .schedule import EyePlan, Shot, SurfacePlan
         plans = []
         for eye in view.eyes:
             x, y, w, h = (int(v) for v in eye.viewport)

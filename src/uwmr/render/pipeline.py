@@ -85,7 +85,8 @@ class Renderer:
     def effective_scene(self) -> Scene:
         """The scene as rendered: within the software budget where that applies (a copy, made
         again only when the scene's values change)."""
-        key = (id(self._scene), repr(self._scene))
+        s = self._scene
+        key = (id(s), repr(s), s.base_dir, s.source_file)  # repr leaves out the last two
         if self._budget[0] != key:
             self._budget = (key, budgeted(self._scene, self.software))
         return self._budget[1]
@@ -234,8 +235,7 @@ class Renderer:
         (:meth:`warm_up`) and draws, without output, the frames from ``draw``: the start of the
         ``caustics.update_every`` slot holding ``first``, whose water and caustic map (made with
         that frame's sun) the frames up to ``first`` reuse. Then its frames equal one process's."""
-        warm, draw = self.analysis.lead_in(self.effective_scene(), first)
-        return max(0, draw - self.sun_window), draw
+        return self.analysis.lead_in(self.effective_scene(), first)
 
     # -- a frame -----------------------------------------------------------------------------
     def render(self, image: np.ndarray, t: float, index: int = 0, readback: bool = True):

@@ -22,11 +22,9 @@ from __future__ import annotations
 import dataclasses
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
 
 from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
-from .camera import Camera
 from .equirect import CompositePass, EquirectLayout
 from .frame import FrameTargets, PassTimes
 from .godrays import GodrayPass
@@ -37,39 +35,6 @@ from .perspective import PerspectiveLayout
 #: The passes in the order they run (the one place that names it).
 PASSES = ("water", "caustics", "shadow", "background", "objects", "particles", "composite",
           "godrays", "output")
-
-
-@dataclass
-class Shot:
-    """One camera of an eye: where its camera passes draw (``viewport`` in ``targets.fbo``) and
-    the colour its target is cleared to first."""
-
-    camera: Camera
-    viewport: tuple
-    clear: tuple = (0.0, 0.0, 0.0, 1.0)
-
-
-@dataclass
-class EyePlan:
-    """An eye of a surface: its shots, its part of the source frame (uv) and, for an equirect
-    eye, the viewport of its composite in the surface."""
-
-    shots: list
-    src_region: tuple = (0.0, 0.0, 1.0, 1.0)
-    viewport: tuple | None = None
-    index: int = 0
-
-
-@dataclass
-class SurfacePlan:
-    """What the surface passes draw: ``camera`` (its view rays), ``size`` (px), the eyes drawn into
-    it, and where the output goes (``out`` framebuffer, ``out_viewport``)."""
-
-    camera: Camera
-    size: tuple
-    eyes: list = field(default_factory=list)
-    out: object = None
-    out_viewport: tuple | None = None
 
 
 class Schedule:

@@ -93,6 +93,39 @@ class ViewOptions:
     profile: bool = False
 
 
+@dataclass
+class Shot:
+    """One camera of an eye: where its camera passes draw (``viewport`` in ``targets.fbo``) and
+    the colour its target is cleared to first."""
+
+    camera: Camera
+    viewport: tuple
+    clear: tuple = (0.0, 0.0, 0.0, 1.0)
+
+
+@dataclass
+class EyePlan:
+    """An eye of a surface: its shots, its part of the source frame (uv) and, for an equirect
+    eye, the viewport of its composite in the surface."""
+
+    shots: list
+    src_region: tuple = (0.0, 0.0, 1.0, 1.0)
+    viewport: tuple | None = None
+    index: int = 0
+
+
+@dataclass
+class SurfacePlan:
+    """What the surface passes draw: ``camera`` (its view rays), ``size`` (px), the eyes drawn into
+    it, and where the output goes (``out`` framebuffer, ``out_viewport``)."""
+
+    camera: Camera
+    size: tuple
+    eyes: list = field(default_factory=list)
+    out: object = None
+    out_viewport: tuple | None = None
+
+
 def source_region(packed: str | None, eye: int = 0) -> tuple:
     """uv (offset x, y, scale x, y) of an eye's image in the uploaded frame (v from the top)."""
     if packed is None:
