@@ -184,7 +184,8 @@ def test_bench_json_reports_the_table1_rows_per_grid():
         assert rows["caustic_map"] == run["passes_ms"]["water"] + run["passes_ms"]["caustics"]
         assert set(run["rows_ms"]) == {"ibl", "water", "shadow", "objects", "composite", "particles"}
         assert run["rows_ms"]["ibl"] == run["passes_ms"]["ibl"]
-        assert run["rows_ms"]["composite"] == run["passes_ms"]["background"]
+        # the perspective background, or an equirect view's composite (the same work)
+        assert run["rows_ms"]["composite"] == run["passes_ms"]["background"] + run["passes_ms"]["composite"]
         assert run["frame_ms"] > 0 and run["fps"] > 0
     assert result["paper_table1_ms"]["total"] == 0.429
 

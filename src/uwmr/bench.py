@@ -47,7 +47,8 @@ PAPER_TABLE1 = {"ibl_textures": 0.051, "caustic_map": 0.275, "god_rays": 0.062, 
                 "total": 0.429}
 #: The other rows the issue asks for, from the passes (composite = the background with shadows; ibl =
 #: the GPU downsample, the expansion of saturated regions, the sun's split, SH9 and the specular mips).
-ROWS = {"ibl": ("ibl",), "water": ("water",), "shadow": ("shadow",), "objects": ("objects",), "composite": ("background", "composite"),
+ROWS = {"ibl": ("ibl",), "water": ("water",), "shadow": ("shadow",), "objects": ("objects",),
+        "composite": ("background", "composite"),
         "particles": ("particles",)}
 BENCH_VIDEO = (3840, 1920)
 BENCH_MODEL = "bench-fish"
