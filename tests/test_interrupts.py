@@ -102,7 +102,7 @@ def test_lost_gl_context_mid_render_is_one_clear_line(tmp_path, monkeypatch, cap
     def broken(self, *a, **k):
         raise moderngl.Error("GL_CONTEXT_LOST")
 
-    monkeypatch.setattr(pipeline.Renderer, "_render", broken)
+    monkeypatch.setattr(pipeline.Renderer, "draw", broken)
     out = tmp_path / "x.mp4"
     assert main(["render", "--frames", "3", "--size", "160x90", "-q", "-o", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
