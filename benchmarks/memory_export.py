@@ -30,7 +30,7 @@ def main() -> int:
 
     from uwmr import api
     from uwmr.bench import bench_video
-    from uwmr.render.context import create_context, renderer_name
+    from uwmr.gl.context import create_context, renderer_name
 
     tmp = Path(tempfile.gettempdir())
     source = bench_video(tmp / f"uwmr-bench-3840x1920-{args.source_frames}.mp4", args.source_frames)

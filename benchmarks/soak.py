@@ -55,8 +55,8 @@ class _Done(Exception):
 def soak_export(minutes: float) -> dict:
     from uwmr import api
     from uwmr.bench import bench_video
-    from uwmr.render.context import create_context
-    from uwmr.render.gl_count import GLObjectCounter
+    from uwmr.gl.context import create_context
+    from uwmr.gl.count import GLObjectCounter
 
     source = bench_video(Path(tempfile.gettempdir()) / "uwmr-bench-3840x1920-90.mp4", 90)
     scene = api.build_scene(video=str(source), size="1280x720")

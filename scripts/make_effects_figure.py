@@ -12,7 +12,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from uwmr import api
-from uwmr.render.context import create_context
+from uwmr.gl.context import create_context
 from uwmr.render.pipeline import Renderer
 from uwmr.scene import apply_override
 

@@ -19,7 +19,7 @@ def pytest_addoption(parser):
 
 @pytest.fixture(scope="session")
 def ctx():
-    from uwmr.render.context import create_context
+    from uwmr.gl.context import create_context
     return create_context()
 
 

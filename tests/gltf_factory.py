@@ -2,7 +2,7 @@
 
 Each ``make_*`` function returns ``(document dict, truth)``, where ``truth(t)`` gives the posed
 model-space positions of every primitive at clip time ``t`` computed from first principles (the
-specification's formulas written out for that file), independent of :mod:`uwmr.gltf`.
+specification's formulas written out for that file), independent of :mod:`uwmr.model`.
 :class:`Builder` packs arrays into one buffer and writes .gltf (data: URI) or .glb files.
 """
 

@@ -1,7 +1,7 @@
 """A corpus of bad inputs, each generated small in tmp_path, run through the CLI (``uwmr still`` /
 ``uwmr render``) in-process: each is either refused with one line that names the file and what was
 expected (exit 2, no output, no ``.part`` file), or handled as documented in uwmr.video.reader and
-uwmr.render.model (corrupt frames, a cut-off MP4, NaN/Inf pixels, 16-bit and off-by-one frames,
+uwmr.model (corrupt frames, a cut-off MP4, NaN/Inf pixels, 16-bit and off-by-one frames,
 missing or huge textures)."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from PIL import Image
 from tests.test_video import write_image
 from uwmr.cli import main
 from uwmr.errors import InputError
-from uwmr.render.model import load_model
+from uwmr.model import load_model
 from uwmr.video import VideoSource
 from uwmr.video.reader import InputWarning
 
@@ -462,11 +462,11 @@ def test_huge_texture_is_downscaled_on_load(tmp_path, ctx):
 
 
 def test_texture_alpha_keeps_the_block_maximum():
-    from uwmr.render.model import _texture
+    from uwmr.model.textures import texture_array
     alpha = np.zeros((64, 64), np.uint8)
     alpha[::4, ::4] = 255  # one opaque texel in every 4x4 block
     img = Image.fromarray(np.dstack([np.full((64, 64, 3), 90, np.uint8), alpha]), "RGBA")
-    out = _texture(img, 16)
+    out = texture_array(img, 16)
     assert out.shape == (16, 16, 4) and np.all(out[..., 3] == 255) and np.all(out[..., :3] == 90)
 
 
@@ -508,7 +508,7 @@ def test_an_old_gl_driver_says_which_version_it_has(monkeypatch):
     import moderngl
 
     from uwmr.errors import GLUnavailableError
-    from uwmr.render.context import create_context
+    from uwmr.gl.context import create_context
 
     def old(**kwargs):
         raise ValueError("Requested OpenGL version 430, got version 330")

@@ -5,14 +5,14 @@ import pytest
 
 from uwmr.animation import SwimPath, euler_xyz, heading, object_pose
 from uwmr.errors import GLUnavailableError
-from uwmr.render import shaders
+from uwmr.gl import shaders
 from uwmr.scene import ObjectParams
 
 
 def test_no_gl_names_the_packages(monkeypatch):
     import moderngl
 
-    from uwmr.render import context
+    from uwmr.gl import context
 
     def fail(**kwargs):
         raise Exception("eglGetDisplay failed")

@@ -103,7 +103,7 @@ def placed_model(path, position) -> ObjectParams:
     on ``position``, turned side-on to a camera looking along -Z (its longest horizontal side along
     X; a model whose nose points along +Z is turned by 90° about Y). A model that fails to load
     raises its one-line InputError here."""
-    from .render.model import load_model
+    from .model import load_model
 
     full = Path(path).resolve()
     b = load_model(full, textures=False).bounds
@@ -187,7 +187,7 @@ def make_renderer(ctx, scene: Scene):
 
 
 def _context():
-    from .render.context import create_context
+    from .gl.context import create_context
     return create_context()
 
 

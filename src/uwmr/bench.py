@@ -30,9 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from .api import ASSETS, build_scene, open_video, parse_size
-from .render.context import create_context, renderer_name
+from .gl.context import create_context, renderer_name
 from .render.meshes import GpuModel
-from .render.model import Material, Model, Primitive, compute_tangents, load_model
+from .model import Material, Model, Primitive, compute_tangents, load_model
 from .render.pipeline import Renderer
 from .scene import ObjectParams, apply_override
 
@@ -85,9 +85,9 @@ def skinned_bench_model(triangles: int = 14000, joints: int = 24) -> Model:
     """The bench fish skinned to a chain of ``joints`` bones along its length, with a clip
     ("Swim", 1 s) that sends a travelling wave of 1.5° turns about +Y down the chain: the same mesh as
     :func:`bench_model`, so the two differ only by skinning."""
-    from .gltf.loader import posed_primitives
-    from .gltf.rig import Clip, Node, Rig, Skin
-    from .gltf.sampling import Channel
+    from .model.pose import posed_primitives
+    from .model.rig import Clip, Node, Rig, Skin
+    from .model.sampling import Channel
 
     model = bench_model(triangles)
     prim = model.primitives[0]

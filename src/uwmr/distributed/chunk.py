@@ -90,13 +90,13 @@ def render_chunk(scene: Scene, times: list, first: int, last: int, out, report=N
 
 def _context(device_index):
     """A headless context, on EGL device ``device_index`` when one was assigned."""
-    from ..render.context import create_context
+    from ..gl.context import create_context
     if device_index is None:
         return create_context()
     import moderngl
 
     from ..errors import GLUnavailableError
-    from ..render.context import REQUIRED_GL, _reason
+    from ..gl.context import REQUIRED_GL, _reason
     try:
         return moderngl.create_standalone_context(backend="egl", require=REQUIRED_GL,
                                                   device_index=int(device_index))

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..scene import STEREO_CODES
 from .camera import Camera
-from .gl_utils import LINEAR, NEAREST, set_uniform
+from ..gl.utils import LINEAR, NEAREST, set_uniform
 from .godrays import GodrayPass
 from .passes import BackgroundPass, OutputPass
 

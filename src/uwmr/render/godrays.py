@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from . import shaders
-from .gl_utils import LINEAR, set_uniform
+from ..gl import shaders
+from ..gl.utils import LINEAR, set_uniform
 from .passes import bind_caustics, bind_view
 
 #: Scattering coefficient of the water (1/m) at ``godrays.intensity = 1``: clear coastal water

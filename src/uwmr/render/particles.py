@@ -42,8 +42,8 @@ import math
 import moderngl
 import numpy as np
 
-from . import shaders
-from .gl_utils import set_uniform
+from ..gl import shaders
+from ..gl.utils import set_uniform
 
 #: Half-size R of the box around the camera that particles are spawned in, in metres. 4 m keeps
 #: them within the few metres where specks are visible in murky water; the far ones are sub-pixel.

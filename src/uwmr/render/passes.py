@@ -8,9 +8,9 @@ import math
 import numpy as np
 
 from ..scene import STEREO_CODES
-from . import shaders
+from ..gl import shaders
 from .camera import look_at
-from .gl_utils import LINEAR, set_uniform
+from ..gl.utils import LINEAR, set_uniform
 
 
 def bind_lighting(prog, frame) -> None:

@@ -26,16 +26,16 @@ from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
 from .camera import Camera
 from .budget import budgeted, is_software
-from .context import renderer_name
+from ..gl.context import renderer_name
 from .equirect import EquirectView
 from .godrays import GodrayPass
 from .particles import ParticlePass
-from .gl_utils import GL_SRGB8_ALPHA8, LINEAR, NEAREST, build_mipmaps, set_uniform
+from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, NEAREST, build_mipmaps, set_uniform
 
 #: Build the video's mip chain only when the view shrinks it by more than this.
 MIPMAP_MINIFICATION = 1.4
 from .meshes import JOINT_UNIT, GpuModel, GpuPose
-from .model import load_model
+from ..model import load_model
 from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
 
 
@@ -161,7 +161,7 @@ class Renderer:
     Parameters
     ----------
     ctx : moderngl.Context
-        A GL 4.3 context (``uwmr.render.context.create_context``).
+        A GL 4.3 context (``uwmr.gl.context.create_context``).
     scene : Scene
         The scene; its objects' models are loaded here (raising ``InputError`` for a bad file).
     profile : bool
@@ -252,7 +252,7 @@ class Renderer:
             raise ParameterError(str(exc)) from None
 
     def model_of(self, obj):
-        """The loaded :class:`~uwmr.render.model.Model` of object ``obj`` (its parameters)."""
+        """The loaded :class:`~uwmr.model.mesh.Model` of object ``obj`` (its parameters)."""
         return self._gpu_model(obj.model).model
 
     def _pose_buffers(self, i: int, gpu: GpuModel) -> GpuPose:

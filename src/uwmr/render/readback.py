@@ -2,7 +2,7 @@
 
 ``shaders/skin_readback.vert`` runs the same ``object_world_position`` as the object and shadow
 passes, so what it returns is what they draw: tests compare it with the numpy reference
-(:func:`uwmr.gltf.loader.posed_primitives`).
+(:func:`uwmr.model.pose.posed_primitives`).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from . import shaders
+from ..gl import shaders
 
 
 class PosedReadback:

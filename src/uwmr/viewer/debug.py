@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis.equirect import direction_to_uv
-from ..render import shaders
-from ..render.gl_utils import LINEAR, set_uniform
+from ..gl import shaders
+from ..gl.utils import LINEAR, set_uniform
 
 VIEWS = {  # name: (size, mode)
     "water normal": ((128, 128), 0),

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import UwmrError
 from ..render.camera import Camera
-from ..render.model import MODEL_EXTENSIONS
+from ..model import MODEL_EXTENSIONS
 from ..render.pipeline import Renderer
 from ..scene import (SECTIONS, ObjectParams, Scene, check_scene, coerce, load_scene, relocated,
                      save_scene)

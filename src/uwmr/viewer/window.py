@@ -73,7 +73,7 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
             state.preview_scale = preview_scale
         elif "llvmpipe" in ctx.info["GL_RENDERER"] or "softpipe" in ctx.info["GL_RENDERER"]:
             state.preview_scale = 0.5  # a software renderer: a quarter of the pixels to keep it live
-        from ..render.gl_count import GLObjectCounter
+        from ..gl.count import GLObjectCounter
         app["gl"] = GLObjectCounter(ctx)  # counts what is made from here on (a leak grows it)
         app.update(ctx=ctx, state=state, debug=DebugViews(ctx),
                    panel=Panel(state, ctx.info["GL_RENDERER"]))

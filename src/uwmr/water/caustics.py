@@ -34,8 +34,8 @@ import math
 
 import numpy as np
 
-from ..render import shaders
-from ..render.gl_utils import LINEAR, LINEAR_MIPMAP_LINEAR, set_uniform
+from ..gl import shaders
+from ..gl.utils import LINEAR, LINEAR_MIPMAP_LINEAR, set_uniform
 
 __all__ = ["ETA", "MAX_ZENITH", "MAX_INTENSITY", "refract", "caustic_light", "caustic_uv",
            "caustic_offsets", "vertex_intensity", "CausticPass"]

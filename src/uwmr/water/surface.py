@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from ..render import shaders
-from ..render.gl_utils import LINEAR, set_uniform
+from ..gl import shaders
+from ..gl.utils import LINEAR, set_uniform
 from .detail import DETAIL_SLOPE, detail_offsets, detail_repeats, detail_slopes
 from .gerstner import make_waves
 

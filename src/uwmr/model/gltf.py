@@ -1,5 +1,5 @@
-"""glTF 2.0 files into a :class:`~uwmr.render.model.Model`: meshes on any node, materials, and — for
-a model with skins, animations or morph targets — its :class:`~uwmr.gltf.rig.Rig`.
+"""glTF 2.0 files into a :class:`~uwmr.model.mesh.Model`: meshes on any node, materials, and — for
+a model with skins, animations or morph targets — its :class:`~uwmr.model.rig.Rig`.
 
 A **static** model (none of those) has every primitive baked into model space by its node's
 global transform, exactly as the earlier trimesh loader did, so it renders as before. A **rigged**
@@ -20,11 +20,14 @@ import warnings
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, first_line
 from ..video.reader import InputWarning
 from .document import GltfDocument
-from .rig import MAX_JOINTS, Clip, Node, Rig, Skin, blend_matrices, morph, skin_points
+from .mesh import Material, Model, Primitive, compute_tangents
+from .pose import posed_primitives
+from .rig import MAX_JOINTS, Clip, Node, Rig, Skin
 from .sampling import INTERPOLATIONS, Channel
+from .textures import texture_array
 
 _PATH_SIZES = {"translation": 3, "rotation": 4, "scale": 3}
 
@@ -249,8 +252,6 @@ def _skin_attributes(doc, attrs, skin: Skin, node_slot_rel: int, n: int, where: 
 
 
 def _material(doc, index, texture):
-    from ..render.model import Material
-
     mats = doc.doc.materials or []
     out = Material()
     if index is None or not 0 <= index < len(mats):
@@ -282,9 +283,6 @@ class _TextureCache:
     def __call__(self, info):
         from PIL import Image
 
-        from ..errors import first_line
-        from ..render.model import _texture
-
         if info is None or info.index is None:
             return None
         textures = self.doc.doc.textures or []
@@ -296,7 +294,7 @@ class _TextureCache:
             array = None
             if img is not None:
                 try:
-                    array = _texture(img, self.max_size)
+                    array = texture_array(img, self.max_size)
                 except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
                     name = (self.doc.doc.images[src].uri or f"image {src}")
                     why = f"{name} ({first_line(exc)})"
@@ -307,10 +305,8 @@ class _TextureCache:
 
 
 def load_gltf(path, max_texture: int = 1024, textures: bool = True):
-    """Load a .gltf/.glb file as a :class:`~uwmr.render.model.Model` (``model.rig`` set for a rigged
+    """Load a .gltf/.glb file as a :class:`~uwmr.model.mesh.Model` (``model.rig`` set for a rigged
     model). ``textures=False`` skips decoding images (for a caller that wants the shape only)."""
-    from ..render.model import Model, Primitive, compute_tangents
-
     doc = GltfDocument(path)
     g = doc.doc
     nodes = _nodes(doc)
@@ -400,21 +396,9 @@ def load_gltf(path, max_texture: int = 1024, textures: bool = True):
     return model
 
 
-def clip_bounds(model, clip: int, samples: int = 12) -> np.ndarray:
-    """The box holding ``model`` in its rest pose and in ``clip`` at ``samples`` times across it."""
-    lo, hi = model.bounds[0].copy(), model.bounds[1].copy()
-    c = model.rig.clips[clip]
-    for t in np.linspace(c.start, c.end, samples):
-        pos = np.concatenate([p for p, _ in posed_primitives(model, clip, float(t))])
-        lo, hi = np.minimum(lo, pos.min(0)), np.maximum(hi, pos.max(0))
-    return np.stack([lo, hi])
-
-
 def _bake(prim, transform: np.ndarray) -> None:
     """Positions and normals into model space by the node's transform (a static model)."""
     import trimesh
-
-    from ..render.model import compute_tangents
 
     prim.positions = trimesh.transform_points(prim.positions.astype(np.float64), transform).astype(np.float32)
     nrm_m = np.linalg.inv(transform[:3, :3]).T
@@ -443,26 +427,4 @@ def _targets(doc, p, n: int, where: str) -> list:
                 raise InputError(f"{doc.path}: {where} morph target {t} has NaN or infinite {key} values")
             deltas.append(d)
         out.append(tuple(deltas))
-    return out
-
-
-def posed_primitives(model, clip=None, time: float = 0.0):
-    """Per primitive (positions (n, 3), normals (n, 3)) in model space at ``time`` of ``clip`` —
-    the numpy reference of the GPU's morph + skinning. A static model returns its own arrays."""
-    if model.rig is None:
-        return [(p.positions.astype(np.float64), p.normals.astype(np.float64)) for p in model.primitives]
-    palette, weights = model.rig.pose(clip, time)
-    out = []
-    for p in model.primitives:
-        w = weights.get(p.node)
-        pos = morph(p.positions, [d[0] for d in p.targets], w) if p.targets else p.positions.astype(np.float64)
-        nrm = morph(p.normals, [d[1] for d in p.targets], w) if p.targets else p.normals.astype(np.float64)
-        skin = blend_matrices(p.joints, p.weights, palette, p.offset)
-        posed = skin_points(pos, skin)
-        m = skin[:, :3, :3]
-        cof = np.stack([np.cross(m[:, :, 1], m[:, :, 2]), np.cross(m[:, :, 2], m[:, :, 0]),
-                        np.cross(m[:, :, 0], m[:, :, 1])], axis=2)  # columns: the cofactor matrix
-        nn = np.einsum("njk,nk->nj", cof, nrm)
-        nn /= np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), 1e-12)
-        out.append((posed, nn))
     return out
