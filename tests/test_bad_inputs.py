@@ -21,10 +21,9 @@ from PIL import Image
 
 from tests.test_video import write_image
 from uwmr.cli import main
-from uwmr.errors import InputError
+from uwmr.errors import InputError, InputWarning
 from uwmr.model import load_model
 from uwmr.video import VideoSource
-from uwmr.video.reader import InputWarning
 
 FPS = 10
 

@@ -159,9 +159,9 @@ def test_sun_leaves_the_ibl_exactly_once():
     sky = downsample_area(analytic_sky(SKIES[3], 512, supersample=2), 256, 128)
     lighting = analyse_frame(sky)
     from uwmr.analysis.frame import split_sun
-    from uwmr.analysis.sun import _detect
+    from uwmr.analysis.sun import detect_region
 
-    remainder, sun = split_sun(_detect(sky))
+    remainder, sun = split_sun(detect_region(sky))
     assert angle_deg(sun.direction, lighting.sun.direction) < 1e-6
     e = brute_force_irradiance(remainder, N) + np.maximum(N @ np.asarray(sun.direction), 0)[..., None] * (
         np.asarray(sun.color) * sun.intensity)

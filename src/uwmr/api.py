@@ -12,21 +12,19 @@ from __future__ import annotations
 
 import os
 import tempfile
-from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .errors import GLUnavailableError, InputError, ParameterError
+from .errors import InputError, ParameterError
+from .export import (check_output, encoder_options, export_frames, frame_times, make_renderer,
+                     needs_packed_source, open_video, writer_options)
+from .gl.context import gl_errors
 from .scene import EQUIRECT_ASPECT, ObjectParams, Scene, apply_override, check_scene, load_scene
 
 ASSETS = Path(str(resources.files("uwmr").joinpath("assets")))
 DEMO_SCENE = ASSETS / "demo.toml"
-DEFAULT_STILL_DURATION = 5.0
-#: Refuse to start an output in a folder with less free space than this (a full disk is known
-#: before rendering; running out during an export is caught too and leaves no half file).
-MIN_FREE_BYTES = 20_000_000
 
 
 def demo_scene() -> Scene:
@@ -125,12 +123,6 @@ def _fit_equirect_size(scene: Scene) -> None:
     o.width = want * o.height
 
 
-def needs_packed_source(scene: Scene) -> bool:
-    """A stereo equirect output from a stereo source: each eye's background from its own half."""
-    return (scene.camera.projection == "equirect" and scene.camera.stereo != "mono"
-            and scene.video.layout != "mono")
-
-
 def _demo_object(obj: ObjectParams) -> ObjectParams:
     obj.model = str((ASSETS / obj.model).resolve())
     return obj
@@ -144,71 +136,9 @@ def parse_size(text: str) -> tuple:
     return w, h
 
 
-def open_video(scene: Scene, packed: bool = False):
-    """The scene's video as a :class:`uwmr.video.VideoSource` (checked now, before any output).
-
-    ``packed``: the whole stereo-packed frame (both eyes) rather than ``video.eye``'s half."""
-    from .video import VideoSource
-    if not scene.video.path:
-        raise ParameterError(f"{scene.where('video.path')}: the scene has no video; pass --video or set "
-                             "video.path")
-    try:
-        if packed:
-            return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
-                               require_equirect=False)
-        return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
-                           eye=scene.video.eye, loop=scene.video.loop)
-    except InputError as exc:
-        if scene.source_file is None or scene.given.get("video.path") == "command line":
-            raise  # the message names the video, which the scene file did not
-        raise InputError(f"{scene.where('video.path')}: {exc}") from None
-
-
-def make_renderer(ctx, scene: Scene):
-    """A :class:`Renderer` for ``scene`` (told when its frames hold both eyes of a stereo source).
-
-    Warns (:class:`uwmr.errors.OverrideWarning`) when the software-renderer budget caps values the
-    user gave."""
-    import warnings
-
-    from .errors import OverrideWarning
-    from .render.budget import capped
-    from .render.pipeline import Renderer
-    renderer = Renderer(ctx, scene)
-    if needs_packed_source(scene):
-        renderer.packed_source = scene.video.layout
-    changed = capped(scene, renderer.software)
-    if changed:
-        where = " on a software renderer" if scene.output.quality == "auto" else ""
-        warnings.warn(OverrideWarning(
-            f"{', '.join(changed)} under output.quality = \"{scene.output.quality}\"{where} "
-            "(set output.quality=full to render as given)"), stacklevel=2)
-    return renderer
-
-
 def _context():
     from .gl.context import create_context
     return create_context()
-
-
-def check_output(path, suffixes) -> Path:
-    """Check an output path before any work: known suffix, existing writable folder, not a folder."""
-    path = Path(path)
-    if path.suffix.lower() not in suffixes:
-        raise InputError(f"{path}: output must end in {' or '.join(suffixes)}")
-    if path.is_dir():
-        raise InputError(f"{path}: is a folder, expected an output file name")
-    folder = path.resolve().parent
-    if not folder.is_dir():
-        raise InputError(f"{path}: the folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise InputError(f"{path}: the folder {folder} is not writable")
-    import shutil
-    free = shutil.disk_usage(folder).free
-    if free < MIN_FREE_BYTES:
-        raise InputError(f"{path}: only {free / 1e6:.1f} MB free in {folder}; at least "
-                         f"{MIN_FREE_BYTES / 1e6:.0f} MB are needed to write an output")
-    return path
 
 
 def check_time(scene: Scene, source, t: float, flag: str = "--time") -> None:
@@ -221,27 +151,15 @@ def check_time(scene: Scene, source, t: float, flag: str = "--time") -> None:
                              f"{source.duration:.2f} s long")
 
 
-def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
-    """Output frame times: ``frames`` or ``duration`` at ``output.fps``, else the video's length."""
-    fps = scene.output.fps
-    if frames is None:
-        if duration is None:
-            duration = DEFAULT_STILL_DURATION if source.is_still else source.duration - scene.video.start
-        frames = max(1, int(round(duration * fps)))
-    if frames < 1:
-        raise ParameterError(f"--frames {frames}: expected at least 1")
-    return [scene.video.start + i / fps for i in range(frames)]
-
-
 def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
     """One frame at ``scene.video.start + t``: (RGBA image, the frame's textures or None)."""
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         check_time(scene, source, t)
         ctx = ctx or _context()
-        with _gl_errors():
+        with gl_errors():
             renderer = make_renderer(ctx, scene)
         try:
-            with _gl_errors():
+            with gl_errors():
                 t = scene.video.start + t
                 image = renderer.render(source.frame_at(t), t)
                 return image, (renderer.textures() if textures else None)
@@ -336,23 +254,6 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
     return written
 
 
-def encoder_options(scene: Scene) -> dict:
-    """The encoder settings of a render (``output.crf``, ``output.preset``) as VideoWriter options."""
-    return {"crf": scene.output.crf, "preset": scene.output.preset}
-
-
-def _writer_options(spherical, audio, start) -> dict:
-    """VideoWriter options for 360° metadata and the source's audio (from the render's start)."""
-    opts = {}
-    if spherical is not None:
-        opts["spherical"] = spherical
-    if audio is not None:
-        opts["audio_from"] = audio
-        if start:
-            opts["audio_start"] = start
-    return opts
-
-
 def render_video(scene: Scene, out, frames=None, duration=None, progress=None, ctx=None, *,
                  workers=None, cluster=None, **chunked) -> Path:
     """Render the scene to an H.264 MP4 (temporary file renamed into place when complete).
@@ -374,46 +275,14 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
         from .distributed import render_chunked
         return render_chunked(scene, out, frames, duration, progress, workers=workers, cluster=cluster,
                               **chunked)
-    from .video import FramePrefetcher, VideoWriter
-
     out = check_output(out, (".mp4",))
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         times = frame_times(scene, source, frames, duration)
         ctx = ctx or _context()
-        with _gl_errors():
-            renderer = make_renderer(ctx, scene)
-        if not source.is_still and renderer.packed_source is None:
-            source.decode_width = renderer.needed_source_width(source.width)
-        prefetch = FramePrefetcher(source, times)
         c = scene.camera
         spherical = c.stereo if c.projection == "equirect" else None
         audio = None if source.is_still or not source.has_audio else source.path
-        try:
-            with VideoWriter(out, scene.output.width, scene.output.height, scene.output.fps,
-                             **_writer_options(spherical, audio, scene.video.start),
-                             **encoder_options(scene)) as writer:
-                for i, (t, image) in enumerate(prefetch):
-                    # A still is uploaded once; the renderer keeps its texture.
-                    with _gl_errors():
-                        frame = renderer.render(image if i == 0 or not source.is_still else None, t, i)
-                    writer.write(frame)
-                    if progress:
-                        progress(i + 1, len(times))
-        except OSError as exc:  # the disk filled up, the folder went away: the temp file is gone
-            raise InputError(f"{out}: could not be written ({exc.strerror or exc}); nothing was written") from None
-        finally:
-            prefetch.close()
-            renderer.release()
+        export_frames(scene, source, ctx, times, out,
+                      progress=(lambda done: progress(done, len(times))) if progress else None,
+                      **writer_options(spherical, audio, scene.video.start), **encoder_options(scene))
     return out
-
-
-@contextmanager
-def _gl_errors():
-    """A GL failure mid-render (a lost context, a driver error) as one clear line."""
-    import moderngl
-    try:
-        yield
-    except moderngl.Error as exc:
-        raise GLUnavailableError(f"OpenGL failed while rendering ({exc}); the GPU driver or Mesa "
-                                 "may have reset: check the driver, or run on Mesa's llvmpipe "
-                                 "(libegl1 libegl-mesa0 libgl1-mesa-dri)") from None

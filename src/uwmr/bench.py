@@ -17,11 +17,20 @@ The paper's Table 1 rows (§6.3: the textures generated each frame) are formed f
 ``--export`` also times a real export of a 3840×1920 H.264 video to 1280×720 with every effect on,
 split into decode, upload, render, read-back and encode, beside decoding and encoding the same
 video alone (the floor a CPU export is measured against, DESIGN "Measured facts").
+
+``--export --workers 1,2`` (:func:`run_workers_bench`): split-render throughput and the overheads
+of a chunk. For each worker count N the same export runs once in one process and once split over a
+local Ray runtime of N workers, and reports frames per second of both and where a split render's
+extra time goes: starting the Ray runtime, each chunk's start-up (a worker's GL context, the
+models, opening the source), its seek and warm-up (the frames before it that its first frames
+depend on), and the join (the remux, audio and metadata). These are the terms of the time model in
+docs/SCALING.md: ``time(N) ≈ runtime + (T1 + chunks × (start-up + warm-up)) / N + join``.
 """
 
 from __future__ import annotations
 
 import math
+import shutil
 import statistics
 import tempfile
 import time
@@ -31,8 +40,8 @@ import numpy as np
 
 from .api import ASSETS, build_scene, open_video, parse_size
 from .gl.context import create_context, renderer_name
-from .render.meshes import GpuModel
 from .model import Material, Model, Primitive, compute_tangents, load_model
+from .render.meshes import GpuModel
 from .render.pipeline import Renderer
 from .scene import ObjectParams, apply_override
 
@@ -318,4 +327,54 @@ def run_export_bench(ctx, frames: int = 90, size=(1280, 720), overrides=()) -> d
         "ratio": export_fps / floor_fps,
         "split_ms_per_frame": {k: v * 1000.0 / frames for k, v in split.items()},
         "quality": "auto (the software budget on a CPU renderer)",
+    }
+
+
+def run_workers_bench(workers: list, frames: int = 90, size=(1280, 720), chunk_frames=None,
+                      overrides=()) -> dict:
+    """Time a one-process export and a split one for each count in ``workers``; returns a dict."""
+    from . import api
+    from .distributed import render_chunked
+    from .distributed.split import chunk_ranges
+
+    cache = Path(tempfile.gettempdir()) / f"uwmr-bench-{BENCH_VIDEO[0]}x{BENCH_VIDEO[1]}-{frames}.mp4"
+    video = bench_video(cache, frames)
+    scene = api.build_scene(video=str(video), size=f"{size[0]}x{size[1]}", overrides=list(overrides))
+    folder = Path(tempfile.mkdtemp(prefix="uwmr-bench-workers-"))
+    runs = []
+    try:
+        start = time.perf_counter()
+        api.render_video(scene, folder / "one.mp4", frames=frames)
+        one_s = time.perf_counter() - start
+        for n in workers:
+            stats: list = []
+            start = time.perf_counter()
+            render_chunked(scene, folder / f"split-{n}.mp4", frames=frames, workers=n,
+                           chunk_frames=chunk_frames, stats=stats)
+            wall = time.perf_counter() - start
+            chunks = [s for s in stats if "frames" in s]
+            extra = {k: v for s in stats if "frames" not in s for k, v in s.items()}
+            render = sum(c["render"] for c in chunks)
+            runs.append({
+                "workers": n,
+                "chunks": len(chunks),
+                "chunk_frames": [c["frames"] for c in chunks],
+                "wall_s": wall,
+                "fps": frames / wall,
+                "speedup": one_s / wall,
+                "runtime_start_s": extra.get("runtime_start", 0.0),
+                "chunk_startup_s": statistics.mean(c["startup"] for c in chunks),
+                "chunk_warmup_s": statistics.mean(c["warmup"] for c in chunks),
+                "chunk_render_fps": sum(c["frames"] for c in chunks) / render if render else 0.0,
+                "join_s": extra.get("join", 0.0),
+                "default_chunks": len(chunk_ranges(frames, n, chunk_frames)),
+            })
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    return {
+        "source": f"{BENCH_VIDEO[0]}x{BENCH_VIDEO[1]} H.264, {frames} frames",
+        "output": f"{size[0]}x{size[1]} H.264 (crf {scene.output.crf}, {scene.output.preset})",
+        "one_process_s": one_s,
+        "one_process_fps": frames / one_s,
+        "runs": runs,
     }

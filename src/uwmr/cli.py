@@ -318,7 +318,7 @@ def _bench_skinning(args) -> int:
 def _bench_workers(args, workers) -> int:
     """``bench --export --workers 1,2``: one-process and split exports, and a chunk's overheads."""
     from .api import parse_size
-    from .distributed.bench import run_workers_bench
+    from .bench import run_workers_bench
     from .distributed.runtime import require_ray
     if not args.export:
         raise ParameterError("--workers: only with --export (it times split exports)")
@@ -465,8 +465,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _print_warnings(caught) -> None:
     """Input warnings (corrupt frames replaced, NaN pixels, missing textures) and values another
     setting overrides, as one line each."""
-    from .errors import OverrideWarning
-    from .video.reader import InputWarning
+    from .errors import InputWarning, OverrideWarning
     seen = set()
     for w in caught:
         if not isinstance(w.message, (InputWarning, OverrideWarning)):

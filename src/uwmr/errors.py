@@ -31,3 +31,23 @@ class GLUnavailableError(UwmrError):
 
 class OverrideWarning(UserWarning):
     """A given parameter value that another setting overrides (the CLI prints it as one line)."""
+
+
+class InputWarning(UserWarning):
+    """A problem in an input file that was worked around, as one line starting with the path.
+
+    Attributes
+    ----------
+    kind : str
+        "corrupt_frames" (frames replaced by the previous one), "truncated" (a video that ends
+        before its stated length), "non_finite" (NaN/Inf values replaced in an HDR still) or
+        "missing_textures" (texture images left out of a model).
+    path : pathlib.Path
+        The file.
+    count : int
+        How many frames, values or texture images were affected.
+    """
+
+    def __init__(self, message: str, path=None, count: int = 0, kind: str = ""):
+        super().__init__(message)
+        self.path, self.count, self.kind = path, count, kind

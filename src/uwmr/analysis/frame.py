@@ -44,7 +44,7 @@ from scipy import ndimage
 from .color import luminance
 from .equirect import equirect_directions, solid_angles
 from .ibl import radiance_map, sh9_project, sh9_shader_constants
-from .sun import SunEstimate, SunTracker, _detect, _Detection
+from .sun import SunEstimate, SunDetection, SunTracker, detect_region
 
 #: Removal level ``mu + REMOVAL_K sigma`` down to which the sun's region leaves the IBL.
 REMOVAL_K = 0.25
@@ -105,7 +105,7 @@ def analyse_frame(
     -------
     FrameLighting
     """
-    det = _detect(image, itm=itm, max_luminance=max_luminance, work_width=work_width, sigma_k=sigma_k)
+    det = detect_region(image, itm=itm, max_luminance=max_luminance, work_width=work_width, sigma_k=sigma_k)
     hdr = det.hdr
     full = radiance_map(hdr)
     if det.estimate.found:
@@ -120,13 +120,13 @@ def analyse_frame(
     return FrameLighting(radiance=radiance, radiance_full=full, sh9=sh9, sun=sun)
 
 
-def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
+def split_sun(det: SunDetection, removal_k: float = REMOVAL_K,
               ring_deg: float = 10.0) -> tuple[np.ndarray, SunEstimate]:
     """Move a detected sun out of the HDR frame into a directional light (module docstring).
 
     Parameters
     ----------
-    det : _Detection
+    det : SunDetection
         A detection that found a sun.
     removal_k : float
         Removal level ``mu + removal_k sigma``; never above the detection threshold.

@@ -308,7 +308,10 @@ def _ring_contrast(
 
 
 @dataclass(frozen=True)
-class _Detection:
+class SunDetection:
+    """What :func:`detect_region` found: the estimate, and the region and statistics behind it
+    (which :func:`uwmr.analysis.frame.split_sun` uses to take the sun out of the frame)."""
+
     estimate: SunEstimate
     mask: np.ndarray  # bool (h, w) of the winning region (all False when not found)
     threshold: float
@@ -328,7 +331,7 @@ def _detect_hdr(
     max_area: float = 0.1,
     ring_deg: float = 10.0,
     min_peak_contrast: float = 4.0,
-) -> _Detection:
+) -> SunDetection:
     h, w = hdr.shape[:2]
     y = luminance(hdr)
     dw = solid_angles(w, h)
@@ -340,8 +343,8 @@ def _detect_hdr(
     thr = mu + sigma_k * sigma
     empty = np.zeros((h, w), dtype=bool)
 
-    def none(reason: str) -> _Detection:
-        return _Detection(SunEstimate.none(), empty, thr, hdr, reason, mu, sigma)
+    def none(reason: str) -> SunDetection:
+        return SunDetection(SunEstimate.none(), empty, thr, hdr, reason, mu, sigma)
 
     if not (sigma > 1e-4 * mu) or mu <= 0:
         return none("flat image")
@@ -378,7 +381,7 @@ def _detect_hdr(
     dsum, cored = _core_direction(hdr, yd, region)
     rgb = (hdr[region].astype(np.float64) * dw[region, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
-    return _Detection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma,
+    return SunDetection(est, region, thr, hdr, f"contrast {contrast:.1f}, local {local:.1f}", mu, sigma,
                       cored)
 
 
@@ -444,10 +447,10 @@ def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
     dsum, cored = _core_direction(hdr, y * dw, core)
     rgb = (hdr[core].astype(np.float64) * dw[core, None]).sum(axis=0)
     est = SunEstimate.from_direction(dsum, color=rgb / e, intensity=e, solid_angle=omega)
-    return _Detection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0, cored)
+    return SunDetection(est, core, ring_mean, hdr, f"small sun, local {local:.1f}", ring_mean, 0.0, cored)
 
 
-def _detect(
+def detect_region(
     image,
     *,
     itm: bool = True,
@@ -457,7 +460,8 @@ def _detect(
     min_contrast: float = 4.0,
     min_local_contrast: float = 2.0,
     max_area: float = 0.1,
-) -> _Detection:
+) -> SunDetection:
+    """:func:`detect_sun` with the winning region, threshold and analysed HDR image kept."""
     sigma_k = _check_float("sigma_k", sigma_k, 0.0, 100.0)
     min_contrast = _check_float("min_contrast", min_contrast, 0.0, 1e9)
     min_local_contrast = _check_float("min_local_contrast", min_local_contrast, 0.0, 1e9)
@@ -511,7 +515,7 @@ def detect_sun(
     -------
     SunEstimate
     """
-    return _detect(
+    return detect_region(
         image,
         itm=itm,
         max_luminance=max_luminance,

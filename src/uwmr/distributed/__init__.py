@@ -17,6 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import InputError, ParameterError
+from ..export import check_output, frame_times, needs_packed_source, open_video
 from ..scene import Scene
 from .split import chunk_ranges
 
@@ -52,7 +53,6 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
     """
     import time
 
-    from .. import api
     from . import runtime
     from .join import join_chunks
 
@@ -61,10 +61,10 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
     if not gpus_per_worker >= 0:
         raise ParameterError(f"--gpus-per-worker {gpus_per_worker!r}: expected a number >= 0")
     ray = runtime.require_ray()
-    out = api.check_output(out, (".mp4",))
+    out = check_output(out, (".mp4",))
     # The driver checks the source (and the frame count) before any worker starts.
-    with api.open_video(scene, packed=api.needs_packed_source(scene)) as source:
-        times = api.frame_times(scene, source, frames, duration)
+    with open_video(scene, packed=needs_packed_source(scene)) as source:
+        times = frame_times(scene, source, frames, duration)
         audio = None if source.is_still or not source.has_audio else source.path
     c = scene.camera
     spherical = c.stereo if c.projection == "equirect" else None

@@ -11,7 +11,6 @@ GOPs, so the chunks join without re-encoding (:mod:`uwmr.distributed.join`).
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 from ..scene import Scene
 
@@ -25,7 +24,7 @@ def render_chunk(scene: Scene, times: list, first: int, last: int, out, report=N
     scene : Scene
         The checked scene of the whole render.
     times : list of float
-        Every frame time of the whole render (``uwmr.api.frame_times``); the chunk reads the ones
+        Every frame time of the whole render (:func:`uwmr.export.frame_times`); the chunk reads the ones
         before ``first`` that it warms up over.
     first, last : int
         The chunk's frames, ``[first, last)``.
@@ -44,62 +43,17 @@ def render_chunk(scene: Scene, times: list, first: int, last: int, out, report=N
         and the frames before ``first``), ``render`` (rendering and encoding the chunk's frames),
         and ``frames``.
     """
-    from .. import api
-    from ..video import FramePrefetcher, VideoWriter
+    from ..export import encoder_options, export_frames, needs_packed_source, open_video
+    from ..gl.context import create_context
 
     t0 = time.perf_counter()
-    with api.open_video(scene, packed=api.needs_packed_source(scene)) as source:
-        ctx = _context(device_index)
-        with api._gl_errors():
-            renderer = api.make_renderer(ctx, scene)
+    with open_video(scene, packed=needs_packed_source(scene)) as source:
+        ctx = create_context(device_index=device_index)
         try:
-            if not source.is_still and renderer.packed_source is None:
-                source.decode_width = renderer.needed_source_width(source.width)
-            t1 = time.perf_counter()
-            warm, draw = renderer.lead_in(first)
-            uploaded = False
-            with api._gl_errors():
-                for i in range(warm, first):
-                    # A still is uploaded once; the renderer keeps its texture.
-                    image = None if source.is_still and uploaded else source.frame_at(times[i])
-                    uploaded = True
-                    if i < draw:
-                        renderer.warm_up(image, times[i])
-                    else:
-                        renderer.render(image, times[i], i, readback=False)
-            t2 = time.perf_counter()
-            prefetch = FramePrefetcher(source, times[first:last])
-            o = scene.output
-            try:
-                with VideoWriter(Path(out), o.width, o.height, o.fps, **api.encoder_options(scene)) as writer:
-                    for k, (t, image) in enumerate(prefetch):
-                        with api._gl_errors():
-                            still = source.is_still and (uploaded or k > 0)
-                            frame = renderer.render(None if still else image, t, first + k)
-                        writer.write(frame)
-                        if report is not None:
-                            report(k + 1)
-            finally:
-                prefetch.close()
+            opened = time.perf_counter() - t0
+            spent = export_frames(scene, source, ctx, times, out, first, last, progress=report,
+                                  **encoder_options(scene))
         finally:
-            renderer.release()
             ctx.release()
-    t3 = time.perf_counter()
-    return {"startup": t1 - t0, "warmup": t2 - t1, "render": t3 - t2, "frames": last - first}
-
-
-def _context(device_index):
-    """A headless context, on EGL device ``device_index`` when one was assigned."""
-    from ..gl.context import create_context
-    if device_index is None:
-        return create_context()
-    import moderngl
-
-    from ..errors import GLUnavailableError
-    from ..gl.context import REQUIRED_GL, _reason
-    try:
-        return moderngl.create_standalone_context(backend="egl", require=REQUIRED_GL,
-                                                  device_index=int(device_index))
-    except Exception as exc:  # moderngl/glcontext raise bare Exceptions for a missing device
-        raise GLUnavailableError(f"no OpenGL context on EGL device {device_index} "
-                                 f"({_reason(exc)})") from None
+    return {"startup": opened + spent["startup"], "warmup": spent["warmup"], "render": spent["render"],
+            "frames": last - first}

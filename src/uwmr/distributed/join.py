@@ -18,7 +18,7 @@ import av
 
 from ..errors import InputError
 from ..video.spherical import inject_spherical
-from ..video.writer import _AudioTrack
+from ..video.writer import AudioTrack
 
 
 def join_chunks(chunks, out, fps, audio_from=None, audio_start: float = 0.0, spherical=None) -> Path:
@@ -56,7 +56,7 @@ def join_chunks(chunks, out, fps, audio_from=None, audio_start: float = 0.0, sph
         try:
             stream = container.add_stream_from_template(inputs[0].streams.video[0])
             stream.time_base = inputs[0].streams.video[0].time_base
-            audio = _AudioTrack.open(audio_from, container, float(audio_start)) if audio_from else None
+            audio = AudioTrack.open(audio_from, container, float(audio_start)) if audio_from else None
             frames = 0
             for chunk in inputs:
                 src = chunk.streams.video[0]

@@ -10,7 +10,7 @@ node's slot with weight 1), and the pose comes from the rig every frame.
 What is wrong in a file is one line naming it: an error for what cannot be drawn (a skin naming a
 missing node, joint indices past the skin's joints, more than ``MAX_JOINTS`` joints, keyframe times
 that do not increase, NaN/Inf in keyframes or inverse bind matrices), an
-:class:`~uwmr.video.reader.InputWarning` saying what is used instead for what can (all-zero
+:class:`~uwmr.errors.InputWarning` saying what is used instead for what can (all-zero
 weights: the rest position; a channel targeting a missing node: the channel is ignored).
 """
 
@@ -20,8 +20,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import InputError, first_line
-from ..video.reader import InputWarning
+from ..errors import InputError, InputWarning, first_line
 from .document import GltfDocument
 from .mesh import Material, Model, Primitive, compute_tangents
 from .pose import posed_primitives

@@ -7,7 +7,7 @@ Bad input, and what happens to it (messages are one line and start with the path
 - a glTF/GLB whose external buffer (``.bin``) is missing: an error naming the missing file.
 - a texture image that is missing or cannot be decoded: handled, the material renders with its
   base colour factor; the file is listed in `Model.missing_textures` and one
-  :class:`~uwmr.video.reader.InputWarning` is issued.
+  :class:`~uwmr.errors.InputWarning` is issued.
 - a huge texture (8192x8192): downscaled to `max_texture` on load (a box filter after a cheap
   integer reduce in the image's own mode), so it costs a fraction of a second and no GPU memory.
 """
@@ -21,8 +21,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from ..errors import InputError, first_line
-from ..video.reader import InputWarning
+from ..errors import InputError, InputWarning, first_line
 from .gltf import load_gltf
 from .mesh import Material, Model, Primitive, compute_tangents
 from .textures import texture_array

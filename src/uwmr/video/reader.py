@@ -42,7 +42,7 @@ import av
 import numpy as np
 from PIL import Image, ImageOps
 
-from uwmr.errors import InputError
+from uwmr.errors import InputError, InputWarning
 
 STILL_EXTENSIONS = {".jpg", ".jpeg", ".png", ".hdr", ".exr"}
 VIDEO_EXTENSIONS = {".mp4", ".mov", ".mkv", ".webm", ".m4v", ".avi"}
@@ -64,26 +64,6 @@ _SUFFIX_KIND = {".jpg": "image", ".jpeg": "image", ".png": "image", ".hdr": "hdr
 _QUICKTIME_ATOMS = (b"ftyp", b"moov", b"mdat", b"wide", b"free", b"skip", b"pnot")
 
 
-class InputWarning(UserWarning):
-    """A problem in an input file that was worked around, as one line starting with the path.
-
-    Attributes
-    ----------
-    kind : str
-        "corrupt_frames" (frames replaced by the previous one), "truncated" (a video that ends
-        before its stated length), "non_finite" (NaN/Inf values replaced in an HDR still) or
-        "missing_textures" (texture images left out of a model).
-    path : pathlib.Path
-        The file.
-    count : int
-        How many frames, values or texture images were affected.
-    """
-
-    def __init__(self, message: str, path=None, count: int = 0, kind: str = ""):
-        super().__init__(message)
-        self.path, self.count, self.kind = path, count, kind
-
-
 def sniff(head: bytes):
     """The kind of file its first bytes show: "image" (JPEG, PNG), "hdr", "exr", "video" or None."""
     if head.startswith(b"\xff\xd8\xff") or head.startswith(b"\x89PNG\r\n\x1a\n"):
@@ -102,7 +82,7 @@ def sniff(head: bytes):
 _MAX_FORWARD_DECODE_S = 2.0
 
 
-def _reason(exc: BaseException) -> str:
+def decoder_reason(exc: BaseException) -> str:
     """A short, one-line reason from a decoder exception."""
     text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
     return " ".join(str(text).split())
@@ -226,7 +206,7 @@ class VideoSource:
             with open(self.path, "rb") as f:
                 head = f.read(16)
         except OSError as exc:
-            raise InputError(f"{self.path}: cannot be opened: {_reason(exc)}") from None
+            raise InputError(f"{self.path}: cannot be opened: {decoder_reason(exc)}") from None
         kind = sniff(head)
         if suffix not in STILL_EXTENSIONS | VIDEO_EXTENSIONS:
             supported = " ".join(sorted(STILL_EXTENSIONS | VIDEO_EXTENSIONS))
@@ -254,7 +234,7 @@ class VideoSource:
                     with Image.open(self.path) as image:
                         frame = np.array(ImageOps.exif_transpose(image).convert("RGBA"))
             except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
-                raise InputError(f"{self.path}: cannot be read as an image: {_reason(exc)}") from None
+                raise InputError(f"{self.path}: cannot be read as an image: {decoder_reason(exc)}") from None
             frame[..., 3] = 255
         self._still = self._select_eye(frame)
         self._still.flags.writeable = False
@@ -286,7 +266,7 @@ class VideoSource:
                 # The native float layout: swscale clamps float grey to [0, 1] when converting.
                 pixels = frame.to_ndarray()
         except (av.FFmpegError, OSError, ValueError, IndexError) as exc:
-            raise InputError(f"{self.path}: cannot be read as {what}: {_reason(exc)}") from None
+            raise InputError(f"{self.path}: cannot be read as {what}: {decoder_reason(exc)}") from None
         if pixels.dtype.kind != "f":
             raise InputError(f"{self.path}: expected float pixels in an HDR image, got {frame.format.name}")
         if pixels.ndim == 2:
@@ -318,7 +298,7 @@ class VideoSource:
         try:
             self._container = av.open(str(self.path))
         except (av.FFmpegError, OSError, ValueError) as exc:
-            raise InputError(f"{self.path}: cannot be read as a video: {_reason(exc)}") from None
+            raise InputError(f"{self.path}: cannot be read as a video: {decoder_reason(exc)}") from None
         container = self._container
         if not container.streams.video:
             self._refuse()
@@ -452,7 +432,7 @@ class VideoSource:
             except (av.FFmpegError, OSError, ValueError) as exc:
                 if self._shown is None:
                     raise InputError(f"{self.path}: the frame at {self._cur[0]:.3f} s cannot be converted "
-                                     f"to RGBA: {_reason(exc)}") from None
+                                     f"to RGBA: {decoder_reason(exc)}") from None
                 self._corrupt.add(self._frame_id(frame.pts, None))
                 self._cur_array = self._shown
                 return self._cur_array

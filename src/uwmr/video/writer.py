@@ -16,7 +16,7 @@ import numpy as np
 from av.video.reformatter import VideoReformatter
 
 from uwmr.errors import InputError, ParameterError
-from uwmr.video.reader import _reason
+from uwmr.video.reader import decoder_reason
 from uwmr.video.spherical import STEREO_MODES, inject_spherical
 
 # Audio codecs that MP4 players play, copied as they are. Anything else is transcoded to AAC: MP4
@@ -28,7 +28,7 @@ _BT709 = 1
 _RANGE_MPEG = 1
 
 
-class _AudioTrack:
+class AudioTrack:
     """The audio of a source file from `start` seconds on, copied (or transcoded to AAC) into an output
     container up to a time; the output audio starts at 0 with the video."""
 
@@ -60,12 +60,12 @@ class _AudioTrack:
         self._pending = None
 
     @classmethod
-    def open(cls, path, container, start: float = 0.0) -> _AudioTrack | None:
+    def open(cls, path, container, start: float = 0.0) -> AudioTrack | None:
         """An audio track for the first audio stream of `path` from `start` seconds, or None if it has none."""
         try:
             source = av.open(str(path))
         except (av.FFmpegError, OSError, ValueError) as exc:
-            raise InputError(f"{path}: cannot be read for its audio: {_reason(exc)}") from None
+            raise InputError(f"{path}: cannot be read for its audio: {decoder_reason(exc)}") from None
         if not source.streams.audio:
             source.close()
             return None
@@ -238,7 +238,7 @@ class VideoWriter:
             ctx.width, ctx.height, ctx.pix_fmt = width, height, "yuv420p"
             ctx.color_primaries = ctx.color_trc = ctx.colorspace = _BT709
             ctx.color_range = _RANGE_MPEG
-            self._audio = (_AudioTrack.open(audio_from, self._container, float(audio_start))
+            self._audio = (AudioTrack.open(audio_from, self._container, float(audio_start))
                            if audio_from is not None else None)
         except BaseException:
             self._container.close()

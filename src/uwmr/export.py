@@ -1,0 +1,188 @@
+"""Rendering a scene to an MP4: the one export loop (the video opened, a renderer, the frames
+prefetched, the writer) that a one-process render (:func:`uwmr.api.render_video`) and each chunk
+of a split render (:func:`uwmr.distributed.chunk.render_chunk`) both run, and the checks both
+make before any work (the output path, the frame times, the source).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from .errors import InputError, ParameterError
+from .gl.context import gl_errors
+from .scene import Scene
+
+DEFAULT_STILL_DURATION = 5.0
+#: Refuse to start an output in a folder with less free space than this (a full disk is known
+#: before rendering; running out during an export is caught too and leaves no half file).
+MIN_FREE_BYTES = 20_000_000
+
+
+def check_output(path, suffixes) -> Path:
+    """Check an output path before any work: known suffix, existing writable folder, not a folder."""
+    path = Path(path)
+    if path.suffix.lower() not in suffixes:
+        raise InputError(f"{path}: output must end in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, expected an output file name")
+    folder = path.resolve().parent
+    if not folder.is_dir():
+        raise InputError(f"{path}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"{path}: the folder {folder} is not writable")
+    import shutil
+    free = shutil.disk_usage(folder).free
+    if free < MIN_FREE_BYTES:
+        raise InputError(f"{path}: only {free / 1e6:.1f} MB free in {folder}; at least "
+                         f"{MIN_FREE_BYTES / 1e6:.0f} MB are needed to write an output")
+    return path
+
+
+def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
+    """Output frame times: ``frames`` or ``duration`` at ``output.fps``, else the video's length."""
+    fps = scene.output.fps
+    if frames is None:
+        if duration is None:
+            duration = DEFAULT_STILL_DURATION if source.is_still else source.duration - scene.video.start
+        frames = max(1, int(round(duration * fps)))
+    if frames < 1:
+        raise ParameterError(f"--frames {frames}: expected at least 1")
+    return [scene.video.start + i / fps for i in range(frames)]
+
+
+def needs_packed_source(scene: Scene) -> bool:
+    """A stereo equirect output from a stereo source: each eye's background from its own half."""
+    return (scene.camera.projection == "equirect" and scene.camera.stereo != "mono"
+            and scene.video.layout != "mono")
+
+
+def open_video(scene: Scene, packed: bool = False):
+    """The scene's video as a :class:`uwmr.video.VideoSource` (checked now, before any output).
+
+    ``packed``: the whole stereo-packed frame (both eyes) rather than ``video.eye``'s half."""
+    from .video import VideoSource
+    if not scene.video.path:
+        raise ParameterError(f"{scene.where('video.path')}: the scene has no video; pass --video or set "
+                             "video.path")
+    try:
+        if packed:
+            return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
+                               require_equirect=False)
+        return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
+                           eye=scene.video.eye, loop=scene.video.loop)
+    except InputError as exc:
+        if scene.source_file is None or scene.given.get("video.path") == "command line":
+            raise  # the message names the video, which the scene file did not
+        raise InputError(f"{scene.where('video.path')}: {exc}") from None
+
+
+def make_renderer(ctx, scene: Scene):
+    """A :class:`Renderer` for ``scene`` (told when its frames hold both eyes of a stereo source).
+
+    Warns (:class:`uwmr.errors.OverrideWarning`) when the software-renderer budget caps values the
+    user gave."""
+    import warnings
+
+    from .errors import OverrideWarning
+    from .render.budget import capped
+    from .render.pipeline import Renderer
+    renderer = Renderer(ctx, scene)
+    if needs_packed_source(scene):
+        renderer.packed_source = scene.video.layout
+    changed = capped(scene, renderer.software)
+    if changed:
+        where = " on a software renderer" if scene.output.quality == "auto" else ""
+        warnings.warn(OverrideWarning(
+            f"{', '.join(changed)} under output.quality = \"{scene.output.quality}\"{where} "
+            "(set output.quality=full to render as given)"), stacklevel=2)
+    return renderer
+
+
+def encoder_options(scene: Scene) -> dict:
+    """The encoder settings of a render (``output.crf``, ``output.preset``) as VideoWriter options."""
+    return {"crf": scene.output.crf, "preset": scene.output.preset}
+
+
+def writer_options(spherical, audio, start) -> dict:
+    """VideoWriter options for 360° metadata and the source's audio (from the render's start)."""
+    opts = {}
+    if spherical is not None:
+        opts["spherical"] = spherical
+    if audio is not None:
+        opts["audio_from"] = audio
+        if start:
+            opts["audio_start"] = start
+    return opts
+
+
+def export_frames(scene: Scene, source, ctx, times: list, out, first: int = 0, last: int | None = None,
+                  progress=None, **options) -> dict:
+    """Render output frames ``first .. last - 1`` of a render with frame times ``times`` over the
+    open ``source`` on ``ctx``, and encode them to ``out`` (written atomically by
+    :class:`uwmr.video.VideoWriter` with ``options``).
+
+    A chunk that starts after frame 0 first warms the renderer up over the frames before ``first``
+    that its first frames depend on (:meth:`uwmr.render.pipeline.Renderer.lead_in`), so its frames
+    equal those of one process. ``progress(done)`` is called after each encoded frame.
+
+    Returns
+    -------
+    dict
+        Seconds spent: ``startup`` (the renderer: models, programs), ``warmup`` (the frames before
+        ``first``) and ``render`` (rendering and encoding the frames).
+
+    Raises
+    ------
+    InputError
+        When the output cannot be written (the disk filled up, the folder went away): nothing is
+        left at ``out``.
+    """
+    from .video import FramePrefetcher, VideoWriter
+
+    last = len(times) if last is None else last
+    t0 = time.perf_counter()
+    with gl_errors():
+        renderer = make_renderer(ctx, scene)
+    try:
+        if not source.is_still and renderer.packed_source is None:
+            source.decode_width = renderer.needed_source_width(source.width)
+        t1 = time.perf_counter()
+        uploaded = _lead_in(renderer, source, times, first) if first else False
+        t2 = time.perf_counter()
+        prefetch = FramePrefetcher(source, times[first:last])
+        o = scene.output
+        try:
+            with VideoWriter(Path(out), o.width, o.height, o.fps, **options) as writer:
+                for k, (t, image) in enumerate(prefetch):
+                    # A still is uploaded once; the renderer keeps its texture.
+                    still = source.is_still and (uploaded or k > 0)
+                    with gl_errors():
+                        frame = renderer.render(None if still else image, t, first + k)
+                    writer.write(frame)
+                    if progress is not None:
+                        progress(k + 1)
+        except OSError as exc:  # the disk filled up, the folder went away: the temp file is gone
+            raise InputError(f"{out}: could not be written ({exc.strerror or exc}); nothing was written") from None
+        finally:
+            prefetch.close()
+    finally:
+        renderer.release()
+    return {"startup": t1 - t0, "warmup": t2 - t1, "render": time.perf_counter() - t2}
+
+
+def _lead_in(renderer, source, times: list, first: int) -> bool:
+    """Feed the renderer the frames before ``first`` that frame ``first`` depends on; True when a
+    frame was uploaded (a still is then not uploaded again)."""
+    warm, draw = renderer.lead_in(first)
+    uploaded = False
+    with gl_errors():
+        for i in range(warm, first):
+            image = None if source.is_still and uploaded else source.frame_at(times[i])
+            uploaded = True
+            if i < draw:
+                renderer.warm_up(image, times[i])
+            else:
+                renderer.render(image, times[i], i, readback=False)
+    return uploaded
