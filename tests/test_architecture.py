@@ -28,7 +28,7 @@ LAYERS = [
     ["uwmr.export"],                                         # open -> render -> encode, one loop
     ["uwmr.distributed"],                                    # the same loop in chunks, over Ray
     ["uwmr.api"],                                            # the scripting API
-    ["uwmr.bench", "uwmr.viewer", "uwmr.xr"],                # tools built on the API
+    ["uwmr.bench", "uwmr.viewer", "uwmr.xr", "uwmr.cli_parser"],  # tools built on the API; the CLI's options
     ["uwmr.cli"],
     ["uwmr.__main__"],
 ]
@@ -145,11 +145,11 @@ def layer_violations(edges, packages) -> list:
         if a == b:
             continue
         if a not in LAYER or b not in LAYER:
-            out.append(f"{m}:{line} imports {target}: {(a if a not in LAYER else b)} has no layer in LAYERS")
+            out.append(f"{m}:{line} imports {target}: {a if a not in LAYER else b} has no layer in LAYERS")
         elif LAYER[b] >= LAYER[a]:
             out.append(f"{m}:{line} imports {target}: {b} (layer {LAYER[b]}) is not below {a} "
                        f"(layer {LAYER[a]})")
-    return out
+    return list(dict.fromkeys(out))
 
 
 def private_imports(modules, edges) -> list:

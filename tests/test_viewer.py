@@ -304,15 +304,16 @@ def test_window_without_a_display_is_one_line(tmp_path):
 
 
 def test_panel_labels_fit_beside_their_widgets(monkeypatch):
-    """Every schema field's widget and label end inside the panel (a headless ImGui frame)."""
+    """Every schema field's widget and label end inside the panel (a headless ImGui frame), and
+    the ones the schema says have no effect in the scene are greyed out."""
     from imgui_bundle import imgui
 
-    from uwmr.scene import SECTIONS, ObjectParams, Scene
+    from uwmr.scene import SECTIONS, ObjectParams, Scene, is_active
     from uwmr.viewer import panel
 
     scene = Scene(objects=[ObjectParams(model="fish.glb")])
 
-    class Fields:  # the two ViewerState calls the sections make
+    class Fields:  # the ViewerState calls and the scene the sections use
         def get(self, key):
             section, name = key.split(".")
             return getattr(getattr(scene, section), name)
@@ -321,13 +322,16 @@ def test_panel_labels_fit_beside_their_widgets(monkeypatch):
         clip_names = staticmethod(lambda i: ["Fish_Armature|Swimming_Normal"])  # the clip drop-down
         clip_status = staticmethod(lambda i: "rest pose")
 
-    ends = []
+    Fields.scene = scene
+    ends, greyed = [], set()
     field_widget = panel._field_widget
 
     def recorded(label, *args):
         out = field_widget(label, *args)
         right = imgui.get_window_pos().x + imgui.get_window_size().x - imgui.get_style().window_padding.x
         ends.append((label, imgui.get_item_rect_max().x, right))
+        if imgui.get_style().alpha < 1.0:  # imgui.begin_disabled dims what it holds
+            greyed.add(label)
         return out
 
     monkeypatch.setattr(panel, "_field_widget", recorded)
@@ -356,3 +360,11 @@ def test_panel_labels_fit_beside_their_widgets(monkeypatch):
     assert {label for label, _, _ in ends} >= names - {"mode", "path", "model"}
     cut = [label for label, end, right in ends if end > right + 0.5]
     assert not cut, f"labels cut off at the panel's edge: {cut}"
+    # The default scene: the sun is detected, the output mono and perspective, the fish not swimming.
+    keys = [f"{s}.{f.name}" for s, cls in SECTIONS.items() for f in dataclasses.fields(cls)] + [
+        f"objects.0.{f.name}" for f in dataclasses.fields(ObjectParams)]
+    unique = {k for k in keys if sum(j.rsplit(".", 1)[1] == k.rsplit(".", 1)[1] for j in keys) == 1}
+    assert {k.rsplit(".", 1)[1] for k in unique if not is_active(scene, k)} == {label for label in greyed if any(
+        k.endswith("." + label) for k in unique)}
+    assert {"sun_direction", "manual_sun_irradiance", "naive_ambient", "ipd", "eye", "swim_speed"} <= greyed
+    assert not {"sun_smoothing", "yaw", "end", "phase_g", "clip_speed"} & greyed

@@ -8,8 +8,9 @@ import sys
 import warnings
 from pathlib import Path
 
-from . import __version__
 from .errors import ParameterError, UwmrError
+from .cli_parser import DETECT_SUN_KEYS, build_parser
+from .scene import meta
 
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130   # 128 + SIGINT, as a shell reports Ctrl-C
@@ -23,41 +24,7 @@ class Terminated(KeyboardInterrupt):
 def _on_sigterm(signum, frame):
     raise Terminated()
 
-DESCRIPTION = """\
-uwmr blends virtual 3D objects into underwater 360° video: it lights them from the video (image-based
-lighting and a detected sun), shadows them onto a ground plane by differential rendering, and adds
-the light of the water. With no scene file and no --video, every command uses the built-in demo.
-"""
-
-SCENE_HELP = """\
-Scene options: a TOML scene file (see README "Scene files"), then --video/--model, then --set
-section.key=value overrides (values are TOML: numbers, true/false, "strings", [lists]); e.g.
-  --set lighting.ambient_intensity=1.5 --set "lighting.sun_direction=[0,1,0]" --set lighting.detect_sun=false
-"""
-
-
-def _scene_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scene", nargs="?", type=Path, help="TOML scene file (default: the built-in demo)")
-    p.add_argument("--video", type=Path, help="360° video or image to use instead of the scene's "
-                   "(packed as the scene file's video.layout says, mono without one; "
-                   "--set video.layout=top-bottom for a stereo one)")
-    p.add_argument("--model", action="append", default=[], type=Path, metavar="PATH",
-                   help="add a glTF/GLB/OBJ model in front of the camera (repeatable)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
-                   help="override a scene parameter, e.g. --set fog.end=20 (repeatable)")
-    p.add_argument("--mode", choices=("naive", "mr360", "underwater"), help="lighting mode")
-    p.add_argument("--yaw", type=float, help="view yaw in degrees (0 = frame centre, + right)")
-    p.add_argument("--pitch", type=float, help="view pitch in degrees (+ up)")
-    p.add_argument("--fov", type=float, help="vertical field of view in degrees")
-    p.add_argument("--projection", choices=("perspective", "equirect"),
-                   help="perspective view, or the full 360° equirect frame (default size: the source's)")
-    p.add_argument("--stereo", choices=("mono", "top-bottom", "left-right"),
-                   help="stereo output: equirect top-bottom/left-right (omni-directional), or a "
-                        "perspective view per eye, packed the same way (left eye on top / on the left)")
-    p.add_argument("--size", metavar="WxH", help="output size, e.g. 1280x720")
-
-
-MAX_TIME = 86400.0  # s: a day of video, as video.start allows
+MAX_TIME = meta("video.start")["hi"]  # s: a day of video, as video.start allows
 
 
 def _check_time(flag: str, value, positive: bool = False) -> None:
@@ -73,9 +40,9 @@ def _scene(args):
     from .api import build_scene
     _check_time("--time", getattr(args, "time", None))
     _check_time("--duration", getattr(args, "duration", None), positive=True)
-    fps = getattr(args, "fps", None)
-    if fps is not None and not (1.0 <= fps <= 240.0):
-        raise ParameterError(f"--fps {fps!r}: expected 1 to 240 frames per second")
+    fps, fps_meta = getattr(args, "fps", None), meta("output.fps")
+    if fps is not None and not (fps_meta["lo"] <= fps <= fps_meta["hi"]):
+        raise ParameterError(f"--fps {fps!r}: expected {fps_meta['lo']:g} to {fps_meta['hi']:g} frames per second")
     from .scene import overridden
     scene = build_scene(args.scene, args.video, args.model, args.overrides,
                         camera=dict(yaw=args.yaw, pitch=args.pitch, fov=args.fov, projection=args.projection,
@@ -201,10 +168,6 @@ def cmd_demo(args) -> int:
 
 
 #: The parameters detect-sun reads (the rest of a scene does not change what it finds).
-DETECT_SUN_KEYS = ("video.layout", "video.eye", "video.start", "lighting.itm", "lighting.itm_max_luminance",
-                   "lighting.sun_threshold_sigma")
-
-
 def cmd_detect_sun(args) -> int:
     from .analysis import detect_sun
     from .api import build_scene, check_time, open_video
@@ -337,131 +300,6 @@ def _bench_workers(args, workers) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uwmr", description=DESCRIPTION,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--version", action="version", version=f"uwmr {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
-    fmt = argparse.RawDescriptionHelpFormatter
-    p = sub.add_parser("render", help="render the scene to an H.264 MP4 video", epilog=SCENE_HELP,
-                       formatter_class=fmt,
-                       description="Render the composited view to an MP4 (H.264, yuv420p), with a progress "
-                                   "bar. The file appears at OUT only when it is complete.")
-    _scene_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.mp4", help="output video")
-    length = p.add_mutually_exclusive_group()
-    length.add_argument("--frames", type=int, help="number of frames to render")
-    length.add_argument("--duration", type=float, help="seconds to render (default: the video's length, "
-                                                        "5 s for a still image)")
-    p.add_argument("--fps", type=float, help="output frame rate (default: output.fps)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--progress-lines", action="store_true", help=argparse.SUPPRESS)
-    split = p.add_argument_group("more machines (Ray; pip install 'uwmr[cluster]')")
-    split.add_argument("--workers", type=int, metavar="N",
-                       help="split the render into time chunks over N local Ray workers (the frames "
-                            "are those of one process)")
-    split.add_argument("--cluster", metavar="ADDRESS",
-                       help="use the existing Ray cluster at ADDRESS (ray start --head prints it)")
-    split.add_argument("--chunk-frames", type=int, metavar="K",
-                       help="frames a chunk (default: two chunks a worker, at least 30 frames each)")
-    split.add_argument("--ship-inputs", action="store_true",
-                       help="send the video and models to the workers through Ray (no shared storage)")
-    split.add_argument("--gpus-per-worker", type=float, metavar="G",
-                       help="GPUs Ray reserves for each chunk; it renders on the one it is given")
-    p.set_defaults(func=cmd_render, parser=p)
-
-    p = sub.add_parser("still", help="render one frame to a PNG", epilog=SCENE_HELP, formatter_class=fmt,
-                       description="Render one composited frame at --time to a PNG.")
-    _scene_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.png", help="output image")
-    p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
-    p.set_defaults(func=cmd_still, parser=p)
-
-    p = sub.add_parser("view", help="open the Underwater Toolkit window", epilog=SCENE_HELP,
-                       formatter_class=fmt,
-                       description="Open the toolkit window: the video plays with the composited view; "
-                                   "every parameter is tunable live (grouped as the paper's Figure 7), "
-                                   "with modes, effect toggles, debug views, objects, presets (the same "
-                                   "TOML as render/still) and export. Drop a video, image, model or "
-                                   ".toml on the window to load it; drag to look, wheel to zoom, click to "
-                                   "drop food, drag a fish to move it.")
-    _scene_args(p)
-    p.add_argument("--screenshot", type=Path, metavar="OUT.png", help="save the whole window at the end")
-    p.add_argument("--frames", type=int, help="run this many frames, then exit (and print frame times)")
-    p.add_argument("--preview-scale", type=float, metavar="S",
-                   help="preview resolution relative to output.width/height (default 1, or 0.5 on a "
-                        "software renderer)")
-    p.add_argument("--drop", action="append", default=[], type=Path, metavar="PATH",
-                   help=argparse.SUPPRESS)
-    p.add_argument("--export", type=Path, help=argparse.SUPPRESS)
-    p.add_argument("--seconds", type=float, help=argparse.SUPPRESS)     # soak runs
-    p.add_argument("--stats-json", type=Path, help=argparse.SUPPRESS)  # soak runs
-    p.set_defaults(func=cmd_view, parser=p)
-
-    p = sub.add_parser("textures", help="write the textures generated for one frame (.npy + PNG)",
-                       epilog=SCENE_HELP, formatter_class=fmt,
-                       description="Write the per-frame textures at --time as float32 .npy with PNG "
-                                   "previews: ibl_radiance (32x64x3, the IBL that lights the objects, sun "
-                                   "removed), fog (8x16x3, paper eq. 2), water_height and water_normal "
-                                   "(water.resolution²), caustics (caustics.resolution², 1 = flat water), "
-                                   "and sun.json (the detected sun and the light used).")
-    _scene_args(p)
-    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR", help="output folder")
-    p.add_argument("--time", type=float, default=0.0, help="time in the video, seconds (default 0)")
-    p.set_defaults(func=cmd_textures, parser=p)
-
-    p = sub.add_parser("detect-sun", help="detect the sun in a 360° image or video frame",
-                       description="Find the main light in an equirectangular image: the brightest distinct "
-                                   "region (threshold mu + 2 sigma of luminance), its direction, colour and "
-                                   "intensity; 'no sun' when nothing stands out.")
-    p.add_argument("input", type=Path, metavar="IMAGE_OR_VIDEO")
-    p.add_argument("--time", type=float, default=0.0, help="frame time for a video, seconds (default 0)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
-                   help="as for still: " + ", ".join(DETECT_SUN_KEYS) + ", e.g. --set video.layout=top-bottom")
-    p.add_argument("--layout", choices=("mono", "top-bottom", "left-right"),
-                   help="the same as --set video.layout=... (default mono)")
-    p.add_argument("--no-itm", action="store_true", help="skip inverse tone mapping of 8-bit input")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=cmd_detect_sun, parser=p)
-
-    p = sub.add_parser("demo", help="render the built-in demo scene to a video",
-                       description="Render the built-in demo (a real underwater 360° photo of a reef cave, "
-                                   "four red-finned fish) to an MP4 and print where it is.")
-    p.add_argument("-o", "--output", type=Path, default=Path("uwmr-demo.mp4"), metavar="OUT.mp4",
-                   help="output video (default: uwmr-demo.mp4)")
-    p.add_argument("--duration", type=float, default=6.0, help="seconds (default 6)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_demo, parser=p)
-
-    p = sub.add_parser("bench", help="time each pass of the pipeline on the demo scene",
-                       description="Per-pass milliseconds (GPU finished after each pass, and GL timer "
-                                   "queries where the driver has them), the paper's Table 1 rows (IBL "
-                                   "textures, caustic map = water + caustics, god rays, fog texture, "
-                                   "total) beside its GTX 1070 figures, and the unprofiled frame rate: the "
-                                   "demo's look over a 3840x1920 frame with 4 and 20 models of about 14k "
-                                   "triangles, once per caustic grid; --export adds export throughput.")
-    p.add_argument("--size", metavar="WxH", help="output size (default 1280x720; 3840x1920 with --skinning)")
-    p.add_argument("--frames", type=int, default=10, help="frames to time in each run (default 10)")
-    p.add_argument("--grids", default="256,128", metavar="G[,G...]",
-                   help="caustic ray grids to time, one run each (default 256,128)")
-    p.add_argument("--models", type=int, help="models in the scene (default: a run with 4 and one with 20)")
-    p.add_argument("--triangles", type=int, default=14000, help="triangles a model (default 14000)")
-    p.add_argument("--export", action="store_true",
-                   help="also time a real export of a 3840x1920 H.264 video to 1280x720, against "
-                        "decoding and encoding it alone")
-    p.add_argument("--export-frames", type=int, default=90, help="frames of the export run (default 90)")
-    p.add_argument("--skinning", action="store_true",
-                   help="instead, time the object and shadow passes with 20 fish (--models) skinned to "
-                        "24 joints against the same mesh static, at 3840x1920 unless --size is given")
-    p.add_argument("--workers", metavar="N[,N...]",
-                   help="with --export: also split the export over N local Ray workers, one run each, "
-                        "and report a chunk's overheads (needs uwmr[cluster])")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=cmd_bench, parser=p)
-    return parser
-
-
 def _print_warnings(caught) -> None:
     """Input warnings (corrupt frames replaced, NaN pixels, missing textures) and values another
     setting overrides, as one line each."""
@@ -485,7 +323,8 @@ def _unrecognized(parser: argparse.ArgumentParser, unknown: list) -> None:
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    parser = build_parser({"render": cmd_render, "still": cmd_still, "view": cmd_view, "textures": cmd_textures,
+                           "detect_sun": cmd_detect_sun, "demo": cmd_demo, "bench": cmd_bench})
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         # The subcommand's usage, not the top level's, and the nearest option it has.

@@ -11,6 +11,7 @@ import dataclasses
 import math
 import time
 from contextlib import contextmanager
+from functools import partial
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,7 +22,7 @@ from ..analysis.sun_window import WindowedSunTracker
 from ..analysis.fog import fog_texture
 from ..errors import InputError, ParameterError
 from ..animation import ObjectPose, euler_xyz, object_pose
-from ..scene import Scene, eye_width
+from ..scene import Scene, effect_on, eye_width
 from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
 from .camera import Camera
@@ -100,13 +101,12 @@ class Effects:
 
     @classmethod
     def of(cls, scene: Scene, sun_found: bool) -> "Effects":
-        if scene.lighting.mode != "underwater":
-            return cls()
+        on = partial(effect_on, scene)  # the schema's "active when" rule
         c, g, p = scene.caustics, scene.godrays, scene.particles
-        return cls(caustics=c.enabled and c.intensity > 0 and sun_found,
-                   godrays=g.enabled and g.intensity > 0 and sun_found,
-                   fog=scene.fog.enabled,
-                   particles=p.enabled and p.count > 0)
+        return cls(caustics=on("caustics") and c.intensity > 0 and sun_found,
+                   godrays=on("godrays") and g.intensity > 0 and sun_found,
+                   fog=on("fog"),
+                   particles=on("particles") and p.count > 0)
 
     @property
     def water(self) -> bool:

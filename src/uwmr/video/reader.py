@@ -43,11 +43,12 @@ import numpy as np
 from PIL import Image, ImageOps
 
 from uwmr.errors import InputError, InputWarning
+from uwmr.video.spherical import STEREO_MODES
 
 STILL_EXTENSIONS = {".jpg", ".jpeg", ".png", ".hdr", ".exr"}
 VIDEO_EXTENSIONS = {".mp4", ".mov", ".mkv", ".webm", ".m4v", ".avi"}
 HDR_EXTENSIONS = {".hdr", ".exr"}
-LAYOUTS = ("mono", "top-bottom", "left-right")
+LAYOUTS = STEREO_MODES  # the stereo packings a source can have (the st3d box's modes)
 EYES = ("left", "right")
 
 #: The smallest frame (one eye, pixels) that is rendered; below it a source is refused.

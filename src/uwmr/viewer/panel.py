@@ -9,7 +9,7 @@ from pathlib import Path
 
 from imgui_bundle import imgui
 
-from ..scene import MODES, SECTIONS, ObjectParams
+from ..scene import MODES, SECTIONS, ObjectParams, why_inactive
 from .debug import VIEWS
 
 PANEL_WIDTH = 430
@@ -59,12 +59,25 @@ def _widget_width(names) -> float:
     return max(imgui.get_content_region_avail().x - label - imgui.get_style().item_inner_spacing.x, 80.0)
 
 
-def _tooltip(key: str, meta: dict) -> None:
-    """The field's full name, doc and unit while its widget is hovered."""
-    if imgui.is_item_hovered():
+def _tooltip(key: str, meta: dict, inactive: str | None = None) -> None:
+    """The field's full name, doc and unit while its widget is hovered (and, for a greyed-out one,
+    what overrides it)."""
+    if imgui.is_item_hovered(imgui.HoveredFlags_.allow_when_disabled.value):
         unit = f" ({meta['unit']})" if meta.get("unit") else ""
         doc = f": {meta['doc']}{unit}" if meta.get("doc") else ""
-        imgui.set_tooltip(key + doc + ("; rebuilds GPU resources" if meta.get("rebuild") else ""))
+        why = f"; no effect while {inactive}" if inactive else ""
+        imgui.set_tooltip(key + doc + ("; rebuilds GPU resources" if meta.get("rebuild") else "") + why)
+
+
+def _schema_widget(scene, key: str, value, meta: dict, typ):
+    """:func:`_field_widget`, greyed out and locked while the schema says the parameter has no
+    effect (:func:`uwmr.scene.why_inactive`), with its tooltip saying what overrides it."""
+    inactive = why_inactive(scene, key)
+    imgui.begin_disabled(inactive is not None)
+    changed, v = _field_widget(key.rsplit(".", 1)[1], value, meta, typ)
+    imgui.end_disabled()
+    _tooltip(key, meta, inactive)
+    return changed, v
 
 
 def _section(state, section: str) -> None:
@@ -75,8 +88,7 @@ def _section(state, section: str) -> None:
     imgui.push_item_width(_widget_width([f.name for f in fields]))
     for f in fields:
         key = f"{section}.{f.name}"
-        changed, v = _field_widget(f.name, state.get(key), f.metadata, hints[f.name])
-        _tooltip(key, f.metadata)
+        changed, v = _schema_widget(state.scene, key, state.get(key), f.metadata, hints[f.name])
         if changed:
             state.set(key, v)
     imgui.pop_item_width()
@@ -203,9 +215,8 @@ class Panel:
                 if f.name == "clip":
                     self.draw_clip(i)
                     continue
-                changed, v = _field_widget(f.name, getattr(st.scene.objects[i], f.name), f.metadata,
-                                           hints[f.name])
-                _tooltip(f"objects.{i}.{f.name}", f.metadata)
+                changed, v = _schema_widget(st.scene, f"objects.{i}.{f.name}", getattr(st.scene.objects[i], f.name),
+                                            f.metadata, hints[f.name])
                 if changed:
                     st.set_object(i, f.name, v)
             imgui.pop_item_width()
