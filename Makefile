@@ -62,6 +62,7 @@ demo: system-deps $(STAMP)
 	$(BIN)/uwmr demo -o $(DEMO_OUT)
 
 test: system-deps test-deps $(STAMP)
+	$(BIN)/ruff check src tests scripts benchmarks
 	$(BIN)/python -m pytest -q
 
 clean:

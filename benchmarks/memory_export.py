@@ -18,8 +18,6 @@ from _report import report
 from uwmr.procinfo import rss_mb
 
 
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0)

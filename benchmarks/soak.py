@@ -26,8 +26,6 @@ from _report import report
 from uwmr.procinfo import rss_mb
 
 
-
-
 def summary(samples, kind: str) -> dict:
     """samples: (seconds, rss MB, live GL objects)."""
     after_first = [s for s in samples if s[0] >= 60.0] or samples[-1:]

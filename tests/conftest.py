@@ -13,8 +13,26 @@ GOLDENS = Path(__file__).with_name("goldens")
 FAILURES = Path(__file__).with_name("_failures")
 
 
+#: Test files that never make a GL context (numpy references, file formats, the schema, the
+#: import graph), and files in which only the tests taking the ``ctx`` fixture make one.
+NO_GL_FILES = {"test_analysis.py", "test_architecture.py", "test_fog_reference.py", "test_scene.py",
+               "test_schema_rules.py", "test_spherical.py", "test_video.py", "test_water_reference.py"}
+CTX_ONLY_FILES = {"test_lighting_reference.py"}
+
+
 def pytest_addoption(parser):
     parser.addoption("--update-goldens", action="store_true", help="rewrite tests/goldens/*.png")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark ``gpu`` every test that makes an OpenGL context (EGL: a GPU or Mesa's llvmpipe), so that
+    ``pytest -m "not gpu"`` runs the rest; ``ray``, ``window`` and ``slow`` are marked in the files."""
+    for item in items:
+        name = item.path.name
+        if name in NO_GL_FILES:
+            continue
+        if name not in CTX_ONLY_FILES or "ctx" in item.fixturenames:
+            item.add_marker(pytest.mark.gpu)
 
 
 @pytest.fixture(scope="session")

@@ -296,7 +296,9 @@ def make_two_skins():
     # Skin B's bind space has its root bone at the origin, so the posed strip is lifted by 1.
     ibm_b0 = np.eye(4)
     ibm_b1 = ibm1
-    pack = lambda ms: b.accessor(np.stack(ms).transpose(0, 2, 1).reshape(len(ms), 16).astype(np.float32))
+    def pack(ms):
+        return b.accessor(np.stack(ms).transpose(0, 2, 1).reshape(len(ms), 16).astype(np.float32))
+
     b.doc["skins"] = [{"joints": [0, 1], "inverseBindMatrices": pack([np.eye(4), ibm1])},
                       {"joints": [2, 3], "inverseBindMatrices": pack([ibm_b0, ibm_b1])}]
     b.animation("wave", [(1, "rotation", [0.0, 1.0], [quat_z(0), quat_z(90)], "LINEAR"),

@@ -15,12 +15,11 @@ from PIL import Image, ImageDraw
 
 sys.path.insert(0, str(Path(__file__).parent))
 import gltf_factory as gf  # noqa: E402
-
 from uwmr import api  # noqa: E402
+from uwmr.model import load_model  # noqa: E402
 from uwmr.model.pose import posed_primitives  # noqa: E402
 from uwmr.render.camera import Camera  # noqa: E402
-from uwmr.model import load_model  # noqa: E402
-from uwmr.scene import ObjectParams, scene_from_dict  # noqa: E402
+from uwmr.scene import scene_from_dict  # noqa: E402
 
 W, H = 240, 136
 

@@ -139,7 +139,7 @@ def test_detect_sun_takes_the_same_layout_and_time_rules_as_still(tmp_path, caps
         sun = json.loads(out)
         assert sun["found"] and abs(sun["elevation_deg"] - 45) < 2 and abs(sun["azimuth_deg"] - 90) < 2
     code, _, err = run(capsys, "detect-sun", stereo, "--set", "fog.end=3")
-    assert code == 2 and err == [f"uwmr: error: --set fog.end: detect-sun reads only video.layout, "
+    assert code == 2 and err == ["uwmr: error: --set fog.end: detect-sun reads only video.layout, "
                                  "video.eye, video.start, lighting.itm, lighting.itm_max_luminance, "
                                  "lighting.sun_threshold_sigma"]
     video = tiny_video(tmp_path / "v.mp4", seconds=1.0)

@@ -23,6 +23,7 @@ from uwmr.scene import ObjectParams
 from .distributed_util import audio_seconds, max_difference, sun_video
 
 ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'uwmr[cluster]')")
+pytestmark = [pytest.mark.ray, pytest.mark.slow]
 
 
 @pytest.fixture(scope="module")

@@ -22,6 +22,7 @@ import pytest
 from .distributed_util import audio_seconds, max_difference, runtime_processes, sun_video
 
 pytest.importorskip("ray", reason="Ray is not installed (pip install 'uwmr[cluster]')")
+pytestmark = [pytest.mark.ray, pytest.mark.slow]
 
 UWMR = [sys.executable, "-m", "uwmr", "render"]
 SMALL = ["--size", "160x90", "--set", "output.crf=0", "--set", "output.quality=fast", "--fps", "10"]

@@ -14,7 +14,7 @@ from uwmr.render.camera import Camera
 from uwmr.scene import ObjectParams, apply_override
 from uwmr.video import VideoSource
 
-from .test_render import W, H, env_png, make_scene, render, sphere_mask, sphere_model
+from .test_render import H, W, env_png, make_scene, render, sphere_mask, sphere_model
 
 EFFECTS = ("caustics", "godrays", "fog", "particles")
 
@@ -204,6 +204,7 @@ def plane_model(path, size=4.0):
 def test_caustics_on_an_object_follow_the_shared_uv_mapping(ctx, tmp_path):
     """A sunlit floor seen from above shows the caustic map where caustic_uv says it should."""
     from scipy.ndimage import uniform_filter
+
     from uwmr.water.caustics import caustic_uv
 
     env = env_png(tmp_path / "black.png", lambda d: np.zeros(d.shape))

@@ -218,6 +218,7 @@ def test_equirect_export_is_tagged_360(ctx, tmp_path, stereo):
     import json
     import shutil
     import subprocess
+
     from uwmr.video.spherical import read_spherical
     size = "256x128" if stereo == "mono" else "256x256"
     scene = api.build_scene(size=size, overrides=["camera.projection=equirect", f'camera.stereo="{stereo}"'])

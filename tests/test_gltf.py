@@ -12,11 +12,10 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 import gltf_factory as gf  # noqa: E402
-
 from uwmr.animation import object_pose  # noqa: E402
+from uwmr.model import load_model  # noqa: E402
 from uwmr.model.pose import posed_primitives  # noqa: E402
 from uwmr.model.rig import auto_clip  # noqa: E402
-from uwmr.model import load_model  # noqa: E402
 from uwmr.scene import ObjectParams, Scene  # noqa: E402
 
 QUATERNIUS = ["BlueTang", "Clownfish", "Koi", "Manta_ray"]

@@ -12,10 +12,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 import gltf_factory as gf  # noqa: E402
 from test_bad_inputs import grey_png, run  # noqa: E402
-
+from uwmr.model import load_model  # noqa: E402
 from uwmr.model.pose import posed_primitives  # noqa: E402
 from uwmr.model.rig import MAX_JOINTS  # noqa: E402
-from uwmr.model import load_model  # noqa: E402
 
 
 def _accessor(b, *path):

@@ -97,6 +97,7 @@ def test_read_only_folder_check_names_the_folder(tmp_path, monkeypatch, capsys):
 
 def test_lost_gl_context_mid_render_is_one_clear_line(tmp_path, monkeypatch, capsys):
     import moderngl
+
     from uwmr.render import pipeline
 
     def broken(self, *a, **k):

@@ -287,6 +287,8 @@ def test_bench(tmp_path, capsys):
     assert all(result["runs"][k]["objects_ms"] > 0 for k in ("static", "skinned"))
 
 
+@pytest.mark.window
+@pytest.mark.slow
 @pytest.mark.skipif(XVFB is None, reason="xvfb-run is not installed (Debian package xvfb)")
 def test_view(tmp_path):
     for args, out in runs("view", tmp_path):

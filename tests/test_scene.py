@@ -5,8 +5,7 @@ from pathlib import Path
 import pytest
 
 from uwmr.errors import InputError, ParameterError
-from uwmr.scene import (SECTIONS, apply_override, describe, dump_scene, load_scene,
-                        scene_from_dict)
+from uwmr.scene import SECTIONS, apply_override, describe, dump_scene, load_scene, scene_from_dict
 
 DESIGN_EXAMPLE = '''
 [video]

@@ -8,8 +8,18 @@ import itertools
 
 from uwmr.cli_parser import build_parser
 from uwmr.render.pipeline import Effects
-from uwmr.scene import (MODES, SECTIONS, STEREO_LAYOUTS, ObjectParams, Scene, effect_on, is_active, meta,
-                        overridden, why_inactive)
+from uwmr.scene import (
+    MODES,
+    SECTIONS,
+    STEREO_LAYOUTS,
+    ObjectParams,
+    Scene,
+    effect_on,
+    is_active,
+    meta,
+    overridden,
+    why_inactive,
+)
 from uwmr.video import STEREO_MODES
 
 

@@ -175,6 +175,8 @@ def run_window(*args, timeout=240):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
 
 
+@pytest.mark.window
+@pytest.mark.slow
 @pytest.mark.skipif(XVFB is None, reason="xvfb-run is not installed (Debian package xvfb)")
 def test_window_screenshot_shows_the_panel_and_the_preview(tmp_path):
     from PIL import Image
@@ -259,7 +261,9 @@ def test_clip_controls_and_picking_follow_the_posed_mesh(state, tmp_path):
     draw = state.renderer.draws(state.t)[0]
     tip = np.concatenate(state.renderer.posed_vertices(draw)).max(axis=0)  # the raised tip, top right
     straight_tip = np.array([0.25, 0.0, -1.5])  # where the tip is in the rest pose
-    ndc = lambda p: (vp @ np.append(p, 1.0))[:2] / (vp @ np.append(p, 1.0))[3]
+    def ndc(p):
+        return (vp @ np.append(p, 1.0))[:2] / (vp @ np.append(p, 1.0))[3]
+
     assert tip[1] > 0.15
     assert state.pick(*ndc(tip), radius=0.03) == i
     assert state.pick(*ndc(straight_tip), radius=0.03) is None
@@ -283,6 +287,7 @@ def _startup_cases(tmp_path):
             ([str(scene)], "gone.toml: video.path:")]
 
 
+@pytest.mark.window
 @pytest.mark.skipif(XVFB is None, reason="xvfb-run is not installed (Debian package xvfb)")
 def test_window_start_up_errors_name_the_file(tmp_path):
     for args, named in _startup_cases(tmp_path):
@@ -293,6 +298,7 @@ def test_window_start_up_errors_name_the_file(tmp_path):
         assert named in lines[0] and "could not open the window" not in lines[0], (args, lines)
 
 
+@pytest.mark.window
 def test_window_without_a_display_is_one_line(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     r = subprocess.run([sys.executable, "-m", "uwmr", "view", "--frames", "2"], capture_output=True,

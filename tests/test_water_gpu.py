@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 
 from uwmr.scene import CausticsParams, WaterParams
-from uwmr.water.caustics import (MAX_ZENITH, CausticPass, caustic_light, caustic_offsets, caustic_uv,
-                                 refract, vertex_intensity, ETA)
+from uwmr.water.caustics import (
+    ETA,
+    MAX_ZENITH,
+    CausticPass,
+    caustic_light,
+    caustic_offsets,
+    caustic_uv,
+    refract,
+    vertex_intensity,
+)
 from uwmr.water.detail import detail_slopes
 from uwmr.water.gerstner import height_field, make_waves
 from uwmr.water.surface import WaterPass

@@ -18,8 +18,16 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError, ParameterError
-from .export import (check_output, encoder_options, export_frames, frame_times, make_renderer,
-                     needs_packed_source, open_video, writer_options)
+from .export import (
+    check_output,
+    encoder_options,
+    export_frames,
+    frame_times,
+    make_renderer,
+    needs_packed_source,
+    open_video,
+    writer_options,
+)
 from .gl.context import gl_errors
 from .scene import EQUIRECT_ASPECT, ObjectParams, Scene, apply_override, check_scene, load_scene
 

@@ -263,6 +263,7 @@ def bench_video(path: Path, frames: int, fps: float = 30.0) -> Path:
 def _decode_encode_only(path: Path, size) -> float:
     """Frames per second of decoding ``path`` and encoding it at ``size`` (scaled), nothing else."""
     import av
+
     from .video import VideoWriter
     out = Path(tempfile.mkdtemp()) / "floor.mp4"
     start = time.perf_counter()

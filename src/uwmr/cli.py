@@ -8,8 +8,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from .errors import ParameterError, UwmrError
 from .cli_parser import DETECT_SUN_KEYS, build_parser
+from .errors import ParameterError, UwmrError
 from .scene import meta
 
 EXIT_ERROR = 2

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .sampling import Channel, sample
+from .sampling import sample
 
 #: Joints per skin that the GPU path takes (the joint texture has one row per matrix).
 MAX_JOINTS = 1024

@@ -18,9 +18,9 @@ import math
 
 import numpy as np
 
+from ..gl.utils import LINEAR, NEAREST, set_uniform
 from ..scene import STEREO_CODES
 from .camera import Camera
-from ..gl.utils import LINEAR, NEAREST, set_uniform
 from .godrays import GodrayPass
 from .passes import BackgroundPass, OutputPass
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.rig import morph
 from ..gl.utils import NEAREST, rgba8_texture
+from ..model.rig import morph
 
 #: Texture unit of the joint texture in every pass that draws objects.
 JOINT_UNIT = 8

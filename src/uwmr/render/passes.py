@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 
-from ..scene import STEREO_CODES
 from ..gl import shaders
-from .camera import look_at
 from ..gl.utils import LINEAR, set_uniform
+from ..scene import STEREO_CODES
+from .camera import look_at
 
 
 def bind_lighting(prog, frame) -> None:

@@ -11,33 +11,33 @@ import dataclasses
 import math
 import time
 from contextlib import contextmanager
-from functools import partial
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
 from ..analysis import analyse_frame
+from ..analysis.fog import fog_texture
 from ..analysis.itm import expand_highlights
 from ..analysis.sun_window import WindowedSunTracker
-from ..analysis.fog import fog_texture
-from ..errors import InputError, ParameterError
 from ..animation import ObjectPose, euler_xyz, object_pose
+from ..errors import InputError, ParameterError
+from ..gl.context import renderer_name
+from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, NEAREST, build_mipmaps, set_uniform
+from ..model import load_model
 from ..scene import Scene, effect_on, eye_width
 from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
-from .camera import Camera
 from .budget import budgeted, is_software
-from ..gl.context import renderer_name
+from .camera import Camera
 from .equirect import EquirectView
 from .godrays import GodrayPass
+from .meshes import JOINT_UNIT, GpuModel, GpuPose
 from .particles import ParticlePass
-from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, NEAREST, build_mipmaps, set_uniform
+from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
 
 #: Build the video's mip chain only when the view shrinks it by more than this.
 MIPMAP_MINIFICATION = 1.4
-from .meshes import JOINT_UNIT, GpuModel, GpuPose
-from ..model import load_model
-from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
 
 
 @dataclass

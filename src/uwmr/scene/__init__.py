@@ -3,13 +3,36 @@ range and when it takes effect) and scene files (:mod:`uwmr.scene.files`: TOML i
 ``--set section.key=value``). The same schema drives the scene file, the command line, the
 window's panel and the tests."""
 
-from .files import (apply_override, check_scene, coerce, dump_scene, load_scene, relocated, save_scene,
-                    scene_from_dict)
-from .schema import (EQUIRECT_ASPECT, MODES, SECTIONS, STEREO_CODES, STEREO_LAYOUTS, UNDERWATER_SECTIONS,
-                     X264_PRESETS,
-                     CameraParams, CausticsParams, FogParams, GodraysParams, LightingParams, ObjectParams,
-                     OutputParams, ParticlesParams, Scene, VideoParams, WaterParams, When, describe, effect_on,
-                     eye_width, is_active, meta, overridden, param, why_inactive)
+from .files import apply_override, check_scene, coerce, dump_scene, load_scene, relocated, save_scene, scene_from_dict
+from .schema import (
+                    EQUIRECT_ASPECT,
+                    MODES,
+                    SECTIONS,
+                    STEREO_CODES,
+                    STEREO_LAYOUTS,
+                    UNDERWATER_SECTIONS,
+                    X264_PRESETS,
+                    CameraParams,
+                    CausticsParams,
+                    FogParams,
+                    GodraysParams,
+                    LightingParams,
+                    ObjectParams,
+                    OutputParams,
+                    ParticlesParams,
+                    Scene,
+                    VideoParams,
+                    WaterParams,
+                    When,
+                    describe,
+                    effect_on,
+                    eye_width,
+                    is_active,
+                    meta,
+                    overridden,
+                    param,
+                    why_inactive,
+)
 
 __all__ = ["EQUIRECT_ASPECT", "MODES", "SECTIONS", "STEREO_CODES", "STEREO_LAYOUTS", "UNDERWATER_SECTIONS",
            "X264_PRESETS",

@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-
 MODES = ("naive", "mr360", "underwater")
 #: How two eyes are packed in one frame (a source's ``video.layout``, an output's ``camera.stereo``).
 STEREO_LAYOUTS = ("mono", "top-bottom", "left-right")

@@ -11,11 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UwmrError
-from ..render.camera import Camera
 from ..model import MODEL_EXTENSIONS
+from ..render.camera import Camera
 from ..render.pipeline import Renderer
-from ..scene import (SECTIONS, ObjectParams, Scene, check_scene, coerce, load_scene, relocated,
-                     save_scene)
+from ..scene import SECTIONS, ObjectParams, Scene, check_scene, coerce, load_scene, relocated, save_scene
 from ..video import STILL_EXTENSIONS, VIDEO_EXTENSIONS, VideoSource
 from .export import ExportJob
 from .interaction import Interaction
