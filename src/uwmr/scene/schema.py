@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -340,15 +341,19 @@ SECTION_WHEN = {
 def meta(key: str) -> dict:
     """The metadata (doc, unit, lo, hi, choices, rebuild, length, when) of parameter ``key``
     (``section.name`` or ``objects.N.name``), e.g. for a command-line option's choices or range."""
-    section, name = key.split(".")[0], key.split(".")[-1]
+    return dict(_meta(key.split(".")[0], key.split(".")[-1]))
+
+
+@functools.cache
+def _meta(section: str, name: str):
     cls = ObjectParams if section == "objects" else SECTIONS[section]
-    return dict({f.name: f.metadata for f in dataclasses.fields(cls)}[name])
+    return {f.name: f.metadata for f in dataclasses.fields(cls)}[name]
 
 
 def conditions(key: str) -> tuple:
     """The conditions (:class:`When`) under which parameter ``key`` (``section.name`` or
     ``objects.N.name``) takes effect."""
-    when = meta(key)["when"]
+    when = _meta(key.split(".")[0], key.split(".")[-1])["when"]
     return when if when is not None else SECTION_WHEN.get(key.split(".")[0], ())
 
 
