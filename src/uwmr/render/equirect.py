@@ -19,9 +19,9 @@ import math
 
 import numpy as np
 
+from ..gl.utils import LINEAR, NEAREST, set_uniform
 from ..scene import STEREO_CODES
 from .camera import Camera
-from .gl_utils import LINEAR, NEAREST, set_uniform
 from .passes import EYE, BackgroundPass
 from .units import Unit
 from .view import EyePlan, Shot, SurfacePlan, source_region

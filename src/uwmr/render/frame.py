@@ -5,13 +5,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
 from ..animation import ObjectPose, euler_xyz
-from ..scene import Scene
+from ..gl.utils import declares, set_uniform
+from ..scene import Scene, effect_on
 from .camera import Camera
-from .gl_utils import declares, set_uniform
 from .meshes import JOINT_UNIT, GpuModel, GpuPose
 
 
@@ -77,13 +78,12 @@ class Effects:
 
     @classmethod
     def of(cls, scene: Scene, sun_found: bool) -> "Effects":
-        if scene.lighting.mode != "underwater":
-            return cls()
+        on = partial(effect_on, scene)  # the schema's "active when" rule
         c, g, p = scene.caustics, scene.godrays, scene.particles
-        return cls(caustics=c.enabled and c.intensity > 0 and sun_found,
-                   godrays=g.enabled and g.intensity > 0 and sun_found,
-                   fog=scene.fog.enabled,
-                   particles=p.enabled and p.count > 0)
+        return cls(caustics=on("caustics") and c.intensity > 0 and sun_found,
+                   godrays=on("godrays") and g.intensity > 0 and sun_found,
+                   fog=on("fog"),
+                   particles=on("particles") and p.count > 0)
 
     @property
     def water(self) -> bool:

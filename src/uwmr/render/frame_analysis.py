@@ -14,8 +14,8 @@ from ..analysis import analyse_frame
 from ..analysis.fog import fog_texture
 from ..analysis.itm import expand_highlights
 from ..analysis.sun_window import WindowedSunTracker
+from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, build_mipmaps
 from ..scene import eye_width
-from .gl_utils import GL_SRGB8_ALPHA8, LINEAR, build_mipmaps
 from .passes import AnalysisPass
 
 #: Build the video's mip chain only when the view shrinks it by more than this.

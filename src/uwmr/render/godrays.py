@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from ..gl import shaders
+from ..gl.utils import LINEAR, set_uniform
 from ..scene import STEREO_CODES
-from . import shaders
-from .gl_utils import LINEAR, set_uniform
 from .passes import SURFACE, bind_caustics, bind_view
 from .units import Unit
 

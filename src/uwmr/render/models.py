@@ -7,9 +7,9 @@ import numpy as np
 
 from ..animation import object_pose
 from ..errors import InputError, ParameterError
+from ..model import load_model
 from .frame import Draw
 from .meshes import GpuModel, GpuPose
-from .model import load_model
 
 
 class ModelCache:
@@ -46,7 +46,7 @@ class ModelCache:
         return self.models[path]
 
     def model_of(self, obj):
-        """The loaded :class:`~uwmr.render.model.Model` of object ``obj`` (its parameters)."""
+        """The loaded :class:`~uwmr.model.mesh.Model` of object ``obj`` (its parameters)."""
         return self.gpu_model(obj.model).model
 
     def clip_of(self, i: int, obj=None):

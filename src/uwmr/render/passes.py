@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
-from . import shaders
+from ..gl import shaders
+from ..gl.utils import LINEAR, set_uniform
 from .camera import look_at
-from .gl_utils import LINEAR, set_uniform
 from .units import Unit
 
 #: When the schedule runs a pass: once per frame (before any camera), for each camera of a view,

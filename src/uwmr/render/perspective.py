@@ -4,7 +4,7 @@ written into its viewport of the view's target."""
 
 from __future__ import annotations
 
-from .gl_utils import NEAREST
+from ..gl.utils import NEAREST
 from .view import EyePlan, Shot, SurfacePlan, source_region
 
 

@@ -16,13 +16,13 @@ import dataclasses
 
 import numpy as np
 
+from ..gl.context import renderer_name
+from ..gl.utils import GL_SRGB8_ALPHA8
 from ..scene import Scene
 from .budget import budgeted, is_software
 from .camera import Camera
-from .context import renderer_name
 from .frame import Draw, Effects, Frame, FrameTargets, PassTimes, Prepared  # noqa: F401 (public names)
 from .frame_analysis import MIPMAP_MINIFICATION, FrameAnalysis  # noqa: F401
-from .gl_utils import GL_SRGB8_ALPHA8
 from .models import ModelCache
 from .passes import ShadowPass
 from .schedule import Schedule
@@ -39,7 +39,7 @@ class Renderer:
     Parameters
     ----------
     ctx : moderngl.Context
-        A GL 4.3 context (``uwmr.render.context.create_context``).
+        A GL 4.3 context (``uwmr.gl.context.create_context``).
     scene : Scene
         The scene; its objects' models are loaded here (raising ``InputError`` for a bad file).
     profile : bool
@@ -122,7 +122,7 @@ class Renderer:
         return self.cache.clip_of(i, obj)
 
     def model_of(self, obj):
-        """The loaded :class:`~uwmr.render.model.Model` of object ``obj``."""
+        """The loaded :class:`~uwmr.model.mesh.Model` of object ``obj``."""
         return self.cache.model_of(obj)
 
     def clip_time(self, i: int, t: float, obj=None) -> float:

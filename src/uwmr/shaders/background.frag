@@ -24,7 +24,7 @@ uniform sampler2D u_video;
 uniform float u_ground_height;
 uniform float u_shadow_strength;
 uniform vec3 u_ground_ambient;  // the IBL irradiance on the ground plane (facing up)
-// Compile-time flags (uwmr.render.shaders.Variants): MIPMAPPED (0: the video has level 0 only),
+// Compile-time flags (uwmr.gl.shaders.Variants): MIPMAPPED (0: the video has level 0 only),
 // FOG_ON, SHADOWS_ON (lib/lighting.glsl).
 
 void main() {

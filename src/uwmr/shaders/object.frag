@@ -23,7 +23,7 @@ uniform int u_alpha_mask;
 uniform float u_alpha_cutoff;
 uniform vec3 u_emissive;            // glTF emissiveFactor (linear), light the surface gives off
 uniform sampler2D u_emissive_tex;   // sRGB, multiplies u_emissive (EMISSIVE_TEX)
-// Compile-time flags (uwmr.render.shaders.Variants): NAIVE, CAUSTICS_ON, FOG_ON, SHADOWS_ON,
+// Compile-time flags (uwmr.gl.shaders.Variants): NAIVE, CAUSTICS_ON, FOG_ON, SHADOWS_ON,
 // EMISSIVE_TEX, SKINNED and VERTEX_COLORS (the vertex stage).
 uniform float u_naive_ambient;
 uniform sampler2D u_specular;   // radiance of the frame (linear, with mips) for glossy reflections

@@ -7,7 +7,7 @@ out vec4 f_color;
 uniform sampler2D u_hdr;
 uniform float u_exposure;
 uniform int u_tonemap;  // 0 none (clip), 1 reinhard, 2 aces (Narkowicz fit)
-// Compile-time flags (uwmr.render.shaders.Variants): ENCODE_SRGB (0: the sRGB target encodes on
+// Compile-time flags (uwmr.gl.shaders.Variants): ENCODE_SRGB (0: the sRGB target encodes on
 // store), GODRAYS_ON, SPLIT_ON (the viewer's before/after split).
 uniform sampler2D u_godrays;   // rgb light, a: marched length (m)
 uniform sampler2D u_depth;     // full-resolution depth of the objects

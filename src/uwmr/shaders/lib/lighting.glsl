@@ -6,7 +6,7 @@ uniform float u_ambient;       // lighting.ambient_intensity
 uniform mat4 u_light_vp;       // world -> shadow clip space
 uniform sampler2DShadow u_shadow_map;
 #ifndef SHADOWS_ON
-#define SHADOWS_ON 1  // a compile-time flag (uwmr.render.shaders.Variants), not a uniform
+#define SHADOWS_ON 1  // a compile-time flag (uwmr.gl.shaders.Variants), not a uniform
 #endif
 #ifndef SOFT_SHADOWS
 #define SOFT_SHADOWS 1  // 1: four bilinear compare taps (3x3 texels); 0: one (2x2), the CPU budget

@@ -1,8 +1,8 @@
-// Linear blend skinning (uwmr.gltf.rig, DESIGN "Style we follow"): the object's matrix palette in
+// Linear blend skinning (uwmr.model.rig, DESIGN "Style we follow"): the object's matrix palette in
 // an RGBA32F texture, one row per matrix holding its top three rows as three texels (PlayCanvas
 // packs a 4x3 matrix the same way; the bottom row of an affine matrix is 0 0 0 1); four
 // influences per vertex, those of weight 0 skipped. Morph targets are blended on the CPU before.
-// SKINNED is a compile-time flag (uwmr.render.shaders.Variants): a static model pays nothing.
+// SKINNED is a compile-time flag (uwmr.gl.shaders.Variants): a static model pays nothing.
 #if SKINNED == 1
 in vec4 in_joints;            // palette slots, relative to u_joint_offset
 in vec4 in_weights;           // sum to 1

@@ -7,7 +7,7 @@ from importlib import resources
 
 import moderngl
 
-from .gl_utils import declare_uniforms
+from .utils import declare_uniforms
 
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _VERSION = "#version 430 core\n"
