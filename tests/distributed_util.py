@@ -8,9 +8,11 @@ import os
 import numpy as np
 
 
-def sun_video(path, w=192, h=96, frames=16, fps=10, audio=True):
+def sun_video(path, w=192, h=96, frames=16, fps=10, audio=True, sound="tone"):
     """A 2:1 equirect H.264 video: blue water, a bright sun that moves along the top half (so the
-    smoothed sun of a frame depends on the frames before it), and a 440 Hz tone."""
+    smoothed sun of a frame depends on the frames before it), and a 440 Hz tone (``sound="chirp"``:
+    a sweep from 200 Hz up by 1 kHz a second, so every stretch of the audio differs from the
+    others)."""
     import av
     ys, xs = np.mgrid[0:h, 0:w]
     with av.open(str(path), "w") as c:
@@ -31,7 +33,9 @@ def sun_video(path, w=192, h=96, frames=16, fps=10, audio=True):
                 c.mux(pkt)
         if a is not None:
             n = int(frames / fps * 48000)
-            tone = (0.2 * np.sin(2 * np.pi * 440 * np.arange(n) / 48000)).astype(np.float32)
+            t = np.arange(n) / 48000
+            phase = 440 * t if sound == "tone" else 200 * t + 500 * t * t
+            tone = (0.2 * np.sin(2 * np.pi * phase)).astype(np.float32)
             for k in range(0, n, 1024):
                 af = av.AudioFrame.from_ndarray(tone[None, k:k + 1024], format="flt", layout="mono")
                 af.sample_rate = 48000
@@ -57,6 +61,22 @@ def max_difference(a, b) -> int:
     fa, fb = decoded(a), decoded(b)
     assert len(fa) == len(fb), f"{a}: {len(fa)} frames, {b}: {len(fb)}"
     return max(int(np.abs(x - y).max()) for x, y in zip(fa, fb))
+
+
+def frame_times(path) -> list:
+    """The presentation time (s) of every decoded video frame, and the stream's start time (s)."""
+    import av
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        times = [float(f.pts * f.time_base) for f in c.decode(video=0)]
+        return times, float((s.start_time or 0) * s.time_base)
+
+
+def audio_samples(path) -> np.ndarray:
+    """The decoded audio of an MP4's first audio stream as one float array (channels, samples)."""
+    import av
+    with av.open(str(path)) as c:
+        return np.concatenate([f.to_ndarray() for f in c.decode(audio=0)], axis=1)
 
 
 def audio_seconds(path):

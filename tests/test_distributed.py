@@ -20,7 +20,7 @@ from uwmr import api
 from uwmr.errors import InputError, ParameterError
 from uwmr.scene import ObjectParams
 
-from .distributed_util import audio_seconds, max_difference, sun_video
+from .distributed_util import audio_samples, audio_seconds, frame_times, max_difference, sun_video
 
 ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'uwmr[cluster]')")
 
@@ -105,6 +105,26 @@ def test_chunks_rendered_apart_and_joined_give_the_frames_of_one_process(ctx, tm
     assert max_difference(one, joined) <= 1
 
 
+def test_joined_chunks_keep_the_timestamps_of_one_process(ctx, tmp_path, video):
+    """Every frame of the joined file is shown when the one-process render shows it: the same
+    first timestamp and start time (a chunk shifted by a frame still decodes the same pictures)."""
+    from uwmr.distributed.chunk import render_chunk
+    from uwmr.distributed.join import join_chunks
+    scene = scene_for(video, size="64x36")
+    one = api.render_video(scene, tmp_path / "one.mp4", frames=7, ctx=ctx)
+    with api.open_video(scene) as source:
+        times = api.frame_times(scene, source, 7)
+    parts = []
+    for k, (a, b) in enumerate([(0, 3), (3, 7)]):
+        parts.append(tmp_path / f"c{k}.mp4")
+        render_chunk(scene, times, a, b, parts[-1])
+    joined = join_chunks(parts, tmp_path / "joined.mp4", scene.output.fps)
+    (t_one, start_one), (t_joined, start_joined) = frame_times(one), frame_times(joined)
+    assert t_one == pytest.approx([k / 10 for k in range(7)], abs=1e-6)
+    assert t_joined == pytest.approx(t_one, abs=1e-6)
+    assert start_joined == pytest.approx(start_one, abs=1e-6)
+
+
 def test_without_ray_workers_answer_with_the_install_command(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
     with pytest.raises(ParameterError) as err:
@@ -137,6 +157,28 @@ def test_equirect_stereo_export_with_audio_and_metadata(ctx, runtime, tmp_path, 
     # The audio from video.start, once: as long as the video, as in the one-process render.
     assert abs(audio_seconds(split) - 1.2) <= 0.1
     assert abs(audio_seconds(split) - audio_seconds(one)) <= 0.03
+
+
+def test_split_audio_from_video_start_is_the_one_process_audio_sample_by_sample(ctx, runtime, tmp_path):
+    """A source whose sound changes all the time (a chirp) and video.start = 0.3 s: the split
+    render's audio is the one-process render's, sample for sample (audio taken from 0, or shifted,
+    would differ), and its video timestamps are the same too."""
+    source = sun_video(tmp_path / "chirp.mp4", frames=12, sound="chirp")
+    scene = scene_for(source, "video.start=0.3", size="64x36")
+    one = api.render_video(scene, tmp_path / "one.mp4", frames=6, ctx=ctx)
+    split = api.render_video(scene, tmp_path / "split.mp4", frames=6, workers=2, chunk_frames=3)
+    a, b = audio_samples(one), audio_samples(split)
+    assert a.shape == b.shape and a.shape[1] > 0.5 * 48000
+    np.testing.assert_array_equal(a, b)
+    assert frame_times(split) == frame_times(one)
+    # The one-process audio is the source's from 0.3 s (AAC frames of 1024 samples, copied): its
+    # first 2048 samples match the source's audio from there, and not from 0.
+    src = audio_samples(source)
+    off = round(0.3 * 48000)
+    n = 2048
+    ref, lag = src[0, off + 1024: off + 1024 + n], a[0, 1024: 1024 + n]
+    assert np.abs(ref - lag).max() < 0.02
+    assert np.abs(src[0, 1024: 1024 + n] - lag).max() > 0.1
 
 
 def test_shipped_inputs_render_the_same(ctx, runtime, tmp_path, video):

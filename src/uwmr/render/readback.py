@@ -1,8 +1,9 @@
-"""The posed world positions of an object's vertices, read back from the GPU by transform feedback.
+"""The posed world positions (and normals) of an object's vertices, read back from the GPU by
+transform feedback.
 
-``shaders/skin_readback.vert`` runs the same ``object_world_position`` as the object and shadow
-passes, so what it returns is what they draw: tests compare it with the numpy reference
-(:func:`uwmr.gltf.loader.posed_primitives`).
+``shaders/skin_readback.vert`` runs the same ``object_world_position`` and normal transform as the
+object and shadow passes, so what it returns is what they draw: tests compare it with the numpy
+reference (:func:`uwmr.gltf.loader.posed_primitives`).
 """
 
 from __future__ import annotations
@@ -24,22 +25,32 @@ class PosedReadback:
     def _program(self, skinned: bool):
         if skinned not in self._programs:
             self._programs[skinned] = shaders.program(self.ctx, "skin_readback.vert", None,
-                                                      {"SKINNED": int(skinned)}, varyings=["out_position"])
+                                                      {"SKINNED": int(skinned)},
+                                                      varyings=["out_position", "out_normal"])
         return self._programs[skinned]
 
     def read(self, draw) -> list:
         """Per primitive of ``draw`` (a :class:`~uwmr.render.pipeline.Draw`), its vertices' world
         positions as an (n, 3) float32 array."""
+        return [p for p, _ in self._read(draw)]
+
+    def read_normals(self, draw) -> list:
+        """Per primitive of ``draw``, its vertices' unit world normals as an (n, 3) float32 array
+        (skinned through the cofactor of the blended matrix, then the object's normal matrix)."""
+        return [n for _, n in self._read(draw)]
+
+    def _read(self, draw) -> list:
         prog = self._program(draw.skinned)
         self._fbo.use()
         draw.bind_object(prog)
         out = []
         for k, prim in enumerate(draw.gpu.primitives):
             n = len(prim.source.positions)
-            buf = self.ctx.buffer(reserve=n * 12)
+            buf = self.ctx.buffer(reserve=n * 24)  # position and normal, interleaved
             try:
                 draw.vao(self.ctx, prog, k, indexed=False).transform(buf, moderngl.POINTS, vertices=n)
-                out.append(np.frombuffer(buf.read(), np.float32).reshape(n, 3).copy())
+                both = np.frombuffer(buf.read(), np.float32).reshape(n, 6)
+                out.append((both[:, :3].copy(), both[:, 3:].copy()))
             finally:
                 buf.release()
         if self.ctx.screen is not None:
