@@ -90,6 +90,8 @@ def in_range(row, small=False):
     lo, hi, t = meta["lo"], meta["hi"], kind(default)
     if t is bool:
         return st.booleans()
+    if t is int and meta["choices"]:  # a number from a few (output.bit_depth)
+        return st.sampled_from(meta["choices"])
     if t is int:
         return st.integers(lo, hi)
     if t is float:

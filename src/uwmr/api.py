@@ -153,11 +153,12 @@ def open_video(scene: Scene, packed: bool = False):
         raise ParameterError(f"{scene.where('video.path')}: the scene has no video; pass --video or set "
                              "video.path")
     try:
+        decode = decoder_for(scene)[0]
         if packed:
             return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
-                               require_equirect=False)
+                               require_equirect=False, decode=decode)
         return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
-                           eye=scene.video.eye, loop=scene.video.loop)
+                           eye=scene.video.eye, loop=scene.video.loop, decode=decode)
     except InputError as exc:
         if scene.source_file is None or scene.given.get("video.path") == "command line":
             raise  # the message names the video, which the scene file did not
@@ -337,8 +338,36 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
 
 
 def encoder_options(scene: Scene) -> dict:
-    """The encoder settings of a render (``output.crf``, ``output.preset``) as VideoWriter options."""
-    return {"crf": scene.output.crf, "preset": scene.output.preset}
+    """The encoder settings of a render (``output.codec``, ``encoder``, ``bit_depth``, ``crf``,
+    ``preset``) as VideoWriter options."""
+    return encoding_for(scene).writer_options()
+
+
+def encoding_for(scene: Scene):
+    """The :class:`uwmr.video.codecs.Encoding` of a video export of ``scene``: raises the one-line
+    ParameterError of a size H.264 players cannot decode, 10-bit H.264 or an unavailable NVENC."""
+    from .video.codecs import choose_encoding
+    o = scene.output
+    return choose_encoding(o.codec, o.encoder, o.width, o.height, o.fps, o.crf, o.preset, o.bit_depth,
+                           where=scene.where)
+
+
+def decoder_for(scene: Scene) -> tuple:
+    """(``software`` or ``cuda``, why) for ``video.decode`` (raises where ``cuda`` is forced and
+    unavailable)."""
+    from .video.codecs import choose_decoder
+    return choose_decoder(scene.video.decode, where=scene.where)
+
+
+def with_resolved_encoding(scene: Scene) -> Scene:
+    """A copy of ``scene`` whose ``output.codec`` and ``output.encoder`` are what ``auto`` chose
+    here, so that every chunk of a split render encodes alike (and joins) wherever it runs."""
+    import copy
+    e = encoding_for(scene)
+    out = copy.copy(scene)
+    out.output = copy.copy(scene.output)
+    out.output.codec, out.output.encoder = e.codec, ("nvenc" if e.hardware else "software")
+    return out
 
 
 def _writer_options(spherical, audio, start) -> dict:
@@ -377,6 +406,7 @@ def render_video(scene: Scene, out, frames=None, duration=None, progress=None, c
     from .video import FramePrefetcher, VideoWriter
 
     out = check_output(out, (".mp4",))
+    encoding_for(scene)  # a size players cannot decode, an NVENC that is not there: before any work
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         times = frame_times(scene, source, frames, duration)
         ctx = ctx or _context()

@@ -89,12 +89,19 @@ def _scene(args):
 class _Progress:
     """A tqdm bar on stderr, opened at the first frame so that an error before it prints alone.
 
-    With ``lines``, ``progress DONE TOTAL`` lines on stdout instead (for the viewer's export)."""
+    With ``lines``, ``progress DONE TOTAL`` lines on stdout instead (for the viewer's export).
+    ``note`` (which encoder and decoder) is printed with the first frame, above the bar."""
 
-    def __init__(self, desc: str, quiet: bool, lines: bool = False):
-        self.desc, self.quiet, self.bar, self.lines = desc, quiet, None, lines
+    def __init__(self, desc: str, quiet: bool, lines: bool = False, note: str = ""):
+        self.desc, self.quiet, self.bar, self.lines, self.note = desc, quiet, None, lines, note
 
     def __call__(self, done: int, total: int) -> None:
+        if self.note:
+            if self.lines:
+                print(f"codecs {self.note}", flush=True)
+            elif not self.quiet:
+                print(f"uwmr: {self.note}", file=sys.stderr, flush=True)
+            self.note = ""
         if self.lines:
             print(f"progress {done} {total}", flush=True)
             return
@@ -112,13 +119,25 @@ class _Progress:
 
 def _render(scene, output, quiet, desc, frames=None, duration=None, lines=False, **split) -> Path:
     from .api import render_video
-    progress = _Progress(desc, quiet, lines)
+    progress = _Progress(desc, quiet, lines, note=_codec_note(scene))
     if lines and split:
         split["chunk_progress"] = lambda k, done, n: print(f"chunk {k} {done} {n}", flush=True)
     try:
         return render_video(scene, output, frames=frames, duration=duration, progress=progress, **split)
     finally:
         progress.close()
+
+
+def _codec_note(scene) -> str:
+    """Which encoder (and, for a video source, decoder) a render uses and why, for the progress
+    output: ``encode: HEVC 8-bit, libx265 (software): no working NVENC (...)``."""
+    from .api import decoder_for, encoding_for
+    from .video.reader import STILL_EXTENSIONS
+    text = f"encode: {encoding_for(scene).describe()}"
+    if scene.video.path and Path(scene.video.path).suffix.lower() not in STILL_EXTENSIONS:
+        decoder, why = decoder_for(scene)
+        text += f"; decode: {decoder}" + (f": {why}" if why else "")
+    return text
 
 
 def _split_args(args) -> dict:

@@ -49,6 +49,9 @@ class VideoParams:
     loop: bool = param(True, "loop the video when a render is longer than it")
     # hi: one day; render times are float32 on the GPU and particle cycles (t / lifetime) int32
     start: float = param(0.0, "time in the video where a render starts", unit="s", lo=0.0, hi=86400.0)
+    decode: str = param("auto", "auto: decode on the GPU (CUDA) when FFmpeg opens a CUDA device, else "
+                        "in software; software; cuda (one line where there is none)",
+                        choices=("auto", "software", "cuda"), rebuild=True)
 
 
 @dataclass
@@ -170,6 +173,15 @@ class OutputParams:
     crf: int = param(18, "H.264 constant rate factor: 0 is lossless, 51 the smallest file", lo=0, hi=51)
     preset: str = param("veryfast", "x264 speed preset (slower: smaller files at the same crf)",
                         choices=X264_PRESETS)
+    # Which encoder (uwmr.video.codecs): crf and preset are given in x264's terms and mapped.
+    codec: str = param("auto", "auto: h264 up to 4096 px wide (and within H.264 level 5.2), hevc above "
+                       "it or at 10 bits; h264; hevc (tagged hvc1, what headsets play at 5.7K-8K)",
+                       choices=("auto", "h264", "hevc"))
+    bit_depth: int = param(8, "bits per colour sample of a video export: 10 (HEVC only) avoids banding "
+                           "in god-ray and fog gradients", lo=8, hi=10, choices=(8, 10))
+    encoder: str = param("auto", "auto: NVENC when FFmpeg opens it (a working NVIDIA GPU), else "
+                         "software (libx264/libx265); software; nvenc (one line where there is none)",
+                         choices=("auto", "software", "nvenc"))
 
 
 @dataclass
@@ -285,6 +297,8 @@ def coerce(cls, name: str, value: Any, where: str):
         lo, hi = meta["lo"], meta["hi"]
         if (lo is not None and v < lo) or (hi is not None and v > hi):
             raise ParameterError(f"{where}: {v!r} is out of range [{lo}, {hi}]")
+        if meta["choices"] and v not in meta["choices"]:  # a number from a few (output.bit_depth)
+            raise ParameterError(f"{where}: {v!r} is not one of {', '.join(map(str, meta['choices']))}")
         return v
 
     if typ is bool:

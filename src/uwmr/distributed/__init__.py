@@ -62,6 +62,7 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
         raise ParameterError(f"--gpus-per-worker {gpus_per_worker!r}: expected a number >= 0")
     ray = runtime.require_ray()
     out = api.check_output(out, (".mp4",))
+    scene = api.with_resolved_encoding(scene)  # every chunk with the encoder chosen here
     # The driver checks the source (and the frame count) before any worker starts.
     with api.open_video(scene, packed=api.needs_packed_source(scene)) as source:
         times = api.frame_times(scene, source, frames, duration)

@@ -172,13 +172,14 @@ class VideoSource:
     `frame_at` and `close` are not thread-safe; a `FramePrefetcher` owns the source while it runs.
     """
 
-    def __init__(self, path, layout="mono", eye="left", loop=True, require_equirect=True):
+    def __init__(self, path, layout="mono", eye="left", loop=True, require_equirect=True, decode="software"):
         self.path = Path(path)
         if layout not in LAYOUTS:
             raise InputError(f"video.layout is {layout!r}, expected one of {', '.join(LAYOUTS)}")
         if eye not in EYES:
             raise InputError(f"video.eye is {eye!r}, expected one of {', '.join(EYES)}")
         self.layout, self.eye, self.loop = layout, eye, loop
+        self.decode = decode  # "software" or "cuda" (uwmr.video.codecs.choose_decoder)
         self.seek_count = 0
         self.has_audio = False
         self._container = None
@@ -314,9 +315,16 @@ class VideoSource:
             np.clip(rgb, 0.0, HDR_MAX, out=rgb)
         return rgba
 
+    def _hwaccel(self):
+        """PyAV's CUDA hwaccel for ``decode = "cuda"`` (frames come back in system memory), else None."""
+        if self.decode != "cuda":
+            return None
+        from av.codec.hwaccel import HWAccel
+        return HWAccel(device_type="cuda", allow_software_fallback=False)
+
     def _open_video(self) -> np.ndarray:
         try:
-            self._container = av.open(str(self.path))
+            self._container = av.open(str(self.path), hwaccel=self._hwaccel())
         except (av.FFmpegError, OSError, ValueError) as exc:
             raise InputError(f"{self.path}: cannot be read as a video: {_reason(exc)}") from None
         container = self._container

@@ -1,4 +1,4 @@
-"""Writing H.264 MP4 files atomically, encoding on a background thread, with optional source audio."""
+"""Writing H.264 or HEVC MP4 files atomically, encoding on a background thread, with optional source audio."""
 
 from __future__ import annotations
 
@@ -149,10 +149,11 @@ class _AudioTrack:
 
 
 class VideoWriter:
-    """H.264 yuv420p MP4 writer that writes to a temporary file beside the output and renames it into place on success.
+    """H.264 or HEVC MP4 writer that writes to a temporary file beside the output and renames it into place on success.
 
-    Frames are converted to BT.709 limited-range yuv420p and encoded on a background thread, so
-    encoding overlaps rendering. Nothing appears at `path` until `close` succeeds.
+    Frames are converted to BT.709 limited-range yuv420p (``bit_depth = 10``: yuv420p10le) and
+    encoded on a background thread, so encoding overlaps rendering. Nothing appears at `path` until
+    `close` succeeds. HEVC streams are tagged ``hvc1`` (Apple's players ignore ``hev1``).
 
     Parameters
     ----------
@@ -164,11 +165,17 @@ class VideoWriter:
         Frame rate; a float is turned into the nearest fraction with denominator <= 1001, so 29.97
         and 30000/1001 both stay exact.
     codec : str
-        FFmpeg encoder name; ``crf`` and ``preset`` apply to libx264 and libx265 only.
+        FFmpeg encoder name (libx264, libx265, h264_nvenc, hevc_nvenc, ...).
     crf : int
-        Constant rate factor (lower is better quality).
+        Constant rate factor in x264's terms (lower is better quality; 0 lossless), mapped to the
+        encoder's own (:func:`uwmr.video.codecs.encoder_options`); ignored when `options` is given.
     preset : str
-        x264/x265 speed preset.
+        x264 speed preset, mapped likewise.
+    options : dict, optional
+        The encoder's private options as they are (instead of `crf` and `preset`).
+    bit_depth : {8, 10}
+        Bits per sample of the encoded video: 10 writes yuv420p10le (HEVC Main 10). 8-bit frames
+        are widened; 16-bit frames (``write`` of uint16) keep their precision down to 10 bits.
     audio_from : str or pathlib.Path, optional
         A file whose first audio stream is added, cut at the video's duration: packets are copied
         when MP4 accepts the codec, else the audio is transcoded to AAC.
@@ -184,8 +191,9 @@ class VideoWriter:
     Raises
     ------
     uwmr.errors.InputError
-        For a missing or read-only output folder, a bad size or frame rate, an unknown codec or an
-        unreadable `audio_from` file; raised before any file is created.
+        For a missing or read-only output folder, a bad size or frame rate, an unknown codec, a
+        size or setting the encoder refuses or an unreadable `audio_from` file; raised before any
+        file is created.
     uwmr.errors.ParameterError
         For a `spherical` or `audio_start` value out of range; raised before any file is created.
 
@@ -197,7 +205,7 @@ class VideoWriter:
     """
 
     def __init__(self, path, width, height, fps, codec="libx264", crf=18, preset="veryfast", audio_from=None,
-                 audio_start=0.0, spherical=None):
+                 audio_start=0.0, spherical=None, options=None, bit_depth=8):
         self.path = Path(path)
         self.width, self.height = width, height
         if spherical is not None and spherical not in STEREO_MODES:
@@ -215,7 +223,11 @@ class VideoWriter:
             raise InputError(f"{self.path}: is a folder, expected an output file name")
         for name, size in (("width", width), ("height", height)):
             if not isinstance(size, (int, np.integer)) or size <= 0 or size % 2:
-                raise InputError(f"{self.path}: {name} {size} must be a positive even number of pixels (H.264 yuv420p)")
+                raise InputError(f"{self.path}: {name} {size} must be a positive even number of pixels "
+                                 "(yuv420p halves the chroma)")
+        if bit_depth not in (8, 10):
+            raise ParameterError(f"{self.path}: bit_depth {bit_depth!r} must be 8 or 10")
+        self.pix_fmt = "yuv420p" if bit_depth == 8 else "yuv420p10le"
         if isinstance(fps, Fraction):
             self.rate = fps
         elif isinstance(fps, numbers.Real) and math.isfinite(fps) and fps > 0:
@@ -232,12 +244,22 @@ class VideoWriter:
         self._tmp = folder / f".{self.path.name}.{secrets.token_hex(4)}.part.mp4"
         self._container = av.open(str(self._tmp), "w", format="mp4", options={"movflags": "+faststart"})
         try:
-            options = {"crf": str(crf), "preset": preset} if codec in ("libx264", "libx265") else {}
+            if options is None:
+                options = encoder_options(codec, crf, preset)
             self._stream = self._container.add_stream(codec, rate=self.rate, options=options)
             ctx = self._stream.codec_context
-            ctx.width, ctx.height, ctx.pix_fmt = width, height, "yuv420p"
+            ctx.width, ctx.height, ctx.pix_fmt = width, height, self.pix_fmt
             ctx.color_primaries = ctx.color_trc = ctx.colorspace = _BT709
             ctx.color_range = _RANGE_MPEG
+            if ctx.codec.name in ("hevc", "libx265", "hevc_nvenc") or "265" in codec or "hevc" in codec:
+                ctx.codec_tag = "hvc1"  # not hev1: Apple's players (and some headsets') need hvc1
+            try:
+                # Opened now, not at the first frame, so a size or setting the encoder refuses is
+                # one line before anything is rendered.
+                ctx.open()
+            except (av.FFmpegError, ValueError) as exc:
+                raise InputError(f"{self.path}: the {codec} encoder refuses {width}x{height} "
+                                 f"{self.pix_fmt} with {options or 'its defaults'} ({_reason(exc)})") from None
             self._audio = (_AudioTrack.open(audio_from, self._container, float(audio_start))
                            if audio_from is not None else None)
         except BaseException:
@@ -265,7 +287,7 @@ class VideoWriter:
                 self._error = exc
 
     def _encode(self, frame: av.VideoFrame) -> None:
-        yuv = self._reformatter.reformat(frame, format="yuv420p", dst_colorspace="ITU709", dst_color_range="MPEG")
+        yuv = self._reformatter.reformat(frame, format=self.pix_fmt, dst_colorspace="ITU709", dst_color_range="MPEG")
         yuv.pts = self.frames_written
         self._container.mux(self._stream.encode(yuv))
         self.frames_written += 1
@@ -285,8 +307,8 @@ class VideoWriter:
         Parameters
         ----------
         rgba : numpy.ndarray
-            A (height, width, 4) RGBA or (height, width, 3) RGB uint8 sRGB frame; it is copied, so
-            the caller may reuse the buffer at once.
+            A (height, width, 4) RGBA or (height, width, 3) RGB sRGB frame, uint8 or uint16 (0..65535,
+            for a 10-bit output); it is copied, so the caller may reuse the buffer at once.
 
         Raises
         ------
@@ -299,12 +321,18 @@ class VideoWriter:
             raise RuntimeError(f"{self.path}: write() after the VideoWriter was {self._state}")
         self._raise_if_failed()
         rgba = np.asarray(rgba)
-        if rgba.dtype != np.uint8 or rgba.shape not in ((self.height, self.width, 4), (self.height, self.width, 3)):
+        if rgba.dtype not in (np.uint8, np.uint16) or rgba.shape not in ((self.height, self.width, 4),
+                                                                          (self.height, self.width, 3)):
             raise ValueError(
                 f"{self.path}: frame must be ({self.height}, {self.width}, 4) uint8, got {rgba.shape} {rgba.dtype}"
             )
+        if rgba.dtype == np.uint8:
+            fmt = "rgba" if rgba.shape[2] == 4 else "rgb24"
+        else:
+            fmt = "rgba64le" if rgba.shape[2] == 4 else "rgb48le"
+            rgba = rgba.astype("<u2", copy=False)
         # from_ndarray copies the pixels, so the queue never holds the caller's buffer.
-        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgba), format="rgba" if rgba.shape[2] == 4 else "rgb24")
+        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgba), format=fmt)
         self._queue.put(frame)
 
     def close(self) -> Path:
@@ -361,3 +389,10 @@ class VideoWriter:
             self.close()
         else:
             self.abort()
+
+
+def encoder_options(encoder: str, crf: int, preset: str) -> dict:
+    """The private options of FFmpeg encoder ``encoder`` for a CRF and preset in x264's terms."""
+    from uwmr.video.codecs import encoder_options as options_for
+    kind = "hevc" if ("265" in encoder or "hevc" in encoder) else "h264"
+    return options_for(kind, encoder, crf, preset)

@@ -29,7 +29,7 @@ def _field_widget(label: str, value, meta: dict, typ):
         return imgui.checkbox(label, value)
     if choices:
         i = choices.index(value) if value in choices else 0
-        changed, i = imgui.combo(label, i, list(choices))
+        changed, i = imgui.combo(label, i, [str(c) for c in choices])
         return changed, choices[i]
     if typ is int:
         if lo is not None and hi is not None and hi - lo <= 4096:
