@@ -1,8 +1,12 @@
 """Joining the chunks of a split render into one MP4 without re-encoding.
 
-Each chunk is an H.264 stream that starts with an IDR frame and has closed GOPs, encoded with the
-same settings (so the same SPS/PPS): its packets are copied into one output stream, their
-timestamps shifted by the frames before the chunk. The source's audio is added once (from
+Each chunk is an H.264 or HEVC stream that starts with an IDR frame, encoded with the same
+settings (so the same SPS/PPS or hvcC): its packets are copied into one output stream, their
+timestamps shifted by the frames before the chunk. x265's reorder delay depends on a stream's
+length (a two-frame chunk has none, a longer one starts its dts two frames early), so a chunk's
+first decode timestamps may fall at or before the previous chunk's last: they are moved up by a
+tick each, which keeps the decode order and every presentation time (the MP4 time base has 512+
+ticks a frame). The source's audio is added once (from
 ``video.start``, as a one-process render does), the 360° metadata is written once, and the file
 is renamed into place only when complete.
 """
@@ -56,8 +60,12 @@ def join_chunks(chunks, out, fps, audio_from=None, audio_start: float = 0.0, sph
         try:
             stream = container.add_stream_from_template(inputs[0].streams.video[0])
             stream.time_base = inputs[0].streams.video[0].time_base
+            tag = inputs[0].streams.video[0].codec_context.codec_tag
+            if tag == "hvc1":  # the template drops it, and the muxer would write hev1
+                stream.codec_context.codec_tag = tag
             audio = _AudioTrack.open(audio_from, container, float(audio_start)) if audio_from else None
             frames = 0
+            last_dts = None
             for chunk in inputs:
                 src = chunk.streams.video[0]
                 # The chunk's frame k is the output's frame (frames + k): shift by whole frames.
@@ -70,6 +78,13 @@ def join_chunks(chunks, out, fps, audio_from=None, audio_start: float = 0.0, sph
                         raise InputError(f"{out}: chunk {chunk.name} does not start with a key frame")
                     packet.pts = None if packet.pts is None else packet.pts + shift
                     packet.dts = None if packet.dts is None else packet.dts + shift
+                    if packet.dts is not None:
+                        if last_dts is not None and packet.dts <= last_dts:
+                            packet.dts = last_dts + 1
+                            if packet.pts is not None and packet.dts > packet.pts:
+                                raise InputError(f"{out}: chunk {chunk.name} reorders frames across its "
+                                                 "start and cannot be joined without re-encoding")
+                        last_dts = packet.dts
                     packet.stream = stream
                     container.mux(packet)
                     count += 1

@@ -268,6 +268,7 @@ class VideoWriter:
             raise
 
         self.frames_written = 0
+        self._last_dts = None
         self._reformatter = VideoReformatter()
         self._error: BaseException | None = None
         self._state = "open"  # -> "closed" or "aborted"
@@ -289,10 +290,23 @@ class VideoWriter:
     def _encode(self, frame: av.VideoFrame) -> None:
         yuv = self._reformatter.reformat(frame, format=self.pix_fmt, dst_colorspace="ITU709", dst_color_range="MPEG")
         yuv.pts = self.frames_written
-        self._container.mux(self._stream.encode(yuv))
+        self._mux_video(self._stream.encode(yuv))
         self.frames_written += 1
         if self._audio is not None:
             self._audio.write_until(self.frames_written / self.rate)
+
+    def _mux_video(self, packets) -> None:
+        """Mux encoded packets, mending a garbage decode timestamp: FFmpeg's libx265 wrapper
+        sometimes leaves the dts of a stream of one or two frames (no reordering) uninitialised
+        (0x7F7F7F7F7F7F7F7F, -8589934593), which the MP4 muxer refuses ("not yet implemented").
+        A real dts is at most the reorder delay (x265: <= 16 frames) before its pts, never after."""
+        for packet in packets:
+            if packet.pts is not None and packet.time_base:
+                slack = round(64 / self.rate / packet.time_base)
+                if packet.dts is None or packet.dts > packet.pts or packet.dts < packet.pts - slack:
+                    packet.dts = packet.pts if self._last_dts is None else max(self._last_dts + 1, packet.pts)
+            self._last_dts = packet.dts
+            self._container.mux(packet)
 
     def _raise_if_failed(self) -> None:
         if self._error is not None:
@@ -351,7 +365,7 @@ class VideoWriter:
         self._thread.join()
         self._raise_if_failed()
         try:
-            self._container.mux(self._stream.encode(None))
+            self._mux_video(self._stream.encode(None))
             if self._audio is not None:
                 self._audio.finish(self.frames_written / self.rate)
             self._container.close()
