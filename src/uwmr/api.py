@@ -10,6 +10,7 @@ Example
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from contextlib import contextmanager
@@ -81,17 +82,32 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
     return check_scene(scene)
 
 
-def _place_in_view(scene: Scene, objects: list, distance: float = 2.0, spacing: float = 0.7) -> None:
-    """Models added with ``--model``: in a row across the view, ``distance`` m along the camera's
-    forward direction (the final camera, after --set and the view flags), unless --set gave their
-    position."""
-    from .render.camera import Camera
+def _place_in_view(scene: Scene, objects: list, distance: float = 2.0) -> None:
+    """Models added with ``--model``: side by side across the view by their fitted boxes, a gap
+    apart, ``distance`` m along the camera's forward direction (the final camera, after --set and
+    the view flags; :func:`uwmr.placement.arrange`), unless --set gave their position."""
+    from .placement import arrange
+    from .render.model import load_model
 
     mine = [o for o in objects if o.position == [0.0, 0.0, 0.0]]
-    cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov)
-    for i, o in enumerate(mine):
-        p = cam.forward * distance + cam.right * spacing * (i - (len(mine) - 1) / 2)
-        o.position = [round(float(v), 4) for v in p]
+    if mine:
+        cam = view_camera(scene)
+        models = [load_model(Path(o.model), textures=False) for o in mine]
+        arrange(mine, models, cam, distance, tan_half_width=_row_width(scene, cam))
+
+
+def view_camera(scene: Scene):
+    """The scene's camera (its aspect; an equirect frame's forward view, 2:1)."""
+    from .render.camera import Camera
+    c, o = scene.camera, scene.output
+    aspect = 2.0 if c.projection == "equirect" else o.width / o.height
+    return Camera(c.yaw, c.pitch, c.fov, aspect)
+
+
+def _row_width(scene: Scene, cam) -> float:
+    """tan of half the width a row of added models may take: the view's; 60° either side of
+    forward in an equirect frame (it sees all round, but a row should stay in front)."""
+    return math.tan(math.radians(60.0)) if scene.camera.projection == "equirect" else cam.tan_half()[0]
 
 
 #: Longest side (m) of a model added with ``--model`` or the window's *Add model*.

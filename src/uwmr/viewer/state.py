@@ -185,11 +185,22 @@ class ViewerState:
 
     # -- objects -----------------------------------------------------------------------------
     def add_model(self, path) -> bool:
-        """Add ``path`` 2 m in front of the camera, 0.5 m long and side-on (:func:`uwmr.api.placed_model`)."""
+        """Add ``path`` 0.5 m long and side-on (:func:`uwmr.api.placed_model`), 2 m in front of the
+        camera: right of the models already in view, a gap from their boxes, or in the middle when
+        there is no room (:func:`uwmr.placement.arrange`, as ``--model`` places them)."""
         def add():
             from ..api import placed_model
+            from ..placement import arrange, fits_in_view, image_right_edge
+            from ..render.model import load_model
 
-            obj = placed_model(path, (self.camera().forward * 2.0).tolist())  # a broken file fails here
+            obj = placed_model(path, [0.0, 0.0, 0.0])  # a broken file fails here
+            cam = self.camera()
+            shown = [o for o in self.scene.objects if o.visible and o.animation == "none"]
+            edge = image_right_edge(shown, [self.renderer.model_of(o) for o in shown], cam)
+            model = load_model(Path(obj.model), textures=False)
+            end = arrange([obj], [model], cam, start=edge)
+            if edge is not None and not fits_in_view(end, cam):
+                arrange([obj], [model], cam)  # no room beside them: in the middle
             self.scene.objects.append(obj)
             self.selected = len(self.scene.objects) - 1
             self.status = f"added {Path(path).name}"
