@@ -19,8 +19,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import gltf_factory as gf  # noqa: E402
 
 from uwmr import api  # noqa: E402
-from uwmr.analysis import srgb_to_linear  # noqa: E402
-from uwmr.analysis.equirect import direction_to_uv, equirect_directions, solid_angles  # noqa: E402
+from uwmr.analysis.equirect import equirect_directions, solid_angles  # noqa: E402
 from uwmr.gltf.sampling import Channel, sample  # noqa: E402
 from uwmr.render.camera import Camera  # noqa: E402
 from uwmr.scene import ObjectParams, scene_from_dict  # noqa: E402

@@ -169,7 +169,10 @@ def open_video(scene: Scene, packed: bool = False):
         raise ParameterError(f"{scene.where('video.path')}: the scene has no video; pass --video or set "
                              "video.path")
     try:
-        decode = decoder_for(scene)[0]
+        from .video.reader import STILL_EXTENSIONS
+        # A still is read once, in software: video.decode is for videos.
+        still = Path(scene.video.path).suffix.lower() in STILL_EXTENSIONS
+        decode = "software" if still else decoder_for(scene)[0]
         if packed:
             return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
                                require_equirect=False, decode=decode)

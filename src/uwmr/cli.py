@@ -363,10 +363,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     fmt = argparse.RawDescriptionHelpFormatter
-    p = sub.add_parser("render", help="render the scene to an H.264 MP4 video", epilog=SCENE_HELP,
+    p = sub.add_parser("render", help="render the scene to an H.264 or HEVC MP4 video", epilog=SCENE_HELP,
                        formatter_class=fmt,
-                       description="Render the composited view to an MP4 (H.264, yuv420p), with a progress "
-                                   "bar. The file appears at OUT only when it is complete.")
+                       description="Render the composited view to an MP4 (H.264 or HEVC: output.codec), with a "
+                                   "progress bar. The file appears at OUT only when it is complete.")
     _scene_args(p)
     p.add_argument("-o", "--output", required=True, type=Path, metavar="OUT.mp4", help="output video")
     length = p.add_mutually_exclusive_group()
