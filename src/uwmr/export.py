@@ -67,11 +67,15 @@ def open_video(scene: Scene, packed: bool = False):
         raise ParameterError(f"{scene.where('video.path')}: the scene has no video; pass --video or set "
                              "video.path")
     try:
+        from .video.reader import STILL_EXTENSIONS
+        # A still is read once, in software: video.decode is for videos.
+        still = Path(scene.video.path).suffix.lower() in STILL_EXTENSIONS
+        decode = "software" if still else decoder_for(scene)[0]
         if packed:
             return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
-                               require_equirect=False)
+                               require_equirect=False, decode=decode)
         return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
-                           eye=scene.video.eye, loop=scene.video.loop)
+                           eye=scene.video.eye, loop=scene.video.loop, decode=decode)
     except InputError as exc:
         if scene.source_file is None or scene.given.get("video.path") == "command line":
             raise  # the message names the video, which the scene file did not
@@ -101,8 +105,36 @@ def make_renderer(ctx, scene: Scene):
 
 
 def encoder_options(scene: Scene) -> dict:
-    """The encoder settings of a render (``output.crf``, ``output.preset``) as VideoWriter options."""
-    return {"crf": scene.output.crf, "preset": scene.output.preset}
+    """The encoder settings of a render (``output.codec``, ``encoder``, ``bit_depth``, ``crf``,
+    ``preset``) as VideoWriter options."""
+    return encoding_for(scene).writer_options()
+
+
+def encoding_for(scene: Scene):
+    """The :class:`uwmr.video.codecs.Encoding` of a video export of ``scene``: raises the one-line
+    ParameterError of a size H.264 players cannot decode, 10-bit H.264 or an unavailable NVENC."""
+    from .video.codecs import choose_encoding
+    o = scene.output
+    return choose_encoding(o.codec, o.encoder, o.width, o.height, o.fps, o.crf, o.preset, o.bit_depth,
+                           where=scene.where)
+
+
+def decoder_for(scene: Scene) -> tuple:
+    """(``software`` or ``cuda``, why) for ``video.decode`` (raises where ``cuda`` is forced and
+    unavailable)."""
+    from .video.codecs import choose_decoder
+    return choose_decoder(scene.video.decode, where=scene.where)
+
+
+def with_resolved_encoding(scene: Scene) -> Scene:
+    """A copy of ``scene`` whose ``output.codec`` and ``output.encoder`` are what ``auto`` chose
+    here, so that every chunk of a split render encodes alike (and joins) wherever it runs."""
+    import copy
+    e = encoding_for(scene)
+    out = copy.copy(scene)
+    out.output = copy.copy(scene.output)
+    out.output.codec, out.output.encoder = e.codec, ("nvenc" if e.hardware else "software")
+    return out
 
 
 def writer_options(spherical, audio, start) -> dict:

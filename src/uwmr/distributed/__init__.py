@@ -17,7 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import InputError, ParameterError
-from ..export import check_output, frame_times, needs_packed_source, open_video
+from ..export import check_output, frame_times, needs_packed_source, open_video, with_resolved_encoding
 from ..scene import Scene
 from .split import chunk_ranges
 
@@ -62,6 +62,7 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
         raise ParameterError(f"--gpus-per-worker {gpus_per_worker!r}: expected a number >= 0")
     ray = runtime.require_ray()
     out = check_output(out, (".mp4",))
+    scene = with_resolved_encoding(scene)  # every chunk with the encoder chosen here
     # The driver checks the source (and the frame count) before any worker starts.
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         times = frame_times(scene, source, frames, duration)

@@ -42,6 +42,8 @@ def coerce(cls, name: str, value: Any, where: str):
         lo, hi = meta["lo"], meta["hi"]
         if (lo is not None and v < lo) or (hi is not None and v > hi):
             raise ParameterError(f"{where}: {v!r} is out of range [{lo}, {hi}]")
+        if meta["choices"] and v not in meta["choices"]:  # a number from a few (output.bit_depth)
+            raise ParameterError(f"{where}: {v!r} is not one of {', '.join(map(str, meta['choices']))}")
         return v
 
     if typ is bool:
