@@ -1,0 +1,91 @@
+"""The footage's noise level function and blur, estimated on generated footage of known noise and blur
+(issue 19: within 20 %), and on the real photo and video (stated, not pinned)."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from uwmr.analysis.camera_match import LUMA, estimate_camera
+
+from .camera_footage import footage, noise_sigma, sharp_scene
+
+H, W = 288, 384
+
+
+@functools.lru_cache(maxsize=2)
+def _scene(seed: int):
+    return sharp_scene(H, W, seed)
+
+
+@pytest.mark.parametrize("signal_dependent", [False, True], ids=["constant", "signal"])
+@pytest.mark.parametrize("noise", [2.0, 5.0, 10.0])
+@pytest.mark.parametrize("blur", [0.5, 1.0, 2.0])
+def test_noise_and_blur_within_20_percent(blur, noise, signal_dependent):
+    seed = int(blur * 2) % 2
+    img = footage(H, W, blur, noise, signal_dependent, seed, scene=_scene(seed))
+    est = estimate_camera(img)
+    levels = np.asarray(est.levels)
+    sigma = np.asarray(est.sigma)
+    measured = np.isfinite(sigma)
+    # The generated frames cover the middle of the range: at least 4 of the 8 bins per channel.
+    assert measured.sum(axis=0).min() >= 4
+    true = noise_sigma(levels, noise, signal_dependent)[:, None] * np.ones(3)
+    rel = np.abs(sigma[measured] / true[measured] - 1)
+    assert rel.max() < 0.2, (rel.max(), sigma, true[:, 0])
+    if not signal_dependent:
+        # Independent channels: luma's σ is |LUMA| σ, and the channels' correlation is 0.
+        ok = np.isfinite(est.sigma_luma)
+        luma = np.asarray(est.sigma_luma)[ok] / (np.linalg.norm(LUMA) * noise)
+        assert np.abs(luma - 1).max() < 0.2
+        assert np.abs(np.asarray(est.correlation) - np.eye(3)).max() < 0.15
+    assert abs(est.blur / blur - 1) < 0.2, est.blur
+    for half in (est.blur_top, est.blur_bottom):
+        assert not np.isfinite(half) or abs(half / blur - 1) < 0.25
+    assert min(est.edges) >= 10
+
+
+def test_luma_grain_gives_correlated_channels():
+    """Grain that is mostly luma (compressed video's) reads as correlated channels."""
+    rng = np.random.default_rng(3)
+    base = footage(H, W, 1.0, 0.0, False, 0, scene=_scene(0)).astype(float)
+    grain = 4.0 * rng.standard_normal((H, W, 1)) + 1.0 * rng.standard_normal((H, W, 3))
+    img = np.clip(np.round(base + grain), 0, 255).astype(np.uint8)
+    est = estimate_camera(img)
+    expected = 16.0 / 17.0
+    off = np.asarray(est.correlation)[[0, 0, 1], [1, 2, 2]]
+    assert np.abs(off - expected).max() < 0.1, off
+    s = est.noise_at(128.0, 1)
+    assert abs(s / np.sqrt(17.0) - 1) < 0.2
+
+
+def test_blur_differs_between_halves():
+    """A frame sharper at the top than at the bottom gives two halves' blur."""
+    sc = _scene(1)
+    top = footage(H, W, 0.6, 3.0, False, 1, scene=sc)
+    bottom = footage(H, W, 1.8, 3.0, False, 1, scene=sc)
+    img = np.concatenate([top[: H // 2], bottom[H // 2:]])
+    est = estimate_camera(img)
+    assert abs(est.blur_top / 0.6 - 1) < 0.25, est.blur_top
+    assert abs(est.blur_bottom / 1.8 - 1) < 0.25, est.blur_bottom
+
+
+def test_linear_float_frames_are_encoded_first():
+    img = footage(H, W, 1.0, 5.0, False, 0, scene=_scene(0))
+    from uwmr.analysis.color import srgb_to_linear
+    lin = srgb_to_linear(img.astype(np.float32) / 255.0)
+    a, b = estimate_camera(img), estimate_camera(lin)
+    assert np.allclose(np.nan_to_num(a.sigma), np.nan_to_num(b.sigma), atol=0.05)
+    assert abs(a.blur - b.blur) < 0.02
+
+
+def test_real_footage_estimates_are_stated(shared_data):
+    """The coral photo (top eye) and the Bled video: finite, plausible estimates (docs state them)."""
+    from uwmr.video.reader import VideoSource
+    for name, layout in (("coral.jpg", "top-bottom"), ("bled_lake_360.webm", "mono")):
+        with VideoSource(shared_data / "panoramas" / name, layout=layout) as src:
+            est = estimate_camera(src.frame_at(0.0))
+        assert 0.1 < est.noise_at(128.0) < 10.0
+        assert 0.2 < est.blur < 5.0
