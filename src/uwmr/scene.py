@@ -173,6 +173,22 @@ class OutputParams:
 
 
 @dataclass
+class CameraMatchParams:
+    # Issue 19 (uwmr.analysis.camera_match): the objects get the footage's blur and grain.
+    mode: str = param("auto", "match the objects to the camera: auto estimates the footage's blur and "
+                      "noise from the video, manual uses blur and noise below, off draws them clean",
+                      choices=("auto", "manual", "off"))
+    noise: float = param(1.5, "manual mode: the grain's standard deviation at every brightness "
+                         "(auto: the estimate at mid grey is shown)", unit="8-bit levels", lo=0.0, hi=64.0)
+    blur: float = param(1.0, "manual mode: the footage's blur as a Gaussian sigma (auto: the estimate)",
+                        unit="source px", lo=0.0, hi=16.0)
+    strength: float = param(1.0, "scale of the blur and the grain applied (1 = as estimated, 0 = none)",
+                            lo=0.0, hi=2.0)
+    refresh: float = param(3.0, "auto mode: seconds of video between two estimates", unit="s",
+                           lo=0.1, hi=86400.0)
+
+
+@dataclass
 class ObjectParams:
     model: str = param("", "glTF/GLB/OBJ file", rebuild=True)
     position: list = param([0.0, 0.0, -2.0], "position (swim: centre of the swim volume)", unit="m",
@@ -209,6 +225,7 @@ SECTIONS = {
     "godrays": GodraysParams,
     "particles": ParticlesParams,
     "output": OutputParams,
+    "camera_match": CameraMatchParams,
 }
 
 
@@ -225,6 +242,7 @@ class Scene:
     godrays: GodraysParams = field(default_factory=GodraysParams)
     particles: ParticlesParams = field(default_factory=ParticlesParams)
     output: OutputParams = field(default_factory=OutputParams)
+    camera_match: CameraMatchParams = field(default_factory=CameraMatchParams)
     objects: list = field(default_factory=list)
     base_dir: Path = field(default_factory=Path.cwd, repr=False, compare=False)
     #: The TOML file this scene was read from (for error messages), or None.
@@ -560,6 +578,13 @@ def overridden(scene: Scene) -> list[str]:
         rules.append((["video.eye"], 'video.layout = "mono"', "it picks the eye of a stereo source"))
     if scene.camera.stereo == "mono":
         rules.append((["camera.ipd"], 'camera.stereo = "mono"', "it separates the eyes of a stereo output"))
+    if scene.camera_match.mode != "manual":
+        rules.append((["camera_match.noise", "camera_match.blur"],
+                      f'camera_match.mode = "{scene.camera_match.mode}"',
+                      "set camera_match.mode=manual to use {them}"))
+    if scene.camera_match.mode != "auto":
+        rules.append((["camera_match.refresh"], f'camera_match.mode = "{scene.camera_match.mode}"',
+                      "only the auto mode re-estimates"))
     if scene.camera.projection == "equirect":
         rules.append((["camera.yaw", "camera.pitch", "camera.fov"], 'camera.projection = "equirect"',
                       "the 360° frame has every direction"))

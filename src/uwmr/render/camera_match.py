@@ -1,0 +1,189 @@
+"""Camera matching on the GPU (issue 19): the object layer gets the footage's blur and grain.
+
+:class:`CameraMatch` keeps the estimate of the footage (auto mode: :func:`uwmr.analysis.camera_match.
+estimate_camera`, once per ``camera_match.refresh`` seconds of video, from the first frame a slot
+renders) and :class:`CameraMatchPass` applies it: ``camera_match_blur.frag`` blurs the premultiplied
+layer along x, ``camera_match.frag`` along y, adds the grain and writes the result for blending over
+the background (numpy reference: :mod:`uwmr.analysis.camera_grain`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis.camera_grain import gaussian_taps, output_blur
+from ..analysis.camera_match import NLF_BINS, CameraEstimate, estimate_camera
+from . import shaders
+from .gl_utils import NEAREST, set_uniform
+
+MAX_RADIUS = 24
+#: The equirect view's objects come bilinearly from cube faces of about one output pixel per texel.
+CUBE_RESAMPLE_VARIANCE = 1.0 / 6.0
+
+
+def manual_estimate(noise: float, blur: float) -> CameraEstimate:
+    """The estimate of manual mode: a constant σ in every channel, uncorrelated, one blur."""
+    levels = (np.arange(NLF_BINS) + 0.5) * 256.0 / NLF_BINS
+    return CameraEstimate(levels=levels.tolist(), sigma=[[noise] * 3] * NLF_BINS,
+                          sigma_luma=[noise * float(np.linalg.norm([0.299, 0.587, 0.114]))] * NLF_BINS,
+                          correlation=np.eye(3).tolist(), blur=blur, blur_top=blur, blur_bottom=blur)
+
+
+def cholesky(corr) -> np.ndarray:
+    """The correlation's Cholesky factor (made positive definite first: estimated values may not be)."""
+    c = np.asarray(corr, float)
+    w, v = np.linalg.eigh(0.5 * (c + c.T))
+    c = (v * np.maximum(w, 1e-3)) @ v.T
+    d = np.sqrt(np.diag(c))
+    return np.linalg.cholesky(c / np.outer(d, d))
+
+
+@dataclass
+class MatchSettings:
+    """One view's camera-matching numbers (what the passes' uniforms get)."""
+
+    sigma_out: float          # blur σ, output px
+    levels: np.ndarray        # (8,) code values
+    sigma: np.ndarray         # (8, 3) code values
+    chol: np.ndarray          # (3, 3)
+    strength: float
+    frame: int
+    seed: int
+    src_size: tuple           # the uploaded frame's (w, h)
+    mipmapped: bool
+
+
+class CameraMatch:
+    """The footage's estimate for the renderer: auto (re-estimated per slot), manual or off."""
+
+    def __init__(self):
+        self.estimate: CameraEstimate | None = None
+        self.slot = None
+        self.seconds = 0.0  # time the last estimate took (for the bench and the panel)
+
+    def active(self, scene) -> bool:
+        cm = scene.camera_match
+        return cm.mode != "off" and cm.strength > 0
+
+    def slot_of(self, scene, t: float) -> int:
+        """The refresh slot of scene time ``t``: slots of ``refresh`` seconds from ``video.start``."""
+        return int(math.floor((t - scene.video.start) / scene.camera_match.refresh + 1e-6))
+
+    def update(self, scene, t: float, image) -> CameraEstimate | None:
+        """The estimate for the frame at ``t`` (``image``: the eye's frame as uploaded)."""
+        cm = scene.camera_match
+        if cm.mode == "manual":
+            return manual_estimate(cm.noise, cm.blur)
+        if cm.mode == "off":
+            return None
+        slot = self.slot_of(scene, t)
+        if self.estimate is None or slot != self.slot:
+            self.set_from(image, slot)
+        return self.estimate
+
+    def set_from(self, image, slot: int) -> None:
+        """Estimate from ``image`` for ``slot`` (a chunk of a split render gives the slot's first frame)."""
+        import time
+        t0 = time.perf_counter()
+        self.estimate = estimate_camera(image)
+        self.seconds = time.perf_counter() - t0
+        self.slot = slot
+
+    def settings(self, scene, est: CameraEstimate, k: float, mipmapped: bool, own: float,
+                 frame: int, src_size) -> MatchSettings:
+        """The numbers of one view at ``k`` output px per source px (``own``: the objects' own
+        resampling variance, output px²)."""
+        cm = scene.camera_match
+        blur = est.blur if np.isfinite(est.blur) else 0.0
+        sigma = np.nan_to_num(est.nlf_table(), nan=0.0)
+        return MatchSettings(output_blur(cm.strength * blur, k, mipmapped, own),
+                             np.asarray(est.levels, float), sigma, cholesky(est.correlation),
+                             cm.strength, int(frame), int(scene.output.seed), tuple(src_size), mipmapped)
+
+
+class CameraMatchPass:
+    """The two passes; ``defines={"EQUIRECT": 1}`` for the equirect view's layer."""
+
+    def __init__(self, ctx, defines=None):
+        self.ctx = ctx
+        self.blur_prog = shaders.program(ctx, "fullscreen.vert", "camera_match_blur.frag")
+        self.prog = shaders.program(ctx, "fullscreen.vert", "camera_match.frag", defines)
+        self.blur_vao = ctx.vertex_array(self.blur_prog, [])
+        self.vao = ctx.vertex_array(self.prog, [])
+        self.size = None
+
+    def resize(self, size, depth=None) -> None:
+        """The layer (premultiplied colour, coverage) and the x-blurred copy at ``size``; ``depth``
+        is attached to the layer's framebuffer (the perspective view draws its objects into it)."""
+        key = (tuple(size), None if depth is None else depth.glo)
+        if self.size == key:
+            return
+        self._release_targets()
+        self.size = key
+        self.layer = self.ctx.texture(tuple(size), 4, dtype="f2")
+        self.tmp = self.ctx.texture(tuple(size), 4, dtype="f2")
+        for t in (self.layer, self.tmp):
+            t.filter = (NEAREST, NEAREST)
+        self.layer_fbo = self.ctx.framebuffer([self.layer], depth)
+        self.tmp_fbo = self.ctx.framebuffer([self.tmp])
+
+    def _common(self, p, s: MatchSettings, layout: int, wrap_x: bool) -> None:
+        taps = gaussian_taps(s.sigma_out)
+        r = len(taps) // 2
+        full = np.zeros(2 * MAX_RADIUS + 1, np.float32)
+        full[:len(taps)] = taps
+        p["u_taps"].write(full.tobytes())
+        set_uniform(p, "u_radius", r)
+        set_uniform(p, "u_wrap_x", int(wrap_x))
+        set_uniform(p, "u_layout", layout)
+        if "u_size" in p:
+            p["u_size"].value = tuple(int(v) for v in self.layer.size)
+
+    def apply(self, s: MatchSettings, target_fbo, *, layout: int = 0, wrap_x: bool = False,
+              region=(0.0, 0.0, 1.0, 1.0), eye: int = 0, camera=None) -> None:
+        """Blur :attr:`layer`, add the grain and blend it over ``target_fbo``'s colour."""
+        ctx = self.ctx
+        ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
+        self.tmp_fbo.use()
+        self.layer.use(0)
+        set_uniform(self.blur_prog, "u_layer", 0)
+        self._common(self.blur_prog, s, layout, wrap_x)
+        self.blur_vao.render(vertices=3)
+
+        p = self.prog
+        target_fbo.use()
+        self.tmp.use(0)
+        set_uniform(p, "u_layer", 0)
+        self._common(p, s, layout, wrap_x)
+        if camera is not None:
+            from .passes import bind_view
+            bind_view(p, camera)
+        set_uniform(p, "u_src_region", tuple(float(v) for v in region))
+        set_uniform(p, "u_src_size", tuple(float(v) for v in s.src_size))
+        set_uniform(p, "u_mipmapped", int(s.mipmapped))
+        p["u_levels"].write(np.asarray(s.levels, np.float32).tobytes())
+        p["u_sigma"].write(np.asarray(s.sigma, np.float32).tobytes())
+        set_uniform(p, "u_chol", s.chol)
+        set_uniform(p, "u_strength", float(s.strength))
+        p["u_frame"].value = int(s.frame) & 0xFFFFFFFF
+        p["u_key"].value = (int(s.seed) * 64) & 0xFFFFFFFF
+        set_uniform(p, "u_eye", int(eye))
+        ctx.enable(ctx.BLEND)
+        ctx.blend_func = (ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA)
+        self.vao.render(vertices=3)
+        ctx.blend_func = ctx.DEFAULT_BLENDING
+        ctx.disable(ctx.BLEND)
+
+    def _release_targets(self) -> None:
+        if self.size is not None:
+            for o in (self.layer_fbo, self.tmp_fbo, self.layer, self.tmp):
+                o.release()
+        self.size = None
+
+    def release(self) -> None:
+        self._release_targets()
+        for o in (self.blur_vao, self.vao, self.blur_prog, self.prog):
+            o.release()
