@@ -12,10 +12,11 @@ from uwmr.render.camera_match import CameraMatchPass, MatchSettings, cholesky
 LEVELS = (np.arange(8) + 0.5) * 32.0
 
 
-def _settings(sigma_out=1.3, frame=7, seed=3, size=(96, 48), corr=None):
+def _settings(blur_src=1.3, frame=7, seed=3, size=(96, 48), corr=None):
     sig = np.stack([np.linspace(2, 8, 8), np.linspace(3, 5, 8), np.full(8, 4.0)], axis=1)
     corr = np.eye(3) if corr is None else corr
-    return MatchSettings(sigma_out, LEVELS, sig, cholesky(corr), 1.0, frame, seed, size, False)
+    # own = 1/6 takes off the bilinear tent the shader adds at k = 1: σ_out = blur_src.
+    return MatchSettings(blur_src, 1.0 / 6.0, LEVELS, sig, cholesky(corr), 1.0, frame, seed, size, False)
 
 
 def _scene(h, w, seed=0):
@@ -54,11 +55,13 @@ def test_gpu_matches_numpy_reference(ctx):
     src = np.stack([xx + 0.5, yy + 0.5], -1).astype(float)
     grain = cg.grain_field(src, (w, h), np.ones((h, w)), s.frame, s.seed, 0, mipmapped=False)
     layer16 = layer.astype(np.float16).astype(np.float64)
-    ref = cg.apply_reference(bg, layer16, s.sigma_out, grain, LEVELS, s.sigma, s.chol, wrap_x=True)
+    sigma_out = cg.output_blur(s.blur_src, 1.0, False, s.own)
+    assert sigma_out == pytest.approx(1.3)
+    ref = cg.apply_reference(bg, layer16, sigma_out, grain, LEVELS, s.sigma, s.chol, wrap_x=True)
     # float16 intermediate (the x-blurred layer) bounds the difference.
     assert np.abs(out - ref).max() < 2e-3, np.abs(out - ref).max()
     # Outside the blurred silhouette the background is exactly as it was.
-    far = cg.blur_layer(layer, s.sigma_out, True)[..., 3] == 0
+    far = cg.blur_layer(layer, sigma_out, True)[..., 3] == 0
     assert far.sum() > 100 and np.array_equal(out[far], bg[far].astype(np.float32))
 
 

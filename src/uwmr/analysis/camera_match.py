@@ -33,8 +33,8 @@ across and along the edge are placed by their signed distance to the edge line; 
 fitted (Gauss–Newton) with a Gaussian-blurred step ``a + b Φ((d − δ0 − δ1 t) / σ)`` (``δ1`` takes
 up the error of the edge's direction). Pixels at many sub-pixel distances make the fit exact for a
 Gaussian PSF even at σ = 0.5 px. Fits that converge with a residual close to the noise and a
-contrast well above it are kept; the blur is their median σ, for the top and the bottom half of the frame
-separately. (The median of the sharper half, on the idea that soft edges are soft content, read
+contrast well above it are kept; each half of the frame (top, bottom) gets their median σ, and the frame's
+blur is the sharper half's (with at least ``MIN_EDGES`` edges): soft content only widens edges. (The median of the sharper half, on the idea that soft edges are soft content, read
 0.44 for 0.5 px on the generated footage: the fits' scatter, not content, makes the sharp tail;
 the plain median read 0.48-1.00 for 0.5-2 px.)
 """
@@ -51,6 +51,8 @@ from scipy.special import ndtr
 NLF_BINS = 8
 #: Fewest flat blocks a bin needs for an estimate.
 MIN_BLOCKS = 12
+#: Fewest fitted edges a half of the frame needs for its blur to count.
+MIN_EDGES = 5
 BLOCK = 8
 #: Immerkær's mask, normalised so that white noise of σ gives a residual of σ.
 IMMERKAER = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], float) / 6.0
@@ -302,7 +304,7 @@ def _median(sig: np.ndarray) -> float:
     return float(np.median(sig)) if len(sig) else float("nan")
 
 
-def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 2000):
+def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000):
     """Equivalent Gaussian σ (source px) of an (h, w, 3) code-value image: (all, top, bottom, counts)."""
     h = img.shape[0]
     sig_all, top_all = [], []
@@ -317,8 +319,11 @@ def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 2000):
         top_all.append((rows[ok] + ys.start) < h / 2)
     sig = np.concatenate(sig_all) if sig_all else np.zeros(0)
     top = np.concatenate(top_all) if top_all else np.zeros(0, bool)
-    return (_median(sig), _median(sig[top]), _median(sig[~top]),
-            [int(top.sum()), int((~top).sum())])
+    halves = [_median(sig[m]) for m in (top, ~top) if m.sum() >= MIN_EDGES]
+    # Soft content (clouds, light shafts) only ever widens an edge: the sharper half's σ is the
+    # camera's (the coral photo: 2.2 px over its cloudy top, 0.5 px over the reef below).
+    blur = min(halves) if halves else _median(sig)
+    return blur, _median(sig[top]), _median(sig[~top]), [int(top.sum()), int((~top).sum())]
 
 
 def estimate_camera(image: np.ndarray) -> CameraEstimate:

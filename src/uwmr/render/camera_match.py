@@ -14,12 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analysis.camera_grain import gaussian_taps, output_blur
 from ..analysis.camera_match import NLF_BINS, CameraEstimate, estimate_camera
 from . import shaders
 from .gl_utils import NEAREST, set_uniform
 
-MAX_RADIUS = 24
 #: The equirect view's objects come bilinearly from cube faces of about one output pixel per texel.
 CUBE_RESAMPLE_VARIANCE = 1.0 / 6.0
 
@@ -45,7 +43,8 @@ def cholesky(corr) -> np.ndarray:
 class MatchSettings:
     """One view's camera-matching numbers (what the passes' uniforms get)."""
 
-    sigma_out: float          # blur σ, output px
+    blur_src: float           # the footage's blur σ times the strength, source px
+    own: float                # the objects' own resampling variance, output px²
     levels: np.ndarray        # (8,) code values
     sigma: np.ndarray         # (8, 3) code values
     chol: np.ndarray          # (3, 3)
@@ -92,15 +91,14 @@ class CameraMatch:
         self.seconds = time.perf_counter() - t0
         self.slot = slot
 
-    def settings(self, scene, est: CameraEstimate, k: float, mipmapped: bool, own: float,
+    def settings(self, scene, est: CameraEstimate, mipmapped: bool, own: float,
                  frame: int, src_size) -> MatchSettings:
-        """The numbers of one view at ``k`` output px per source px (``own``: the objects' own
-        resampling variance, output px²)."""
+        """The numbers of one view (``own``: the objects' own resampling variance, output px²); the
+        shaders scale the blur by the view's magnification of the source at each pixel."""
         cm = scene.camera_match
         blur = est.blur if np.isfinite(est.blur) else 0.0
         sigma = np.nan_to_num(est.nlf_table(), nan=0.0)
-        return MatchSettings(output_blur(cm.strength * blur, k, mipmapped, own),
-                             np.asarray(est.levels, float), sigma, cholesky(est.correlation),
+        return MatchSettings(cm.strength * blur, own, np.asarray(est.levels, float), sigma, cholesky(est.correlation),
                              cm.strength, int(frame), int(scene.output.seed), tuple(src_size), mipmapped)
 
 
@@ -109,7 +107,7 @@ class CameraMatchPass:
 
     def __init__(self, ctx, defines=None):
         self.ctx = ctx
-        self.blur_prog = shaders.program(ctx, "fullscreen.vert", "camera_match_blur.frag")
+        self.blur_prog = shaders.program(ctx, "fullscreen.vert", "camera_match_blur.frag", defines)
         self.prog = shaders.program(ctx, "fullscreen.vert", "camera_match.frag", defines)
         self.blur_vao = ctx.vertex_array(self.blur_prog, [])
         self.vao = ctx.vertex_array(self.prog, [])
@@ -130,13 +128,16 @@ class CameraMatchPass:
         self.layer_fbo = self.ctx.framebuffer([self.layer], depth)
         self.tmp_fbo = self.ctx.framebuffer([self.tmp])
 
-    def _common(self, p, s: MatchSettings, layout: int, wrap_x: bool) -> None:
-        taps = gaussian_taps(s.sigma_out)
-        r = len(taps) // 2
-        full = np.zeros(2 * MAX_RADIUS + 1, np.float32)
-        full[:len(taps)] = taps
-        p["u_taps"].write(full.tobytes())
-        set_uniform(p, "u_radius", r)
+    def _common(self, p, s: MatchSettings, layout: int, wrap_x: bool, region, camera) -> None:
+        # The blur's σ is computed per pixel from the view's magnification of the source.
+        set_uniform(p, "u_blur_src", float(s.blur_src))
+        set_uniform(p, "u_own", float(s.own))
+        set_uniform(p, "u_mipmapped", int(s.mipmapped))
+        set_uniform(p, "u_src_region", tuple(float(v) for v in region))
+        set_uniform(p, "u_src_size", tuple(float(v) for v in s.src_size))
+        if camera is not None:
+            from .passes import bind_view
+            bind_view(p, camera)
         set_uniform(p, "u_wrap_x", int(wrap_x))
         set_uniform(p, "u_layout", layout)
         if "u_size" in p:
@@ -150,20 +151,14 @@ class CameraMatchPass:
         self.tmp_fbo.use()
         self.layer.use(0)
         set_uniform(self.blur_prog, "u_layer", 0)
-        self._common(self.blur_prog, s, layout, wrap_x)
+        self._common(self.blur_prog, s, layout, wrap_x, region, camera)
         self.blur_vao.render(vertices=3)
 
         p = self.prog
         target_fbo.use()
         self.tmp.use(0)
         set_uniform(p, "u_layer", 0)
-        self._common(p, s, layout, wrap_x)
-        if camera is not None:
-            from .passes import bind_view
-            bind_view(p, camera)
-        set_uniform(p, "u_src_region", tuple(float(v) for v in region))
-        set_uniform(p, "u_src_size", tuple(float(v) for v in s.src_size))
-        set_uniform(p, "u_mipmapped", int(s.mipmapped))
+        self._common(p, s, layout, wrap_x, region, camera)
         p["u_levels"].write(np.asarray(s.levels, np.float32).tobytes())
         p["u_sigma"].write(np.asarray(s.sigma, np.float32).tobytes())
         set_uniform(p, "u_chol", s.chol)

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..scene import STEREO_CODES
 from .camera import Camera
+from .camera_match import CUBE_RESAMPLE_VARIANCE, CameraMatchPass
 from .gl_utils import LINEAR, NEAREST, set_uniform
 from .godrays import GodrayPass
 from .passes import BackgroundPass, OutputPass
@@ -119,7 +120,9 @@ class EquirectView:
         self.background = BackgroundPass(ctx, defines)
         self.godrays = GodrayPass(ctx, defines)
         self.output = OutputPass(ctx, defines)
+        self.camera_match = CameraMatchPass(ctx, defines)
         self.size = None
+        self.match_size = None
 
     def resize(self, hdr_tex) -> None:
         """Targets for the renderer's HDR texture: its framebuffer with the distances beside it."""
@@ -134,13 +137,27 @@ class EquirectView:
         self.distance.repeat_x = self.distance.repeat_y = False
         self.fbo = self.ctx.framebuffer([hdr_tex, self.distance])
 
+    def _match_targets(self, hdr_tex):
+        """The composite's framebuffer with the layers written apart, and the HDR target alone."""
+        self.camera_match.resize(hdr_tex.size)
+        key = (hdr_tex.glo, self.camera_match.layer.glo)
+        if self.match_size != key:
+            if self.match_size is not None:
+                self.fbo_layers.release()
+                self.fbo_hdr.release()
+            self.match_size = key
+            self.fbo_layers = self.ctx.framebuffer([hdr_tex, self.distance, self.camera_match.layer])
+            self.fbo_hdr = self.ctx.framebuffer([hdr_tex])
+        return self.fbo_layers
+
     def render(self, renderer, frame, draws, hdr_tex, out_fbo) -> None:
         """Render ``frame`` (the renderer's prepared frame) as an equirect image into ``out_fbo``."""
         scene = frame.scene
         w, h = hdr_tex.size
         self.resize(hdr_tex)
         stereo = scene.camera.stereo
-        fbo = self.fbo
+        match = frame.camera_match is not None
+        fbo = self._match_targets(hdr_tex) if match else self.fbo
         viewports = eye_viewports(stereo, w, h)
         eye_w = viewports[0][2]
         self.layers.resize(face_size(eye_w))
@@ -159,8 +176,13 @@ class EquirectView:
             with renderer._timed("background"):
                 fbo.use()
                 fbo.viewport = vp
-                self._composite(renderer, frame, cams, eye, (w, h))
+                self._composite(renderer, frame, cams, eye, (w, h), match)
         fbo.viewport = (0, 0, w, h)
+        if match:
+            with renderer._timed("camera_match"):
+                s = renderer.camera_settings(frame, own=CUBE_RESAMPLE_VARIANCE)
+                self.camera_match.apply(s, self.fbo_hdr, layout=STEREO_CODES[stereo], wrap_x=True,
+                                        region=renderer.source_region(0))
         godray_tex = None
         with renderer._timed("godrays"):
             if frame.effects.godrays:
@@ -174,10 +196,10 @@ class EquirectView:
     def _bind_stereo(prog, stereo: str) -> None:
         set_uniform(prog, "u_stereo", STEREO_CODES[stereo])
 
-    def _composite(self, renderer, frame, cams, eye: int, out_size) -> None:
+    def _composite(self, renderer, frame, cams, eye: int, out_size, match: bool = False) -> None:
         bg = self.background
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
-        p = bg.program(frame)
+        p = bg.program(frame, match)
         bg.bind(p, frame, renderer.shadow.depth)
         self.layers.bind(p, cams, 3, 4)
         set_uniform(p, "u_out_size", tuple(float(v) for v in out_size))
@@ -186,8 +208,11 @@ class EquirectView:
         bg.variants.fullscreen(p).render(vertices=3)
 
     def release(self) -> None:
-        for p in (self.layers, self.background, self.godrays, self.output):
+        for p in (self.layers, self.background, self.godrays, self.output, self.camera_match):
             p.release()
+        if self.match_size is not None:
+            self.fbo_layers.release()
+            self.fbo_hdr.release()
         if self.size is not None:
             self.fbo.release()
             self.distance.release()

@@ -159,10 +159,12 @@ class BackgroundPass:
         self.ctx = ctx
         self.variants = shaders.Variants(ctx, "fullscreen.vert", "background.frag", defines)
 
-    def program(self, frame):
-        """The variant for this frame's shadows, fog and video mip chain."""
+    def program(self, frame, camera_match: bool = False):
+        """The variant for this frame's shadows, fog and video mip chain (``camera_match``: the
+        equirect composite writes the layers apart, for :mod:`uwmr.render.camera_match`)."""
+        extra = {"CAMERA_MATCH": 1} if camera_match else {}
         return self.variants.get(SHADOWS_ON=frame.shadows, FOG_ON=frame.effects.fog,
-                                 MIPMAPPED=frame.video_mipmapped, SOFT_SHADOWS=frame.soft_shadows)
+                                 MIPMAPPED=frame.video_mipmapped, SOFT_SHADOWS=frame.soft_shadows, **extra)
 
     def bind(self, p, frame, shadow_depth) -> None:
         frame.video_tex.use(0)

@@ -34,6 +34,7 @@ from .gl_utils import GL_SRGB8_ALPHA8, LINEAR, NEAREST, build_mipmaps, set_unifo
 
 #: Build the video's mip chain only when the view shrinks it by more than this.
 MIPMAP_MINIFICATION = 1.4
+from .camera_match import CUBE_RESAMPLE_VARIANCE, CameraMatch, CameraMatchPass
 from .meshes import JOINT_UNIT, GpuModel, GpuPose
 from .model import load_model
 from .passes import AnalysisPass, BackgroundPass, ObjectPass, OutputPass, ShadowPass
@@ -139,6 +140,9 @@ class Frame:
     video_mipmapped: bool = True
     soft_shadows: bool = True        # 4-tap shadow filter (1 tap under the CPU budget)
     godrays_bilateral: bool = True   # depth-aware god-ray upsampling (bilinear under the budget)
+    #: The footage's grain and blur the objects get (CameraEstimate), None: camera matching off.
+    camera_match: object = None
+    grain_frame: int = 0             # the grain's frame index: a function of t (split renders)
 
 
 @dataclass
@@ -197,6 +201,9 @@ class Renderer:
         self.caustics = CausticPass(ctx, scene.caustics.resolution, scene.caustics.grid)
         self.godrays = GodrayPass(ctx)
         self.particles = ParticlePass(ctx)
+        self.camera_match = CameraMatch()
+        self.camera_match_pass = CameraMatchPass(ctx)
+        self._last_image = None
         self.equirect = None  # EquirectView, made on the first equirect frame
         #: ``"top-bottom"``/``"left-right"`` when the uploaded frame holds both eyes of a stereo
         #: source (stereo equirect output); ``None`` when it holds one eye.
@@ -319,6 +326,7 @@ class Renderer:
     def upload(self, image: np.ndarray) -> None:
         """Upload a video frame: (h, w, 4) uint8 sRGB, or float linear HDR."""
         h, w = image.shape[:2]
+        self._last_image = image
         linear = image.dtype != np.uint8
         key = (w, h, linear)
         if self.video_tex is None or self._video_key != key:
@@ -546,7 +554,7 @@ class Renderer:
                     cam, position=tuple(np.asarray(cam.right) * (sign * scene.camera.ipd / 2)))
                 # The left eye on top (GL rows count from the bottom) or on the left.
                 viewport = (0, (1 - eye) * eh, ew, eh) if top_bottom else (eye * ew, 0, ew, eh)
-                self._perspective(self.frame_with_camera(frame, eye_cam), draws, viewport=viewport)
+                self._perspective(self.frame_with_camera(frame, eye_cam), draws, viewport=viewport, eye=eye)
         else:
             self._perspective(frame, draws)
         self.last_frame = frame
@@ -589,12 +597,15 @@ class Renderer:
         ew, eh = self._eye_size
         cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov, ew / eh)
         effects = Effects.of(scene, float(np.max(irr)) > 0)
+        with self._timed("camera_match"):
+            estimate = self.camera_estimate(t) if draws else None
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,
                       effects=effects, fog_tex=self.fog_tex, caustic_tex=self.caustics.tex,
                       video_mipmapped=self.video_mipmapped,
                       soft_shadows=scene.lighting.soft_shadows,
-                      godrays_bilateral=scene.godrays.bilateral)
+                      godrays_bilateral=scene.godrays.bilateral, camera_match=estimate,
+                      grain_frame=int(round((t - scene.video.start) * scene.output.fps)))
 
         with self._timed("fog"):
             # The fog colour comes from the frame as filmed (before inverse tone mapping): §3.2 eq. 2
@@ -618,6 +629,26 @@ class Renderer:
             self.shadow.render(frame, draws if shadows else [])
         return frame, draws
 
+    def camera_image(self):
+        """The uploaded frame's first eye (what the camera-match estimate reads), or None."""
+        img = self._last_image
+        if img is None:
+            return None
+        x, y, sx, sy = self.source_region(0)
+        h, w = img.shape[:2]
+        return img[int(y * h):int((y + sy) * h), int(x * w):int((x + sx) * w)]
+
+    def camera_estimate(self, t: float):
+        """The footage's grain and blur for the frame at ``t`` (None when camera matching is off)."""
+        if not self.camera_match.active(self.scene):
+            return None
+        return self.camera_match.update(self.scene, t, self.camera_image())
+
+    def camera_settings(self, frame, own: float = 0.0):
+        """Camera matching's numbers for a view (``own``: the objects' resampling variance, px²)."""
+        return self.camera_match.settings(frame.scene, frame.camera_match, frame.video_mipmapped, own,
+                                          frame.grain_frame, self.video_tex.size)
+
     def _water_due(self, scene, t: float) -> bool:
         """Whether the water and caustic map are rendered this frame (``caustics.update_every``).
 
@@ -640,9 +671,10 @@ class Renderer:
             self._water_key = (key, t)
         return due
 
-    def _perspective(self, frame, draws, viewport=None) -> None:
+    def _perspective(self, frame, draws, viewport=None, eye: int = 0) -> None:
         """The perspective view of ``frame`` into :attr:`out_fbo` (``viewport``: one eye's half)."""
         effects = frame.effects
+        match = frame.camera_match is not None
         with self._timed("background"):
             fbo = self.bg_fbo if self.split is not None else self.hdr_fbo
             fbo.use()
@@ -650,7 +682,18 @@ class Renderer:
             self.background.render(frame, self.shadow.depth)
             self.hdr_fbo.use()
         with self._timed("objects"):
+            if match:
+                # The objects go into a layer of their own (sharing the depth buffer), matched to
+                # the camera and blended over the background, which keeps its filmed pixels.
+                cmp = self.camera_match_pass
+                cmp.resize(self._eye_size, self.hdr_depth)
+                cmp.layer_fbo.use()
+                cmp.layer_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
             self.objects.render(frame, draws, self.shadow.depth, self.specular_tex)
+        if match:
+            with self._timed("camera_match"):
+                cmp.apply(self.camera_settings(frame), self.hdr_fbo, eye=eye, camera=frame.camera)
+                self.hdr_fbo.use()
         with self._timed("particles"):
             if effects.particles:
                 self.particles.render(frame)
@@ -695,7 +738,7 @@ class Renderer:
 
     def release(self) -> None:
         for p in (self.analysis, self.shadow, self.background, self.objects, self.output, self.water,
-                  self.caustics, self.godrays, self.particles, self.equirect):
+                  self.caustics, self.godrays, self.particles, self.equirect, self.camera_match_pass):
             if p is not None:
                 p.release()
         self.fog_tex.release()

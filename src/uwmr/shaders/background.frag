@@ -15,6 +15,9 @@ in vec2 v_ndc;
 layout(location = 0) out vec4 f_color;
 #ifdef EQUIRECT
 layout(location = 1) out float f_distance;  // to the virtual layers (m), for the god rays
+#if defined(CAMERA_MATCH) && CAMERA_MATCH == 1
+layout(location = 2) out vec4 f_layer;      // the layers alone, for camera matching (issue 19)
+#endif
 #else
 layout(location = 1) out vec4 f_plain;  // the video alone (the viewer's before/after split)
 #endif
@@ -74,7 +77,11 @@ void main() {
     float cos_f;
     vec2 luv = layer_uv(d, cos_f);
     vec4 layer = texture(u_layers, luv);
+#if defined(CAMERA_MATCH) && CAMERA_MATCH == 1
+    f_layer = layer;  // composited by camera_match.frag once blurred and grained
+#else
     c = c * (1.0 - layer.a) + layer.rgb;
+#endif
     f_distance = layer_distance(luv, cos_f);
 #endif
     f_color = vec4(c, 1.0);

@@ -4,18 +4,15 @@
 // the background keeps the pixels as filmed.
 #include "lib/common.glsl"
 #include "lib/grain.glsl"
-#include "lib/camera_match_common.glsl"
 #ifdef EQUIRECT
 #include "lib/equirect.glsl"
 #else
 #include "lib/depth.glsl"
 #endif
+#include "lib/camera_match_common.glsl"
 
 out vec4 f_color;
 uniform sampler2D u_layer;   // pass 1's result
-uniform vec4 u_src_region;   // the eye's part of the source frame (uv offset, scale; v from the top)
-uniform vec2 u_src_size;     // the source frame's size (texels)
-uniform int u_mipmapped;     // the background minifies through the mip chain
 uniform float u_levels[8];   // noise level function: bin centres (code values)
 uniform vec3 u_sigma[8];     // σ of R, G, B there (code values)
 uniform mat3 u_chol;         // Cholesky factor of the channels' noise correlation
@@ -45,25 +42,25 @@ vec3 srgb_slope(vec3 lin) {
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
     ivec4 rect = eye_rect(p);
+    vec2 src = source_texel(gl_FragCoord.xy, rect);
+    mat2 D = source_jacobian(src);
+    float sigma_y = blur_sigma(D, 1);
+    int r = blur_radius(sigma_y);
     vec4 b = vec4(0.0);
-    for (int i = -u_radius; i <= u_radius; ++i) {
+    float wsum = 0.0;
+    for (int i = -r; i <= r; ++i) {
         int y = clamp(p.y - rect.y + i, 0, rect.w - 1);
-        b += u_taps[i + u_radius] * texelFetch(u_layer, ivec2(p.x, rect.y + y), 0);
+        float w = blur_weight(i, sigma_y);
+        b += w * texelFetch(u_layer, ivec2(p.x, rect.y + y), 0);
+        wsum += w;
     }
-    // Where the source texel under this pixel is (continuous texel coordinates, rows from the top).
-    vec2 local = (gl_FragCoord.xy - vec2(rect.xy)) / vec2(rect.zw);
+    b /= wsum;
 #ifdef EQUIRECT
-    vec2 e = vec2(local.x, 1.0 - local.y);
     int eye = eye_of(p);
 #else
-    vec2 e = dir_to_equirect(view_dir(local * 2.0 - 1.0));
     int eye = u_eye;
 #endif
-    vec2 src = (u_src_region.xy + e * u_src_region.zw) * u_src_size;
-    vec2 dx = dFdx(src), dy = dFdy(src);
-    dx.x -= round(dx.x / u_src_size.x) * u_src_size.x;  // across the longitude seam
-    dy.x -= round(dy.x / u_src_size.x) * u_src_size.x;
-    float footprint = max(length(dx), length(dy));
+    float footprint = max(length(D[0]), length(D[1]));
     int lev = u_mipmapped == 1 ? clamp(int(floor(log2(max(footprint, 1.0)) + 0.5)), 0, 12) : 0;
     float s = float(1 << lev);
     ivec2 wl = max(ivec2(u_src_size) >> lev, ivec2(1));
