@@ -184,7 +184,9 @@ def test_modes_differ(ctx):
 
 
 def test_underwater_demo_still_matches_golden(ctx, golden):
-    img, _ = render(ctx, api.build_scene(size="320x180", mode="underwater"), 1.0)
+    # Pinned with camera matching off: the golden is the clean render (issue 19 adds grain on top).
+    img, _ = render(ctx, api.build_scene(size="320x180", mode="underwater",
+                                         overrides=["camera_match.mode=off"]), 1.0)
     golden("demo_underwater_320x180", img)
 
 

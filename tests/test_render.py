@@ -34,8 +34,10 @@ def env_png(path, rgb_fn, w=256, h=128):
 def make_scene(tmp_path, env, objects=(), **sets):
     """A scene over ``env`` in the MR360 mode (these tests check the paper's §3.1 pipeline; the
     underwater effects are tested in test_effects.py), with ``section__key=value`` overrides."""
+    # Camera matching off: these check the clean render's pixels (its tests: test_camera_match_*).
     scene = scene_from_dict({"video": {"path": str(env)}, "output": {"width": W, "height": H},
-                             "lighting": {"mode": "mr360"}}, base_dir=tmp_path)
+                             "lighting": {"mode": "mr360"}, "camera_match": {"mode": "off"}},
+                            base_dir=tmp_path)
     scene.objects = list(objects)
     for k, v in sets.items():
         apply_override(scene, f"{k.replace('__', '.')}={v}")
@@ -196,6 +198,7 @@ def test_swimming_objects_move(ctx):
 
 @pytest.mark.parametrize("mode", ["naive", "mr360"])
 def test_demo_still_matches_golden(ctx, golden, mode):
-    scene = api.build_scene(size="320x180", mode=mode)
+    # Pinned with camera matching off: the golden is the clean render (issue 19 adds grain on top).
+    scene = api.build_scene(size="320x180", mode=mode, overrides=["camera_match.mode=off"])
     img, _ = render(ctx, scene, 1.0)
     golden(f"demo_{mode}_320x180", img)

@@ -234,6 +234,40 @@ def cmd_detect_sun(args) -> int:
     return 0
 
 
+#: The parameters ``uwmr camera`` reads.
+CAMERA_KEYS = ("video.layout", "video.eye", "video.start")
+
+
+def cmd_camera(args) -> int:
+    """The footage's grain and blur (issue 19), as camera matching estimates them."""
+    from .analysis.camera_match import estimate_camera
+    from .api import build_scene, check_time, open_video
+    _check_time("--time", args.time)
+    for text in args.overrides:
+        if text.split("=", 1)[0].strip() not in CAMERA_KEYS:
+            raise ParameterError(f"--set {text.split('=', 1)[0].strip()}: camera reads only "
+                                 f"{', '.join(CAMERA_KEYS)}")
+    layout = [f"video.layout={args.layout}"] if args.layout else []
+    scene = build_scene(None, video=args.input, overrides=layout + args.overrides)
+    with open_video(scene) as source:
+        check_time(scene, source, args.time)
+        image = source.frame_at(scene.video.start + args.time)[..., :3]
+    est = estimate_camera(image)
+    levels = (64.0, 128.0, 192.0)
+    if args.json:
+        d = est.to_dict()
+        d["noise_at"] = {str(int(v)): {"luma": round(float(est.noise_at(v)), 3),
+                                        "rgb": [round(float(est.noise_at(v, c)), 3) for c in range(3)]}
+                         for v in levels}
+        print(json.dumps(d, indent=2))
+    else:
+        noise = ", ".join(f"{est.noise_at(v):.2f} at {int(v)}" for v in levels)
+        print(f"noise (luma σ, 8-bit levels): {noise}")
+        print(f"blur (Gaussian σ, source px): {est.blur:.2f} (top half {est.blur_top:.2f}, bottom half "
+              f"{est.blur_bottom:.2f}; {est.edges[0]} + {est.edges[1]} edges)")
+    return 0
+
+
 def _int_list(text: str, flag: str) -> list:
     try:
         values = [int(g) for g in text.split(",")]
@@ -424,6 +458,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-itm", action="store_true", help="skip inverse tone mapping of 8-bit input")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_detect_sun, parser=p)
+
+    p = sub.add_parser("camera", help="estimate the footage's grain and blur (camera matching)",
+                       description="The noise of the footage (standard deviation in 8-bit levels at three "
+                                   "brightness levels, from its flat regions) and its blur (a Gaussian sigma "
+                                   "in source pixels, from its edges; top and bottom half), as "
+                                   "camera_match.mode = auto applies them to the objects.")
+    p.add_argument("input", type=Path, metavar="VIDEO")
+    p.add_argument("--time", type=float, default=0.0, help="frame time for a video, seconds (default 0)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="as for still: " + ", ".join(CAMERA_KEYS))
+    p.add_argument("--layout", choices=("mono", "top-bottom", "left-right"),
+                   help="the same as --set video.layout=... (default mono)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_camera, parser=p)
 
     p = sub.add_parser("demo", help="render the built-in demo scene to a video",
                        description="Render the built-in demo (a real underwater 360° photo of a reef cave, "
