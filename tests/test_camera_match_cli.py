@@ -69,3 +69,12 @@ def test_manual_values_warn_in_auto_mode():
     apply_override(s, "camera_match.noise=3")
     s.given["camera_match.noise"] = "command line"
     assert any("camera_match.noise has no effect while camera_match.mode = \"auto\"" in m for m in overridden(s))
+
+
+def test_panel_shows_the_estimate():
+    from types import SimpleNamespace
+    from uwmr.render.camera_match import manual_estimate
+    from uwmr.viewer.panel import camera_match_lines
+    lines = camera_match_lines(SimpleNamespace(last_frame=SimpleNamespace(camera_match=manual_estimate(2.0, 1.5))))
+    assert "1.34@128" in lines[0]  # luma of σ 2 in each channel and lines[1].startswith("blur sigma: 1.50 src px")
+    assert "off" in camera_match_lines(SimpleNamespace(last_frame=None))[0]

@@ -134,3 +134,24 @@ def test_mode_off_and_strength_zero_leave_the_render_unchanged(ctx, tmp_path):
     off, _ = _render(ctx, _scene(tmp_path, "perspective", camera_match__mode="off"))
     zero, _ = _render(ctx, _scene(tmp_path, "perspective", camera_match__strength=0))
     assert np.array_equal(off, zero)
+
+
+def test_split_render_keeps_the_grain_of_one_process(ctx, tmp_path):
+    """Chunks that start inside a camera-match slot (refresh 0.35 s at 10 fps: slots at frames
+    0, 4, 7, 11) estimate from the slot's first frame, as one process does."""
+    from uwmr.distributed.chunk import render_chunk
+    from uwmr.distributed.join import join_chunks
+    from .distributed_util import max_difference, sun_video
+    video = sun_video(tmp_path / "sun.mp4", audio=False)
+    scene = api.build_scene(video=str(video), size="160x90", fps=10,
+                            overrides=["output.crf=0", "output.quality=fast", "camera_match.refresh=0.35",
+                                       "camera_match.mode=auto"])
+    one = api.render_video(scene, tmp_path / "one.mp4", frames=12, ctx=ctx)
+    with api.open_video(scene) as source:
+        times = api.frame_times(scene, source, 12)
+    parts = []
+    for k, (a, b) in enumerate([(0, 5), (5, 6), (6, 12)]):
+        parts.append(tmp_path / f"c{k}.mp4")
+        render_chunk(scene, times, a, b, parts[-1])
+    joined = join_chunks(parts, tmp_path / "joined.mp4", scene.output.fps)
+    assert max_difference(one, joined) <= 1

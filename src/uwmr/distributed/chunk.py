@@ -57,6 +57,9 @@ def render_chunk(scene: Scene, times: list, first: int, last: int, out, report=N
                 source.decode_width = renderer.needed_source_width(source.width)
             t1 = time.perf_counter()
             warm, draw = renderer.lead_in(first)
+            cam = renderer.camera_lead_in(first, times)
+            if cam is not None:  # the camera-match slot began before this chunk: its first frame
+                renderer.prime_camera(source.frame_at(times[cam]), times[cam])
             uploaded = False
             with api._gl_errors():
                 for i in range(warm, first):

@@ -638,6 +638,26 @@ class Renderer:
         h, w = img.shape[:2]
         return img[int(y * h):int((y + sy) * h), int(x * w):int((x + sx) * w)]
 
+    def camera_lead_in(self, first: int, times) -> int | None:
+        """The frame a chunk starting at output frame ``first`` must estimate the camera from first
+        (:meth:`prime_camera`): the first frame of the camera-match slot holding ``first``, or None
+        when ``first`` starts its slot (or auto mode is off). Then its grain is one process's."""
+        scene = self.scene
+        if not self.camera_match.active(scene) or scene.camera_match.mode != "auto":
+            return None
+        slot = self.camera_match.slot_of(scene, times[first])
+        k = first
+        while k > 0 and self.camera_match.slot_of(scene, times[k - 1]) == slot:
+            k -= 1
+        return k if k < first else None
+
+    def prime_camera(self, image, t: float) -> None:
+        """Estimate the camera from ``image`` (a whole uploaded-style frame) for the slot of ``t``."""
+        x, y, sx, sy = self.source_region(0)
+        h, w = image.shape[:2]
+        eye = image[int(y * h):int((y + sy) * h), int(x * w):int((x + sx) * w)]
+        self.camera_match.set_from(eye, self.camera_match.slot_of(self.scene, t))
+
     def camera_estimate(self, t: float):
         """The footage's grain and blur for the frame at ``t`` (None when camera matching is off)."""
         if not self.camera_match.active(self.scene):

@@ -17,7 +17,7 @@ RED = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
 #: The paper's Figure 7 groups, then the rest of the schema.
 GROUPS = [("General lighting", "lighting"), ("Fog", "fog"), ("Water surface", "water"),
           ("Caustics", "caustics"), ("God rays", "godrays"), ("Particles", "particles"),
-          ("Camera", "camera"), ("Output", "output"), ("Video", "video")]
+          ("Camera", "camera"), ("Camera match", "camera_match"), ("Output", "output"), ("Video", "video")]
 #: Schema fields shown elsewhere in the panel, not as generic widgets.
 SKIP = {"lighting.mode", "video.path"}
 
@@ -80,6 +80,17 @@ def _section(state, section: str) -> None:
         if changed:
             state.set(key, v)
     imgui.pop_item_width()
+
+
+def camera_match_lines(renderer) -> list:
+    """What camera matching estimated from the footage (the panel's lines under its parameters)."""
+    frame = getattr(renderer, "last_frame", None)
+    est = getattr(frame, "camera_match", None)
+    if est is None:
+        return ["camera matching off (or nothing to match)"]
+    noise = ", ".join(f"{est.noise_at(v):.2f}@{int(v)}" for v in (64.0, 128.0, 192.0))
+    return [f"noise (luma sigma, 8-bit): {noise}",
+            f"blur sigma: {est.blur:.2f} src px (top {est.blur_top:.2f}, bottom {est.blur_bottom:.2f})"]
 
 
 class Panel:
@@ -178,6 +189,9 @@ class Panel:
                                        ("lighting", "fog") else 0):
                 imgui.push_id(section)
                 _section(st, section)
+                if section == "camera_match":
+                    for line in camera_match_lines(st.renderer):
+                        imgui.text(line)
                 imgui.pop_id()
 
         if imgui.collapsing_header("Objects", imgui.TreeNodeFlags_.default_open.value):
