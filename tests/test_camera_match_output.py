@@ -155,3 +155,47 @@ def test_split_render_keeps_the_grain_of_one_process(ctx, tmp_path):
         render_chunk(scene, times, a, b, parts[-1])
     joined = join_chunks(parts, tmp_path / "joined.mp4", scene.output.fps)
     assert max_difference(one, joined) <= 1
+
+
+def _object_mask(ctx, tmp_path, projection="equirect"):
+    off, _ = _render(ctx, _scene(tmp_path, projection, camera_match__mode="off"))
+    empty, _ = _render(ctx, _scene(tmp_path, projection, objects__0__visible="false"))
+    return np.abs(off - empty).max(axis=2) > 20, off
+
+
+def test_manual_noise_and_strength_set_the_grain(ctx, tmp_path):
+    """Manual mode: σ = noise (8-bit levels, every channel) on the object, times strength."""
+    obj, _ = _object_mask(ctx, tmp_path)
+    inner = ndimage.binary_erosion(obj, iterations=8)
+    for noise, strength in ((3.0, 1.0), (3.0, 2.0), (8.0, 1.0)):
+        img, _ = _render(ctx, _scene(tmp_path, "equirect", camera_match__mode="manual",
+                                     camera_match__noise=noise, camera_match__blur=0,
+                                     camera_match__strength=strength))
+        g = img[..., 1] - ndimage.uniform_filter(img[..., 1], 9)
+        # The 9×9 local mean takes 1/81 of white noise's variance off.
+        measured = g[inner].std() / np.sqrt(1 - 1 / 81)
+        assert abs(measured / (noise * strength) - 1) < 0.12, (noise, strength, measured)
+
+
+def test_manual_blur_sets_the_silhouette_width(ctx, tmp_path):
+    """Manual mode: the silhouette's 10-90 % width is 2.563 σ (equirect, one output px per source px)."""
+    obj, _ = _object_mask(ctx, tmp_path)
+    rows = np.flatnonzero(obj[:, obj.shape[1] // 2])
+    rows = rows[len(rows) // 4: 3 * len(rows) // 4]
+    edge = int(np.flatnonzero(obj[rows[len(rows) // 2]])[-1])
+    for blur in (1.0, 2.5):
+        img, _ = _render(ctx, _scene(tmp_path, "equirect", camera_match__mode="manual",
+                                     camera_match__noise=0, camera_match__blur=blur))
+        width = _edge_width(img, rows, edge, half=14)
+        assert abs(width / (2.563 * blur) - 1) < 0.2, (blur, width)
+
+
+def test_refresh_sets_how_often_auto_re_estimates(monkeypatch):
+    from uwmr.render import camera_match as cm
+    calls = []
+    monkeypatch.setattr(cm, "estimate_camera", lambda img: calls.append(1) or cm.manual_estimate(1, 1))
+    scene = scene_from_dict({"camera_match": {"refresh": 0.5}})
+    match = cm.CameraMatch()
+    for i in range(31):  # 3 s at 10 fps: slots at 0, 0.5, ..., 3.0
+        match.update(scene, i / 10, np.zeros((4, 8, 3), np.uint8))
+    assert len(calls) == 7

@@ -84,7 +84,9 @@ def scene_over(assets, env="grey", objects=(), size=(W, H), **sets):
     """An MR360 scene over environment ``env`` (no inverse tone mapping), then ``section.key`` sets."""
     scene = scene_from_dict({"video": {"path": str(assets[env])},
                              "output": {"width": size[0], "height": size[1], "quality": "full"},
-                             "lighting": {"mode": "mr360", "itm": False}}, base_dir=assets["root"])
+                             "lighting": {"mode": "mr360", "itm": False},
+                             # the clean render (camera matching: tests/test_camera_match_*)
+                             "camera_match": {"mode": "off"}}, base_dir=assets["root"])
     scene.objects = list(objects)
     for key, value in sets.items():
         apply_override(scene, f"{key}={value}")
