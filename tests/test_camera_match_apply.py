@@ -30,19 +30,17 @@ def _scene(h, w, seed=0):
 
 def _run_gpu(ctx, bg, layer, s, layout=0, wrap_x=True):
     h, w = bg.shape[:2]
-    p = CameraMatchPass(ctx, {"EQUIRECT": 1})
+    p = CameraMatchPass(ctx)
+    tex = ctx.texture((w, h), 4, np.ascontiguousarray(layer[::-1], np.float16).tobytes(), dtype="f2")
+    tgt = ctx.texture((w, h), 4, np.ascontiguousarray(
+        np.concatenate([bg, np.ones((h, w, 1))], -1)[::-1], np.float32).tobytes(), dtype="f4")
+    fbo = ctx.framebuffer([tgt])
     try:
-        p.resize((w, h))
-        p.layer.write(np.ascontiguousarray(layer[::-1], np.float16).tobytes())
-        tgt = ctx.texture((w, h), 4, np.ascontiguousarray(
-            np.concatenate([bg, np.ones((h, w, 1))], -1)[::-1], np.float32).tobytes(), dtype="f4")
-        fbo = ctx.framebuffer([tgt])
-        p.apply(s, fbo, layout=layout, wrap_x=wrap_x)
-        out = np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)[::-1, :, :3]
-        fbo.release(), tgt.release()
-        return out
+        p.apply(s, tex, fbo, equirect=True, layout=layout, wrap_x=wrap_x)
+        return np.frombuffer(fbo.read(components=4, dtype="f4"), np.float32).reshape(h, w, 4)[::-1, :, :3]
     finally:
-        p.release()
+        for o in (fbo, tgt, tex, p):
+            o.release()
 
 
 def test_gpu_matches_numpy_reference(ctx):

@@ -15,8 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis.camera_match import NLF_BINS, CameraEstimate, estimate_camera
+from ..scene import STEREO_CODES
 from . import shaders
 from .gl_utils import NEAREST, set_uniform
+from .passes import EYE, bind_view
+from .units import Unit
 
 #: The equirect view's objects come bilinearly from cube faces of about one output pixel per texel.
 CUBE_RESAMPLE_VARIANCE = 1.0 / 6.0
@@ -91,7 +94,8 @@ class CameraMatch:
         self.seconds = time.perf_counter() - t0
         self.slot = slot
 
-    def settings(self, scene, est: CameraEstimate, mipmapped: bool, own: float,
+    @staticmethod
+    def settings(scene, est: CameraEstimate, mipmapped: bool, own: float,
                  frame: int, src_size) -> MatchSettings:
         """The numbers of one view (``own``: the objects' own resampling variance, output px²); the
         shaders scale the blur by the view's magnification of the source at each pixel."""
@@ -103,32 +107,51 @@ class CameraMatch:
 
 
 class CameraMatchPass:
-    """The two passes; ``defines={"EQUIRECT": 1}`` for the equirect view's layer."""
+    """The schedule's ``camera_match`` pass (eye stage): blur the eye's object layer
+    (``targets.layer``) along x into its own buffer, then along y with the grain, blended over
+    ``targets.match_fbo`` (the background keeps its pixels)."""
 
-    def __init__(self, ctx, defines=None):
+    name, stage = "camera_match", EYE
+
+    def __init__(self, ctx):
         self.ctx = ctx
-        self.blur_prog = shaders.program(ctx, "fullscreen.vert", "camera_match_blur.frag", defines)
-        self.prog = shaders.program(ctx, "fullscreen.vert", "camera_match.frag", defines)
-        self.blur_vao = ctx.vertex_array(self.blur_prog, [])
-        self.vao = ctx.vertex_array(self.prog, [])
+        self.progs = {}
         self.size = None
 
-    def resize(self, size, depth=None) -> None:
-        """The layer (premultiplied colour, coverage) and the x-blurred copy at ``size``; ``depth``
-        is attached to the layer's framebuffer (the perspective view draws its objects into it)."""
-        key = (tuple(size), None if depth is None else depth.glo)
-        if self.size == key:
+    def _programs(self, equirect: bool):
+        if equirect not in self.progs:
+            d = {"EQUIRECT": 1} if equirect else None
+            blur = shaders.program(self.ctx, "fullscreen.vert", "camera_match_blur.frag", d)
+            comp = shaders.program(self.ctx, "fullscreen.vert", "camera_match.frag", d)
+            self.progs[equirect] = (blur, comp, self.ctx.vertex_array(blur, []), self.ctx.vertex_array(comp, []))
+        return self.progs[equirect]
+
+    def resize(self, size) -> None:
+        """The x-blurred copy of the layer, ``size`` (w, h)."""
+        size = tuple(int(v) for v in size)
+        if self.size == size:
             return
         self._release_targets()
-        self.size = key
-        self.layer = self.ctx.texture(tuple(size), 4, dtype="f2")
-        self.tmp = self.ctx.texture(tuple(size), 4, dtype="f2")
-        for t in (self.layer, self.tmp):
-            t.filter = (NEAREST, NEAREST)
-        self.layer_fbo = self.ctx.framebuffer([self.layer], depth)
+        self.size = size
+        self.tmp = self.ctx.texture(size, 4, dtype="f2")
+        self.tmp.filter = (NEAREST, NEAREST)
         self.tmp_fbo = self.ctx.framebuffer([self.tmp])
 
-    def _common(self, p, s: MatchSettings, layout: int, wrap_x: bool, region, camera) -> None:
+    def enabled(self, frame) -> bool:
+        return frame.camera_match is not None
+
+    def render(self, frame, targets) -> None:
+        equirect = frame.projection == "equirect"
+        own = CUBE_RESAMPLE_VARIANCE if equirect else 0.0
+        s = CameraMatch.settings(frame.scene, frame.camera_match, frame.video_mipmapped, own,
+                                 frame.grain_frame, frame.video_tex.size)
+        vp = targets.eye_viewport if equirect else None
+        camera = None if equirect else targets.eye_cameras[0]
+        self.apply(s, targets.layer, targets.match_fbo, equirect=equirect,
+                   layout=STEREO_CODES[frame.stereo] if equirect else 0, wrap_x=equirect,
+                   region=frame.src_region, eye=targets.eye_index, camera=camera, viewport=vp)
+
+    def _common(self, p, s: MatchSettings, layout: int, wrap_x: bool, region, camera, size) -> None:
         # The blur's σ is computed per pixel from the view's magnification of the source.
         set_uniform(p, "u_blur_src", float(s.blur_src))
         set_uniform(p, "u_own", float(s.own))
@@ -136,49 +159,57 @@ class CameraMatchPass:
         set_uniform(p, "u_src_region", tuple(float(v) for v in region))
         set_uniform(p, "u_src_size", tuple(float(v) for v in s.src_size))
         if camera is not None:
-            from .passes import bind_view
             bind_view(p, camera)
         set_uniform(p, "u_wrap_x", int(wrap_x))
         set_uniform(p, "u_layout", layout)
         if "u_size" in p:
-            p["u_size"].value = tuple(int(v) for v in self.layer.size)
+            p["u_size"].value = tuple(int(v) for v in size)
 
-    def apply(self, s: MatchSettings, target_fbo, *, layout: int = 0, wrap_x: bool = False,
-              region=(0.0, 0.0, 1.0, 1.0), eye: int = 0, camera=None) -> None:
-        """Blur :attr:`layer`, add the grain and blend it over ``target_fbo``'s colour."""
+    def apply(self, s: MatchSettings, layer, target_fbo, *, equirect: bool = True, layout: int = 0,
+              wrap_x: bool = False, region=(0.0, 0.0, 1.0, 1.0), eye: int = 0, camera=None,
+              viewport=None) -> None:
+        """Blur ``layer`` (premultiplied colour, coverage), add the grain and blend it over
+        ``target_fbo``'s colour (within ``viewport``: one eye of an equirect surface)."""
         ctx = self.ctx
+        self.resize(layer.size)
+        blur, comp, blur_vao, comp_vao = self._programs(equirect)
+        vp = tuple(viewport) if viewport is not None else (0, 0) + tuple(layer.size)
         ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
         self.tmp_fbo.use()
-        self.layer.use(0)
-        set_uniform(self.blur_prog, "u_layer", 0)
-        self._common(self.blur_prog, s, layout, wrap_x, region, camera)
-        self.blur_vao.render(vertices=3)
+        self.tmp_fbo.viewport = vp
+        layer.use(Unit.LAYERS)
+        set_uniform(blur, "u_layer", Unit.LAYERS)
+        self._common(blur, s, layout, wrap_x, region, camera, layer.size)
+        blur_vao.render(vertices=3)
 
-        p = self.prog
         target_fbo.use()
-        self.tmp.use(0)
-        set_uniform(p, "u_layer", 0)
-        self._common(p, s, layout, wrap_x, region, camera)
-        p["u_levels"].write(np.asarray(s.levels, np.float32).tobytes())
-        p["u_sigma"].write(np.asarray(s.sigma, np.float32).tobytes())
-        set_uniform(p, "u_chol", s.chol)
-        set_uniform(p, "u_strength", float(s.strength))
-        p["u_frame"].value = int(s.frame) & 0xFFFFFFFF
-        p["u_key"].value = (int(s.seed) * 64) & 0xFFFFFFFF
-        set_uniform(p, "u_eye", int(eye))
+        target_fbo.viewport = vp
+        self.tmp.use(Unit.LAYERS)
+        set_uniform(comp, "u_layer", Unit.LAYERS)
+        self._common(comp, s, layout, wrap_x, region, camera, layer.size)
+        comp["u_levels"].write(np.asarray(s.levels, np.float32).tobytes())
+        comp["u_sigma"].write(np.asarray(s.sigma, np.float32).tobytes())
+        set_uniform(comp, "u_chol", s.chol)
+        set_uniform(comp, "u_strength", float(s.strength))
+        comp["u_frame"].value = int(s.frame) & 0xFFFFFFFF
+        comp["u_key"].value = (int(s.seed) * 64) & 0xFFFFFFFF
+        set_uniform(comp, "u_eye", int(eye))
         ctx.enable(ctx.BLEND)
         ctx.blend_func = (ctx.ONE, ctx.ONE_MINUS_SRC_ALPHA)
-        self.vao.render(vertices=3)
+        comp_vao.render(vertices=3)
         ctx.blend_func = ctx.DEFAULT_BLENDING
         ctx.disable(ctx.BLEND)
+        target_fbo.viewport = (0, 0) + tuple(target_fbo.size)
 
     def _release_targets(self) -> None:
         if self.size is not None:
-            for o in (self.layer_fbo, self.tmp_fbo, self.layer, self.tmp):
-                o.release()
+            self.tmp_fbo.release()
+            self.tmp.release()
         self.size = None
 
     def release(self) -> None:
         self._release_targets()
-        for o in (self.blur_vao, self.vao, self.blur_prog, self.prog):
-            o.release()
+        for progs in self.progs.values():
+            for o in progs[::-1]:
+                o.release()
+        self.progs.clear()
