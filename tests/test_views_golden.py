@@ -23,7 +23,9 @@ T = 1.0
 
 def _scene(sets, base=None):
     scene = api.build_scene(mode="underwater") if base is None else load_scene(base)
-    for text in sets:
+    # The goldens are the clean renders: camera matching (issue 19) off; its views are tested in
+    # test_camera_match_views.py against these.
+    for text in ["camera_match.mode=off", *sets]:
         apply_override(scene, text, check=False)
     check_scene(scene)
     return scene

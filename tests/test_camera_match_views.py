@@ -1,0 +1,54 @@
+"""Camera matching in every view the schedule draws: equirect mono and stereo, perspective stereo,
+the viewer's split; the background untouched away from the objects, the eyes' grain independent."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from .test_views_golden import _render, _scene
+
+VIEWS = {
+    "equirect_mono": ["camera.projection=equirect", "output.width=256", "output.height=128"],
+    "equirect_tb": ["camera.projection=equirect", "camera.stereo=top-bottom", "output.width=256",
+                    "output.height=256"],
+    "perspective_lr": ["camera.stereo=left-right", "output.width=320", "output.height=90"],
+    "perspective": ["output.width=320", "output.height=180"],
+}
+
+
+def _pair(ctx, sets, **options):
+    base = ["lighting.mode=mr360", *sets]  # no particles: the background away from objects is exact
+    off = _render(ctx, _scene(base), **options).astype(int)
+    hidden = _render(ctx, _scene(base + [f"objects.{i}.visible=false" for i in range(4)]), **options).astype(int)
+    on = _render(ctx, _scene(base + ["camera_match.mode=manual", "camera_match.noise=4",
+                                     "camera_match.blur=1.5"]), **options).astype(int)
+    return off, hidden, on
+
+
+@pytest.mark.parametrize("view", list(VIEWS))
+def test_only_the_objects_change(ctx, view):
+    off, hidden, on = _pair(ctx, VIEWS[view])
+    objects = np.abs(off - hidden).max(axis=2) > 0
+    changed = np.abs(on - off).max(axis=2) > 0
+    assert changed.sum() > 0.3 * objects.sum()
+    assert not (changed & ~ndimage.binary_dilation(objects, iterations=12)).any()
+
+
+def test_viewer_split_keeps_the_video_left_of_it(ctx):
+    off, hidden, on = _pair(ctx, VIEWS["perspective"], split=0.5)
+    left = slice(0, 150)
+    assert np.array_equal(on[:, left], hidden[:, left])
+
+
+def test_stereo_eyes_get_independent_grain(ctx):
+    sets = VIEWS["equirect_tb"] + ["lighting.mode=mr360", "output.width=512", "output.height=512"]
+    off = _render(ctx, _scene(sets)).astype(float)
+    # Blur 0 leaves only the grain (the cube faces' own resampling is taken off, nothing added).
+    on = _render(ctx, _scene(sets + ["camera_match.mode=manual", "camera_match.noise=6",
+                                     "camera_match.blur=0"])).astype(float)
+    g = (on - off).mean(axis=2)
+    h = g.shape[0] // 2
+    top, bottom = g[:h], g[h:]
+    both = (np.abs(top) > 0) & (np.abs(bottom) > 0)
+    assert both.sum() > 200
+    assert abs(np.corrcoef(top[both], bottom[both])[0, 1]) < 0.2
