@@ -52,3 +52,16 @@ def test_stereo_eyes_get_independent_grain(ctx):
     both = (np.abs(top) > 0) & (np.abs(bottom) > 0)
     assert both.sum() > 200
     assert abs(np.corrcoef(top[both], bottom[both])[0, 1]) < 0.2
+
+
+@pytest.mark.parametrize("view", ["equirect_tb", "perspective_lr"])
+def test_the_objects_rectangle_loses_nothing(ctx, monkeypatch, view):
+    """The passes run only over the objects' bounding rectangle: the same image as over the whole eye."""
+    from uwmr.render import camera_match as cm
+    sets = ["lighting.mode=underwater", "camera_match.mode=manual", "camera_match.noise=4",
+            "camera_match.blur=2", *VIEWS[view]]
+    a = _render(ctx, _scene(sets))
+    monkeypatch.setattr(cm, "perspective_rect", lambda spheres, camera, size, margin: (0, 0) + tuple(size))
+    monkeypatch.setattr(cm, "equirect_rect", lambda spheres, vp, margin, ipd=0.0: tuple(vp))
+    b = _render(ctx, _scene(sets))
+    assert np.array_equal(a, b)

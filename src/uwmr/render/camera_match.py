@@ -106,6 +106,70 @@ class CameraMatch:
                              cm.strength, int(frame), int(scene.output.seed), tuple(src_size), mipmapped)
 
 
+def object_spheres(draws, grow: float = 1.25) -> list:
+    """(centre, radius) of each drawn object, grown for its undulation and skinning."""
+    out = []
+    for d in draws:
+        b = d.gpu.model.clip_bounds(d.clip)
+        m = d.pose.model_matrix
+        c = m[:3, :3] @ ((b[0] + b[1]) / 2) + m[:3, 3]
+        out.append((c, grow * 0.5 * float(np.linalg.norm(b[1] - b[0])) * d.pose.scale))
+    return out
+
+
+def _clip_rect(x0, y0, x1, y1, vp, margin):
+    """(x, y, w, h) of [x0, x1] × [y0, y1] grown by ``margin`` px inside viewport ``vp``, or None."""
+    X0, Y0, W, H = vp
+    x0, y0 = max(X0, int(math.floor(x0 - margin))), max(Y0, int(math.floor(y0 - margin)))
+    x1, y1 = min(X0 + W, int(math.ceil(x1 + margin))), min(Y0 + H, int(math.ceil(y1 + margin)))
+    return (x0, y0, x1 - x0, y1 - y0) if x1 > x0 and y1 > y0 else None
+
+
+def perspective_rect(spheres, camera, size, margin):
+    """The pixels of a perspective eye of ``size`` the objects can cover (GL rows from the bottom),
+    or None when none is in view; the whole eye when one is around the camera."""
+    vp = (0, 0) + tuple(size)
+    vproj = camera.view_proj()
+    lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
+    for c, r in spheres:
+        corners = np.array([[c[0] + sx * r, c[1] + sy * r, c[2] + sz * r, 1.0]
+                            for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        clip = corners @ vproj.T
+        if (clip[:, 3] <= camera.near).any():
+            return vp  # around or behind the camera: no cheap bound
+        ndc = clip[:, :2] / clip[:, 3:4]
+        lo, hi = np.minimum(lo, ndc.min(0)), np.maximum(hi, ndc.max(0))
+    if not np.isfinite(lo).all():
+        return None
+    px0, px1 = (lo + 1) / 2 * np.asarray(size), (hi + 1) / 2 * np.asarray(size)
+    return _clip_rect(px0[0], px0[1], px1[0], px1[1], vp, margin)
+
+
+def equirect_rect(spheres, eye_vp, margin, ipd: float = 0.0):
+    """The pixels of an equirect eye (viewport ``eye_vp``) the objects can cover, or None; the whole
+    eye's width where one is near a pole or across the longitude seam."""
+    X0, Y0, W, H = eye_vp
+    rect = None
+    for c, r in spheres:
+        dist = float(np.linalg.norm(c))
+        if dist <= 1.05 * r:
+            return tuple(eye_vp)
+        a = math.asin(min(1.0, r / dist)) + ipd / dist
+        lat, lon = math.asin(c[1] / dist), math.atan2(c[0], -c[2])
+        ya, yb = (0.5 + (lat - a) / math.pi) * H, (0.5 + (lat + a) / math.pi) * H
+        if abs(lat) + a > math.radians(75.0):
+            xa, xb = 0.0, float(W)
+        else:
+            da = a / math.cos(abs(lat) + a)
+            xa, xb = (lon - da) / (2 * math.pi) * W + W / 2, (lon + da) / (2 * math.pi) * W + W / 2
+            if xa - margin < 0 or xb + margin > W:
+                xa, xb = 0.0, float(W)
+        one = (X0 + xa, Y0 + ya, X0 + xb, Y0 + yb)
+        rect = one if rect is None else (min(rect[0], one[0]), min(rect[1], one[1]),
+                                         max(rect[2], one[2]), max(rect[3], one[3]))
+    return None if rect is None else _clip_rect(*rect, eye_vp, margin)
+
+
 class CameraMatchPass:
     """The schedule's ``camera_match`` pass (eye stage): blur the eye's object layer
     (``targets.layer``) along x into its own buffer, then along y with the grain, blended over
@@ -145,11 +209,33 @@ class CameraMatchPass:
         own = CUBE_RESAMPLE_VARIANCE if equirect else 0.0
         s = CameraMatch.settings(frame.scene, frame.camera_match, frame.video_mipmapped, own,
                                  frame.grain_frame, frame.video_tex.size)
-        vp = targets.eye_viewport if equirect else None
         camera = None if equirect else targets.eye_cameras[0]
+        # Only the pixels the objects can cover (their bounding spheres, grown by the blur's reach):
+        # the passes cost per pixel, and the fish of a frame cover a small part of it.
+        size = targets.layer.size
+        spheres = object_spheres(frame.draws)
+        if equirect:
+            vp = targets.eye_viewport
+            k = vp[2] / (frame.video_tex.width * frame.src_region[2])
+            reach = 3.0 * math.sqrt((s.blur_src * k) ** 2 + k * k / 6.0) + 3.0
+            rect = equirect_rect(spheres, vp, reach, frame.scene.camera.ipd)
+        else:
+            tan_y = camera.tan_half()[1]
+            k = size[1] / (2.0 * tan_y) / (frame.video_tex.height * frame.src_region[3] / math.pi)
+            k *= 1.0 + tan_y * tan_y  # the magnification grows towards the edges of the view
+            reach = 3.0 * math.sqrt((s.blur_src * k) ** 2 + k * k / 6.0) + 3.0
+            rect = perspective_rect(spheres, camera, size, reach)
+        if rect is None:
+            return
+        # The x pass covers the rows the y pass reads too.
+        x, y, w, h = rect
+        ext = int(math.ceil(reach))
+        lo_y, hi_y = (vp[1], vp[1] + vp[3]) if equirect else (0, size[1])
+        y0, y1 = max(lo_y, y - ext), min(hi_y, y + h + ext)
         self.apply(s, targets.layer, targets.match_fbo, equirect=equirect,
                    layout=STEREO_CODES[frame.stereo] if equirect else 0, wrap_x=equirect,
-                   region=frame.src_region, eye=targets.eye_index, camera=camera, viewport=vp)
+                   region=frame.src_region, eye=targets.eye_index, camera=camera, viewport=rect,
+                   blur_viewport=(x, y0, w, y1 - y0))
 
     def _common(self, p, s: MatchSettings, layout: int, wrap_x: bool, region, camera, size) -> None:
         # The blur's σ is computed per pixel from the view's magnification of the source.
@@ -167,7 +253,7 @@ class CameraMatchPass:
 
     def apply(self, s: MatchSettings, layer, target_fbo, *, equirect: bool = True, layout: int = 0,
               wrap_x: bool = False, region=(0.0, 0.0, 1.0, 1.0), eye: int = 0, camera=None,
-              viewport=None) -> None:
+              viewport=None, blur_viewport=None) -> None:
         """Blur ``layer`` (premultiplied colour, coverage), add the grain and blend it over
         ``target_fbo``'s colour (within ``viewport``: one eye of an equirect surface)."""
         ctx = self.ctx
@@ -176,7 +262,7 @@ class CameraMatchPass:
         vp = tuple(viewport) if viewport is not None else (0, 0) + tuple(layer.size)
         ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
         self.tmp_fbo.use()
-        self.tmp_fbo.viewport = vp
+        self.tmp_fbo.viewport = tuple(blur_viewport) if blur_viewport is not None else vp
         layer.use(Unit.LAYERS)
         set_uniform(blur, "u_layer", Unit.LAYERS)
         self._common(blur, s, layout, wrap_x, region, camera, layer.size)

@@ -55,6 +55,8 @@ void main() {
         wsum += w;
     }
     b /= wsum;
+    // Nothing of the objects here: the background stays as filmed (and the grain costs nothing).
+    if (b.a <= 0.0) discard;
 #ifdef EQUIRECT
     int eye = eye_of(p);
 #else
