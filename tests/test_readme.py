@@ -88,6 +88,7 @@ RUNS = {
              [DEMO_SCENE, "--video", CORAL, "--model", FISH, "--frames", "2", "--size", SMALL]],
     "detect-sun": [[CORAL, "--time", "0", "--json"], ["OUT.png", "--set", "video.layout=top-bottom", "--json"]],
     "demo": [["-o", "OUT.mp4", "--duration", "0.1", "-q"]],
+    "camera": [[CORAL, "--time", "0", "--json"]],
     "bench": [["--size", SMALL, "--frames", "1", "--models", "1", "--triangles", "1000", "--grids", "16",
                "--export", "--export-frames", "2", "--json"],
               ["--skinning", "--size", SMALL, "--frames", "1", "--models", "2", "--triangles", "1000", "--json"]],
@@ -261,6 +262,16 @@ def test_detect_sun(tmp_path, capsys):
     assert code == 0, err
     again = json.loads(stdout)
     assert again["found"] and np.degrees(np.arccos(np.clip(np.dot(again["direction"], sun["direction"]), -1, 1))) < 3
+
+
+def test_camera(tmp_path, capsys):
+    ((args, _),) = runs("camera", tmp_path)
+    code, stdout, err = run(capsys, "camera", *args)
+    assert code == 0, err
+    d = json.loads(stdout)
+    # README "Camera matching": the photo's reef is sharp (about half a pixel), its grain faint.
+    assert 0.3 < d["blur"] < 1.0 and d["blur_top"] > d["blur_bottom"]
+    assert 0.1 < d["noise_at"]["128"]["luma"] < 2.0
 
 
 def test_demo(tmp_path, capsys):

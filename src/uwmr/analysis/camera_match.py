@@ -33,10 +33,15 @@ across and along the edge are placed by their signed distance to the edge line; 
 fitted (Gauss–Newton) with a Gaussian-blurred step ``a + b Φ((d − δ0 − δ1 t) / σ)`` (``δ1`` takes
 up the error of the edge's direction). Pixels at many sub-pixel distances make the fit exact for a
 Gaussian PSF even at σ = 0.5 px. Fits that converge with a residual close to the noise and a
-contrast well above it are kept; each half of the frame (top, bottom) gets their median σ, and the frame's
-blur is the sharper half's (with at least ``MIN_EDGES`` edges): soft content only widens edges. (The median of the sharper half, on the idea that soft edges are soft content, read
-0.44 for 0.5 px on the generated footage: the fits' scatter, not content, makes the sharp tail;
-the plain median read 0.48-1.00 for 0.5-2 px.)
+contrast well above it are kept; each half of the frame (top, bottom) gets their median σ, and
+the frame's blur is the sharper half's (one with at least ``MIN_EDGES`` edges): soft content
+(clouds, light shafts) only widens edges. On the coral photo the cloudy top reads 2.3 px and the
+reef 0.5 px. (Within a half the plain median, not that of the sharper edges: the sharper half of
+the fits read 0.44 for 0.5 px on the generated footage, their scatter making the sharp tail.)
+
+Limits: compressed video has little high-frequency grain in flat regions (its σ there is what the
+estimate reads), a bin of brightness with few flat blocks is noisy, and a half of the frame needs
+a few clean, straight edges for its blur.
 """
 
 from __future__ import annotations
@@ -52,7 +57,7 @@ NLF_BINS = 8
 #: Fewest flat blocks a bin needs for an estimate.
 MIN_BLOCKS = 12
 #: Fewest fitted edges a half of the frame needs for its blur to count.
-MIN_EDGES = 5
+MIN_EDGES = 3
 BLOCK = 8
 #: Immerkær's mask, normalised so that white noise of σ gives a residual of σ.
 IMMERKAER = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], float) / 6.0
@@ -251,7 +256,7 @@ def _edge_points(y: np.ndarray, noise: float, max_points: int):
     return rows, cols, np.stack([ny * sgn, nx * sgn], axis=1)
 
 
-def _fit_edges(y: np.ndarray, rows, cols, normal, noise: float, iters: int = 12):
+def _fit_edges(y: np.ndarray, rows, cols, normal, noise: float, iters: int = 10):
     """Gauss–Newton fit of ``a + b Φ((d − δ0 − δ1 t)/σ)`` per edge point; (sigma, ok) arrays."""
     r = np.arange(-HALF_ACROSS, HALF_ACROSS + 1)
     oy, ox = np.meshgrid(r, r, indexing="ij")
@@ -276,8 +281,9 @@ def _fit_edges(y: np.ndarray, rows, cols, normal, noise: float, iters: int = 12)
         s = p[:, 4:5]
         J = np.stack([np.ones_like(z), ndtr(z), -p[:, 1:2] * phi / s, -p[:, 1:2] * phi * t / s,
                       -p[:, 1:2] * phi * z / s], axis=2) * w[..., None]
-        A = np.einsum("npi,npj->nij", J, J)
-        g = np.einsum("npi,np->ni", J, res)
+        Jt = J.transpose(0, 2, 1)
+        A = Jt @ J
+        g = (Jt @ res[..., None])[..., 0]
         A = A + lam[:, None, None] * (np.eye(5)[None] * np.maximum(np.einsum("nii->ni", A)[:, :, None], 1e-9))
         try:
             step = np.linalg.solve(A, -g[..., None])[..., 0]
