@@ -40,6 +40,8 @@ def _scene(model, video, position, **extra):
             "lighting": {"mode": "mr360", "detect_sun": False, "sun_direction": [0.0, 1.0, 0.0],
                          "manual_sun_irradiance": 2.0},
             "output": {"width": W, "height": H, "quality": "full"},
+            # the clean silhouette (camera matching's blur: tests/test_camera_match_*)
+            "camera_match": {"mode": "off"},
             "objects": [{"model": str(model), "position": list(position), "rotation": [0.0, 0.0, 0.0]}]}
     for key, value in extra.items():
         section, name = key.split("__")

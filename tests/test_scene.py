@@ -135,4 +135,4 @@ def test_missing_scene_file():
 
 def test_sections_match_design():
     assert set(SECTIONS) | {"objects"} == {"video", "camera", "lighting", "fog", "water", "caustics",
-                                           "godrays", "particles", "objects", "output"}
+                                           "godrays", "particles", "objects", "output", "camera_match"}

@@ -214,6 +214,9 @@ class CameraMatchPass:
         # the passes cost per pixel, and the fish of a frame cover a small part of it.
         size = targets.layer.size
         spheres = object_spheres(frame.draws)
+        # Particles (in the layer too, with no coverage) are all around: then the whole eye.
+        if frame.effects.particles:
+            spheres = [(np.zeros(3), 1.0)]
         if equirect:
             vp = targets.eye_viewport
             k = vp[2] / (frame.video_tex.width * frame.src_region[2])

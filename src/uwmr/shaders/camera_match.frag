@@ -55,8 +55,9 @@ void main() {
         wsum += w;
     }
     b /= wsum;
-    // Nothing of the objects here: the background stays as filmed (and the grain costs nothing).
-    if (b.a <= 0.0) discard;
+    // Nothing virtual here: the background stays as filmed (and the grain costs nothing). Particles
+    // add light with no coverage: they are blurred like the objects, and get no grain.
+    if (b.a <= 0.0 && max(b.r, max(b.g, b.b)) <= 0.0) discard;
 #ifdef EQUIRECT
     int eye = eye_of(p);
 #else
