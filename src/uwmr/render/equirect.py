@@ -24,7 +24,7 @@ from .camera import Camera
 from .gl_utils import LINEAR, NEAREST, set_uniform
 from .passes import EYE, BackgroundPass
 from .units import Unit
-from .view import source_region
+from .view import EyePlan, Shot, SurfacePlan, source_region
 
 #: (yaw, pitch) of the cube faces, in atlas order (column = i % 3, row = i // 3).
 FACES = ((0.0, 0.0), (90.0, 0.0), (180.0, 0.0), (-90.0, 0.0), (0.0, 90.0), (0.0, -90.0))
@@ -157,7 +157,6 @@ class EquirectLayout:
         self.match = False
 
     def surfaces(self, frame, view, options) -> list:
-        from .schedule import EyePlan, Shot, SurfacePlan
         self.match = frame.camera_match is not None
         w, h = view.target.size
         viewports = eye_viewports(view.stereo, w, h)

@@ -11,7 +11,7 @@ import numpy as np
 from ..animation import ObjectPose, euler_xyz
 from ..scene import Scene
 from .camera import Camera
-from .gl_utils import set_uniform
+from .gl_utils import declares, set_uniform
 from .meshes import JOINT_UNIT, GpuModel, GpuPose
 
 
@@ -37,7 +37,8 @@ class Draw:
     def bind_object(self, prog) -> None:
         m = self.pose.model_matrix
         set_uniform(prog, "u_model", m)
-        set_uniform(prog, "u_normal_matrix", np.linalg.inv(m[:3, :3]).T)
+        if declares(prog, "u_normal_matrix"):  # not the shadow pass's (no normals)
+            set_uniform(prog, "u_normal_matrix", np.linalg.inv(m[:3, :3]).T)
         if self.skin is not None:
             self.skin.joints.use(JOINT_UNIT)
             set_uniform(prog, "u_joints", JOINT_UNIT)
@@ -133,7 +134,8 @@ class Frame:
 class FrameTargets:
     """The textures and framebuffers the passes of one frame read and write.
 
-    Per frame: ``specular`` (the IBL radiance with mips) and ``shadow_depth`` (the shadow pass's).
+    Per frame: ``specular`` (the IBL radiance with mips), ``water`` (the water pass's surface, when
+    drawn this frame) and ``shadow_depth`` (the shadow pass's).
     Per surface (one perspective eye, or a whole equirect image): ``fbo`` (what the camera passes
     draw into: colour + depth), ``bg_fbo`` (the background's, with the video alone beside the colour
     for the viewer's split, or ``None``), ``hdr`` and ``depth`` (read by the god rays and the output;
@@ -145,6 +147,7 @@ class FrameTargets:
 
     specular: object = None
     shadow_depth: object = None
+    water: object = None
     fbo: object = None
     bg_fbo: object = None
     hdr: object = None

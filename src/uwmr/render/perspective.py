@@ -5,7 +5,7 @@ written into its viewport of the view's target."""
 from __future__ import annotations
 
 from .gl_utils import NEAREST
-from .view import source_region
+from .view import EyePlan, Shot, SurfacePlan, source_region
 
 
 class PerspectiveLayout:
@@ -17,7 +17,6 @@ class PerspectiveLayout:
         self.match = False
 
     def surfaces(self, frame, view, options) -> list:
-        from .schedule import EyePlan, Shot, SurfacePlan
         self.match = frame.camera_match is not None
         plans = []
         for i, eye in enumerate(view.eyes):
