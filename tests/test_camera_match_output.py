@@ -27,7 +27,10 @@ def _frame() -> np.ndarray:
     """A flat equirect frame (level 120) with blocks of 200 and 60 away from the view's centre."""
     H, W = SRC_H * SS, SRC_W * SS
     sharp = np.full((H, W, 3), 120.0, np.float32)
-    for lon0, lon1, lat0, lat1, lev in ((38, 58, -12, 14, 200.0), (-60, -35, -20, 10, 60.0),
+    # The block at 18.4° above the cube shares its right edge's longitude: in a perspective view
+    # (pitch 0) a meridian's magnification across it is the same at every latitude.
+    for lon0, lon1, lat0, lat1, lev in ((38, 58, -12, 14, 200.0), (18.43, 34, 23, 35, 200.0),
+                                        (-60, -35, -20, 10, 60.0),
                                         (100, 140, 20, 50, 200.0), (-150, -110, -50, -20, 60.0),
                                         (60, 80, -60, -35, 200.0), (160, 175, 30, 60, 60.0)):
         x0, x1 = ((np.array([lon0, lon1]) + 180) / 360 * W).astype(int)
@@ -109,13 +112,17 @@ def test_object_grain_and_edges_match_the_background(ctx, tmp_path, projection):
     g_obj, g_bg = _grain(on, inner), _grain(on, ring)
     assert abs(g_obj / g_bg - 1) < 0.2, (g_obj, g_bg)
     assert _grain(off, inner) < 0.3 * g_bg  # the clean render has none
-    # Silhouette: the cube's right edge; background: the left edge of the bright block at 38°.
+    # Silhouette: the cube's right edge (at 18.4°); background: the left edge of the block above
+    # it at the same longitude (the same magnification of the source across it).
     rows = np.flatnonzero(obj[:, w // 2])
     rows = rows[len(rows) // 4: 3 * len(rows) // 4]
     edge_obj = int(np.flatnonzero(obj[rows[len(rows) // 2]])[-1])
     bright = np.abs(ndimage.uniform_filter(empty.mean(axis=2), 5) - 200) < 20
-    edge_bg = int(np.flatnonzero(bright[rows[len(rows) // 2]])[0])
-    w_obj, w_bg = _edge_width(on, rows, edge_obj), _edge_width(empty, rows, edge_bg)
+    rows_bg = np.flatnonzero(bright[:, edge_obj + 8] & ~bright[:, edge_obj - 8] & ~obj.any(axis=1))
+    rows_bg = rows_bg[2:-2]
+    assert len(rows_bg) > 5
+    edge_bg = int(np.flatnonzero(bright[rows_bg[len(rows_bg) // 2]])[0])
+    w_obj, w_bg = _edge_width(on, rows, edge_obj), _edge_width(empty, rows_bg, edge_bg)
     assert abs(w_obj / w_bg - 1) < 0.25, (w_obj, w_bg)
     assert _edge_width(off, rows, edge_obj) < 0.6 * w_bg  # sharp without matching
 
