@@ -8,7 +8,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .cli_parser import DETECT_SUN_KEYS, build_parser
+from .cli_parser import CAMERA_KEYS, DETECT_SUN_KEYS, build_parser
 from .errors import ParameterError, UwmrError
 from .scene import meta
 
@@ -216,6 +216,36 @@ def cmd_detect_sun(args) -> int:
     return 0
 
 
+def cmd_camera(args) -> int:
+    """The footage's grain and blur (issue 19), as camera matching estimates them."""
+    from .analysis.camera_match import estimate_camera
+    from .api import build_scene, check_time, open_video
+    _check_time("--time", args.time)
+    for text in args.overrides:
+        if text.split("=", 1)[0].strip() not in CAMERA_KEYS:
+            raise ParameterError(f"--set {text.split('=', 1)[0].strip()}: camera reads only "
+                                 f"{', '.join(CAMERA_KEYS)}")
+    layout = [f"video.layout={args.layout}"] if args.layout else []
+    scene = build_scene(None, video=args.input, overrides=layout + args.overrides)
+    with open_video(scene) as source:
+        check_time(scene, source, args.time)
+        image = source.frame_at(scene.video.start + args.time)[..., :3]
+    est = estimate_camera(image)
+    levels = (64.0, 128.0, 192.0)
+    if args.json:
+        d = est.to_dict()
+        d["noise_at"] = {str(int(v)): {"luma": round(float(est.noise_at(v)), 3),
+                                        "rgb": [round(float(est.noise_at(v, c)), 3) for c in range(3)]}
+                         for v in levels}
+        print(json.dumps(d, indent=2))
+    else:
+        noise = ", ".join(f"{est.noise_at(v):.2f} at {int(v)}" for v in levels)
+        print(f"noise (luma σ, 8-bit levels): {noise}")
+        print(f"blur (Gaussian σ, source px): {est.blur:.2f} (top half {est.blur_top:.2f}, bottom half "
+              f"{est.blur_bottom:.2f}; {est.edges[0]} + {est.edges[1]} edges)")
+    return 0
+
+
 def _int_list(text: str, flag: str) -> list:
     try:
         values = [int(g) for g in text.split(",")]
@@ -343,7 +373,8 @@ def _unrecognized(parser: argparse.ArgumentParser, unknown: list) -> None:
 
 def main(argv=None) -> int:
     parser = build_parser({"render": cmd_render, "still": cmd_still, "view": cmd_view, "textures": cmd_textures,
-                           "detect_sun": cmd_detect_sun, "demo": cmd_demo, "bench": cmd_bench})
+                           "detect_sun": cmd_detect_sun, "camera": cmd_camera, "demo": cmd_demo,
+                           "bench": cmd_bench})
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         # The subcommand's usage, not the top level's, and the nearest option it has.

@@ -21,6 +21,8 @@ section.key=value overrides (values are TOML: numbers, true/false, "strings", [l
   --set lighting.ambient_intensity=1.5 --set "lighting.sun_direction=[0,1,0]" --set lighting.detect_sun=false
 """
 
+#: The parameters ``uwmr camera`` reads.
+CAMERA_KEYS = ("video.layout", "video.eye", "video.start")
 DETECT_SUN_KEYS = ("video.layout", "video.eye", "video.start", "lighting.itm", "lighting.itm_max_luminance",
                    "lighting.sun_threshold_sigma")
 
@@ -136,6 +138,20 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
     p.add_argument("--no-itm", action="store_true", help="skip inverse tone mapping of 8-bit input")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=commands["detect_sun"], parser=p)
+
+    p = sub.add_parser("camera", help="estimate the footage's grain and blur (camera matching)",
+                       description="The noise of the footage (standard deviation in 8-bit levels at three "
+                                   "brightness levels, from its flat regions) and its blur (a Gaussian sigma "
+                                   "in source pixels, from its edges; top and bottom half), as "
+                                   "camera_match.mode = auto applies them to the objects.")
+    p.add_argument("input", type=Path, metavar="VIDEO")
+    p.add_argument("--time", type=float, default=0.0, help="frame time for a video, seconds (default 0)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="as for still: " + ", ".join(CAMERA_KEYS))
+    p.add_argument("--layout", choices=meta("video.layout")["choices"],
+                   help="the same as --set video.layout=... (default mono)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=commands["camera"], parser=p)
 
     p = sub.add_parser("demo", help="render the built-in demo scene to a video",
                        description="Render the built-in demo (a real underwater 360° photo of a reef cave, "

@@ -208,6 +208,9 @@ def _lead_in(renderer, source, times: list, first: int) -> bool:
     """Feed the renderer the frames before ``first`` that frame ``first`` depends on; True when a
     frame was uploaded (a still is then not uploaded again)."""
     warm, draw = renderer.lead_in(first)
+    cam = renderer.camera_lead_in(first, times)
+    if cam is not None:  # the camera-match slot began before this chunk: its first frame
+        renderer.prime_camera(source.frame_at(times[cam]), times[cam])
     uploaded = False
     with gl_errors():
         for i in range(warm, first):

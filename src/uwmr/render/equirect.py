@@ -134,7 +134,7 @@ class CompositePass:
         fbo.viewport = targets.eye_viewport
         bg = self.background
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
-        p = bg.program(frame)
+        p = bg.program(frame, frame.camera_match is not None)
         bg.bind(p, frame, targets.shadow_depth)
         targets.layers.bind(p, targets.eye_cameras)
         set_uniform(p, "u_out_size", tuple(float(v) for v in targets.size))
@@ -154,8 +154,10 @@ class EquirectLayout:
         self.ctx = ctx
         self.layers = CubeLayers(ctx)
         self.size = None
+        self.match = False
 
     def surfaces(self, frame, view, options) -> list:
+        self.match = frame.camera_match is not None
         w, h = view.target.size
         viewports = eye_viewports(view.stereo, w, h)
         self.layers.resize(face_size(viewports[0][2]))
@@ -178,21 +180,31 @@ class EquirectLayout:
         self.distance.filter = (LINEAR, LINEAR)
         self.distance.repeat_x = self.distance.repeat_y = False
         self.fbo = self.ctx.framebuffer([self.hdr, self.distance])
+        # Camera matching: the composite writes the layers apart (premultiplied, in equirect space)
+        # and the camera_match pass blends them back into the HDR image alone.
+        self.layer = self.ctx.texture(size, 4, dtype="f2")
+        self.layer.filter = (NEAREST, NEAREST)
+        self.fbo_layers = self.ctx.framebuffer([self.hdr, self.distance, self.layer])
+        self.fbo_hdr = self.ctx.framebuffer([self.hdr])
 
     def bind_surface(self, plan, targets, options) -> None:
         self.resize(plan.size)
         targets.fbo, targets.bg_fbo, targets.layers = self.layers.fbo, None, self.layers
-        targets.hdr, targets.depth, targets.surface_fbo = self.hdr, self.distance, self.fbo
+        targets.hdr, targets.depth = self.hdr, self.distance
+        targets.surface_fbo = self.fbo_layers if self.match else self.fbo
+        targets.layer, targets.match_fbo = (self.layer, self.fbo_hdr) if self.match else (None, None)
+        targets.layer_fbo = None
         targets.plain, targets.split = None, None
         targets.out, targets.out_viewport, targets.size = plan.out, plan.out_viewport, plan.size
 
     def bind_eye(self, eye, targets) -> None:
         targets.eye_cameras = [s.camera for s in eye.shots]
         targets.eye_viewport = eye.viewport
+        targets.eye_index = eye.index
 
     def _release_surface(self) -> None:
         if self.size is not None:
-            for o in (self.fbo, self.hdr, self.distance):
+            for o in (self.fbo, self.fbo_layers, self.fbo_hdr, self.hdr, self.distance, self.layer):
                 o.release()
             self.size = None
 

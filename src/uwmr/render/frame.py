@@ -125,6 +125,9 @@ class Frame:
     water_t: float = 0.0             # the time of the water drawn (caustics.update_every slots)
     projection: str = "perspective"  # of the view being drawn: "perspective" or "equirect"
     stereo: str = "mono"             # an equirect view's packing of its eyes
+    #: The footage's grain and blur the objects get (a CameraEstimate), None: camera matching off.
+    camera_match: object = None
+    grain_frame: int = 0             # the grain's frame index: a function of t (split renders)
 
 
 @dataclass
@@ -159,6 +162,13 @@ class FrameTargets:
     eye_cameras: list = field(default_factory=list)
     surface_fbo: object = None
     eye_viewport: tuple | None = None
+    # Camera matching (issue 19): the objects' layer apart from the background (``layer``), the
+    # framebuffer a perspective view's camera passes after the background draw into (``layer_fbo``),
+    # where the matched layer is blended (``match_fbo``) and which eye this is (its grain).
+    layer: object = None
+    layer_fbo: object = None
+    match_fbo: object = None
+    eye_index: int = 0
 
 
 @dataclass

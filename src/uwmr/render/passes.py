@@ -186,10 +186,12 @@ class BackgroundPass:
     def enabled(self, frame) -> bool:
         return frame.projection == "perspective"  # an equirect view's video is in its composite
 
-    def program(self, frame):
-        """The variant for this frame's shadows, fog and video mip chain."""
+    def program(self, frame, camera_match: bool = False):
+        """The variant for this frame's shadows, fog and video mip chain (``camera_match``: the
+        equirect composite writes the layers apart, for :mod:`uwmr.render.camera_match`)."""
+        extra = {"CAMERA_MATCH": 1} if camera_match else {}
         return self.variants.get(SHADOWS_ON=frame.shadows, FOG_ON=frame.effects.fog,
-                                 MIPMAPPED=frame.video_mipmapped, SOFT_SHADOWS=frame.soft_shadows)
+                                 MIPMAPPED=frame.video_mipmapped, SOFT_SHADOWS=frame.soft_shadows, **extra)
 
     def bind(self, p, frame, shadow_depth) -> None:
         frame.video_tex.use(Unit.VIDEO)
@@ -207,7 +209,8 @@ class BackgroundPass:
 
     def render(self, frame, targets) -> None:
         """The video behind the camera into ``targets.bg_fbo`` (colour + the video alone, for the
-        viewer's split) or ``targets.fbo``; the camera passes after it draw into ``targets.fbo``."""
+        viewer's split) or ``targets.fbo``; the camera passes after it draw into ``targets.fbo``, or
+        into ``targets.layer_fbo`` when camera matching keeps the objects apart."""
         if targets.bg_fbo is not None:
             targets.bg_fbo.use()
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
@@ -216,6 +219,11 @@ class BackgroundPass:
         self.variants.fullscreen(p).render(vertices=3)
         if targets.bg_fbo is not None:
             targets.fbo.use()
+        if targets.layer_fbo is not None:
+            # Camera matching: the objects (and particles) draw into a layer of their own, sharing
+            # the depth, that the camera_match pass blends back matched (issue 19).
+            targets.layer_fbo.use()
+            targets.layer_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=targets.layer_fbo.viewport)
 
     def release(self):
         self.variants.release()

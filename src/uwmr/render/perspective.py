@@ -14,14 +14,17 @@ class PerspectiveLayout:
     def __init__(self, ctx):
         self.ctx = ctx
         self.size = None
+        self.match = False
 
     def surfaces(self, frame, view, options) -> list:
+        self.match = frame.camera_match is not None
         plans = []
-        for eye in view.eyes:
+        for i, eye in enumerate(view.eyes):
             x, y, w, h = (int(v) for v in eye.viewport)
             shot = Shot(eye.camera, (0, 0, w, h))
             plans.append(SurfacePlan(eye.camera, (w, h),
-                                     [EyePlan([shot], source_region(options.packed_source, eye.source_eye))],
+                                     [EyePlan([shot], source_region(options.packed_source, eye.source_eye),
+                                              index=i)],
                                      view.target, (x, y, w, h)))
         return plans
 
@@ -40,6 +43,10 @@ class PerspectiveLayout:
         # The background pass also writes the video alone, for the viewer's before/after split.
         self.plain = self.ctx.texture(size, 4, dtype="f2")
         self.bg_fbo = self.ctx.framebuffer([self.hdr, self.plain], self.depth)
+        # Camera matching: the objects' own layer, sharing the depth (issue 19).
+        self.layer = self.ctx.texture(size, 4, dtype="f2")
+        self.layer.filter = (NEAREST, NEAREST)
+        self.layer_fbo = self.ctx.framebuffer([self.layer], self.depth)
 
     def bind_surface(self, plan, targets, options) -> None:
         self.resize(plan.size)
@@ -48,12 +55,15 @@ class PerspectiveLayout:
         targets.plain, targets.split = self.plain, options.split
         targets.out, targets.out_viewport, targets.size = plan.out, plan.out_viewport, plan.size
         targets.layers, targets.surface_fbo = None, None
+        targets.layer, targets.layer_fbo, targets.match_fbo = ((self.layer, self.layer_fbo, self.fbo)
+                                                               if self.match else (None, None, None))
 
     def bind_eye(self, eye, targets) -> None:
-        pass
+        targets.eye_cameras = [s.camera for s in eye.shots]
+        targets.eye_index = eye.index
 
     def release(self) -> None:
         if self.size is not None:
-            for o in (self.fbo, self.bg_fbo, self.hdr, self.plain, self.depth):
+            for o in (self.fbo, self.bg_fbo, self.layer_fbo, self.hdr, self.plain, self.layer, self.depth):
                 o.release()
             self.size = None

@@ -21,6 +21,7 @@ from ..gl.utils import GL_SRGB8_ALPHA8
 from ..scene import Scene
 from .budget import budgeted, is_software
 from .camera import Camera
+from .camera_match import CameraMatch
 from .frame import Draw, Effects, Frame, FrameTargets, PassTimes, Prepared  # noqa: F401 (public names)
 from .frame_analysis import MIPMAP_MINIFICATION, FrameAnalysis  # noqa: F401
 from .models import ModelCache
@@ -63,6 +64,9 @@ class Renderer:
         self.software = is_software(renderer_name(ctx))
         self.analysis = FrameAnalysis(ctx, scene)
         self.schedule = Schedule(ctx, scene)
+        #: The footage's grain and blur (issue 19), estimated per camera_match.refresh slot.
+        self.camera_match = CameraMatch()
+        self._last_image = None
         #: Encode sRGB in the output target's store (True) or in the shader (False, the viewer).
         self.srgb_target = srgb_target
         self.schedule["output"].srgb_store = srgb_target
@@ -191,6 +195,7 @@ class Renderer:
         """Upload a video frame: (h, w, 4) uint8 sRGB, or float linear HDR."""
         scene = self.effective_scene()
         eye = self._eye_size(scene, self._output_size(scene))
+        self._last_image = image
         self.analysis.upload(image, lambda tex: self.analysis.minification(
             scene, tex.width, self.source_region(0), eye))
 
@@ -236,6 +241,35 @@ class Renderer:
         ``caustics.update_every`` slot holding ``first``, whose water and caustic map (made with
         that frame's sun) the frames up to ``first`` reuse. Then its frames equal one process's."""
         return self.analysis.lead_in(self.effective_scene(), first)
+
+    def camera_lead_in(self, first: int, times) -> int | None:
+        """The frame a chunk starting at output frame ``first`` must estimate the camera from first
+        (:meth:`prime_camera`): the first frame of the camera-match slot holding ``first``, or None
+        when ``first`` starts its slot (or auto mode is off). Then its grain is one process's."""
+        scene = self.scene
+        if not self.camera_match.active(scene) or scene.camera_match.mode != "auto":
+            return None
+        slot = self.camera_match.slot_of(scene, times[first])
+        k = first
+        while k > 0 and self.camera_match.slot_of(scene, times[k - 1]) == slot:
+            k -= 1
+        return k if k < first else None
+
+    def prime_camera(self, image, t: float) -> None:
+        """Estimate the camera from ``image`` (a whole frame as uploaded) for the slot of ``t``."""
+        self.camera_match.set_from(self._first_eye(image), self.camera_match.slot_of(self.scene, t))
+
+    def _first_eye(self, image):
+        x, y, sx, sy = self.source_region(0)
+        h, w = image.shape[:2]
+        return image[int(y * h):int((y + sy) * h), int(x * w):int((x + sx) * w)]
+
+    def camera_estimate(self, t: float, draws) -> object:
+        """The footage's grain and blur for the frame at ``t`` (None: camera matching off, or no
+        object to match)."""
+        if not draws or self._last_image is None or not self.camera_match.active(self.scene):
+            return None
+        return self.camera_match.update(self.scene, t, self._first_eye(self._last_image))
 
     # -- a frame -----------------------------------------------------------------------------
     def render(self, image: np.ndarray, t: float, index: int = 0, readback: bool = True):
@@ -299,6 +333,9 @@ class Renderer:
                       effects=effects, fog_tex=self.analysis.fog_tex, caustic_tex=self.caustics.tex,
                       video_mipmapped=self.video_mipmapped, soft_shadows=L.soft_shadows,
                       godrays_bilateral=scene.godrays.bilateral, draws=draws)
+        with timed("camera_estimate"):
+            frame.camera_match = self.camera_estimate(t, draws)
+            frame.grain_frame = int(round((t - scene.video.start) * scene.output.fps))
         with timed("fog"):
             self.analysis.set_fog_input(linear_small, scene.fog.darken, scene.fog.overexposure,
                                         effects.fog)

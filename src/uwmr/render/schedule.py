@@ -25,6 +25,7 @@ from contextlib import contextmanager
 
 from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
+from .camera_match import CameraMatchPass
 from .equirect import CompositePass, EquirectLayout
 from .frame import FrameTargets, PassTimes
 from .godrays import GodrayPass
@@ -34,7 +35,7 @@ from .perspective import PerspectiveLayout
 
 #: The passes in the order they run (the one place that names it).
 PASSES = ("water", "caustics", "shadow", "background", "objects", "particles", "composite",
-          "godrays", "output")
+          "camera_match", "godrays", "output")
 
 
 class Schedule:
@@ -50,7 +51,7 @@ class Schedule:
             CausticPass(ctx, scene.caustics.resolution, scene.caustics.grid),
             ShadowPass(ctx, scene.lighting.shadow_map_size),
             BackgroundPass(ctx), ObjectPass(ctx), ParticlePass(ctx), CompositePass(ctx),
-            GodrayPass(ctx), OutputPass(ctx))}
+            CameraMatchPass(ctx), GodrayPass(ctx), OutputPass(ctx))}
         self.passes = [made[name] for name in PASSES]
         self.perspective = PerspectiveLayout(ctx)
         self.equirect = EquirectLayout(ctx)

@@ -93,8 +93,13 @@ SWIMS = When(lambda s, o: o.animation != "none", 'objects.{i}.animation = "none"
              "set objects.{i}.animation=swim to use {them}")
 CLIP_PLAYS = When(lambda s, o: o.clip.strip().lower() != "none", 'objects.{i}.clip = "none"',
                   "they time the clip it plays")
+MATCH_MANUAL = When(lambda s, o: s.camera_match.mode == "manual", 'camera_match.mode = "{scene.camera_match.mode}"',
+                    "set camera_match.mode=manual to use {them}")
+MATCH_AUTO = When(lambda s, o: s.camera_match.mode == "auto", 'camera_match.mode = "{scene.camera_match.mode}"',
+                  "only the auto mode re-estimates")
 ORDER = (NOT_NAIVE, NAIVE, SUN_GIVEN, SUN_DETECTED, SHADOWS, ITM, NOT_MR360, FOG_ON, GODRAYS_ON, PARTICLES_ON,
-         WATER_USED, CAUSTICS_ON, STEREO_SOURCE, STEREO_OUTPUT, NOT_EQUIRECT, SWIMS, CLIP_PLAYS)
+         WATER_USED, CAUSTICS_ON, STEREO_SOURCE, STEREO_OUTPUT, MATCH_MANUAL, MATCH_AUTO, NOT_EQUIRECT, SWIMS,
+         CLIP_PLAYS)
 UNDERWATER = (NOT_NAIVE, NOT_MR360)
 
 
@@ -253,6 +258,23 @@ class OutputParams:
 
 
 @dataclass
+class CameraMatchParams:
+    # Issue 19 (uwmr.analysis.camera_match): the objects get the footage's blur and grain.
+    mode: str = param("auto", "match the objects to the camera: auto estimates the footage's blur and "
+                      "noise from the video, manual uses blur and noise below, off draws them clean",
+                      choices=("auto", "manual", "off"))
+    noise: float = param(1.5, "manual mode: the grain's standard deviation at every brightness "
+                         "(auto: the estimate at mid grey is shown)", unit="8-bit levels", lo=0.0, hi=64.0,
+                         when=(MATCH_MANUAL,))
+    blur: float = param(1.0, "manual mode: the footage's blur as a Gaussian sigma (auto: the estimate)",
+                        unit="source px", lo=0.0, hi=16.0, when=(MATCH_MANUAL,))
+    strength: float = param(1.0, "scale of the blur and the grain applied (1 = as estimated, 0 = none)",
+                            lo=0.0, hi=2.0)
+    refresh: float = param(3.0, "auto mode: seconds of video between two estimates", unit="s",
+                           lo=0.1, hi=86400.0, when=(MATCH_AUTO,))
+
+
+@dataclass
 class ObjectParams:
     model: str = param("", "glTF/GLB/OBJ file", rebuild=True)
     position: list = param([0.0, 0.0, -2.0], "position (swim: centre of the swim volume)", unit="m",
@@ -289,6 +311,7 @@ SECTIONS = {
     "godrays": GodraysParams,
     "particles": ParticlesParams,
     "output": OutputParams,
+    "camera_match": CameraMatchParams,
 }
 
 
@@ -305,6 +328,7 @@ class Scene:
     godrays: GodraysParams = field(default_factory=GodraysParams)
     particles: ParticlesParams = field(default_factory=ParticlesParams)
     output: OutputParams = field(default_factory=OutputParams)
+    camera_match: CameraMatchParams = field(default_factory=CameraMatchParams)
     objects: list = field(default_factory=list)
     base_dir: Path = field(default_factory=Path.cwd, repr=False, compare=False)
     #: The TOML file this scene was read from (for error messages), or None.
