@@ -10,11 +10,12 @@ EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
 TEST_PACKAGES := xvfb libgl1 libglx-mesa0 ffmpeg
 DEMO_OUT ?= out/uwmr-demo.mp4
 
-.PHONY: demo test system-deps test-deps clean help
+.PHONY: demo test system-deps test-deps xr-runtime clean help
 
 help:
 	@echo "make demo   - set up and render the built-in demo scene to $(DEMO_OUT)"
 	@echo "make test   - set up and run the whole test suite"
+	@echo "make xr-runtime - build the simulated OpenXR runtime (Monado) into .cache/xr-runtime/"
 	@echo "make clean  - remove the virtual environment and outputs"
 
 # The packages of $(1) that dpkg does not list as installed (none off Debian/Ubuntu).
@@ -51,17 +52,26 @@ test-deps:
 	  fi; \
 	fi
 
+# The simulated OpenXR runtime for `uwmr xr --runtime simulated` and the headset tests: Monado built
+# from Debian's source package (sha256 checked) into .cache/xr-runtime/, reused when present. Its
+# build packages are installed as root, or the command is printed.
+xr-runtime:
+	@sh scripts/xr_runtime.sh
+
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[test,cluster]'
+	$(BIN)/pip install -q -e '.[test,cluster,xr]'
 	@touch $(STAMP)
 
 demo: system-deps $(STAMP)
 	@mkdir -p $(dir $(DEMO_OUT))
 	$(BIN)/uwmr demo -o $(DEMO_OUT)
 
+# Without the simulated runtime (no root for its packages, no source tarball) the headset tests
+# skip, with the reason.
 test: system-deps test-deps $(STAMP)
+	@sh scripts/xr_runtime.sh || echo "xr-runtime: not built; the headset tests will be skipped"
 	$(BIN)/python -m pytest -q
 
 clean:
