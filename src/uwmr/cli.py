@@ -459,6 +459,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "and report a chunk's overheads (needs uwmr[cluster])")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_bench, parser=p)
+
+    from .xr.cli import add_parser as add_xr
+    add_xr(sub, _scene_args, SCENE_HELP, fmt)
     return parser
 
 

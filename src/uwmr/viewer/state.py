@@ -18,7 +18,7 @@ from ..scene import (SECTIONS, ObjectParams, Scene, check_scene, coerce, load_sc
                      save_scene)
 from ..video import STILL_EXTENSIONS, VIDEO_EXTENSIONS, VideoSource
 from .export import ExportJob
-from .interaction import Interaction
+from ..interaction import Interaction
 
 #: Parameters whose change reopens the video.
 VIDEO_KEYS = {"video.path", "video.layout", "video.eye"}

@@ -68,7 +68,8 @@ def available_extensions() -> list:
     """The instance extensions the runtime offers; one line when there is no runtime at all."""
     import xr
     try:
-        return [e.extension_name for e in xr.enumerate_instance_extension_properties()]
+        names = [e.extension_name for e in xr.enumerate_instance_extension_properties()]
+        return [n.decode() if isinstance(n, bytes) else str(n) for n in names]
     except xr.RuntimeUnavailableError:
         raise XrUnavailableError(f"no OpenXR runtime: {INSTALL_HINT}") from None
     except xr.XrException as exc:

@@ -1,5 +1,6 @@
-"""The viewer's interactions with the fish (paper §5: interaction raised presence in the study):
-food dropped in the water draws the swimming fish to it; a fish can be grabbed and moved."""
+"""Interactions with the fish (paper §5: interaction raised presence in the study), shared by the
+window (mouse) and the headset (controllers): food dropped in the water draws the swimming fish to
+it; a fish can be grabbed and moved, and while held it is drawn where the hand puts it."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..animation import ObjectPose, euler_xyz, heading
+from .animation import ObjectPose, euler_xyz, heading
 
 #: Seconds for the fish to turn to the food, how long they stay, and how long they take to leave.
 FOOD_ARRIVE, FOOD_STAY, FOOD_LEAVE = 1.5, 5.0, 1.5
@@ -27,6 +28,9 @@ class Interaction:
     def __init__(self):
         self.food = None        # (world point, video time it was dropped)
         self.grabbed = None     # (object index, distance from the camera)
+        #: Object index -> world position it is held at (a headset hand carrying it): drawn there,
+        #: in place of its own path, until released.
+        self.held: dict = {}
 
     def drop_food(self, point, t: float) -> None:
         self.food = (np.asarray(point, float), float(t))
@@ -41,6 +45,8 @@ class Interaction:
         return _smooth(age / FOOD_ARRIVE) * (1.0 - _smooth((age - FOOD_ARRIVE - FOOD_STAY) / FOOD_LEAVE))
 
     def pose_hook(self, index: int, obj, pose: ObjectPose, t: float) -> ObjectPose:
+        if index in self.held:
+            return dataclasses.replace(pose, position=np.asarray(self.held[index], float))
         w = self.food_weight(t) if obj.animation == "swim" else 0.0
         if w <= 0.0:
             return pose

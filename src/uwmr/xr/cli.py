@@ -1,0 +1,56 @@
+"""``uwmr xr``: the command line of a headset session (registered by :mod:`uwmr.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import ParameterError
+
+DESCRIPTION = ("Show the scene in an OpenXR headset: head-tracked, each eye drawn with its own pose "
+               "and field of view (a stereo source gives each eye its half), the video following "
+               "the headset's display clock. Controllers: trigger drops food at the hand, grip "
+               "grabs the nearest fish and carries it. Without --runtime, the system's active "
+               "OpenXR runtime (SteamVR, Monado, Meta); --runtime simulated uses the Monado that "
+               "`make xr-runtime` builds (simulated headset, no display). Ctrl-C ends the session.")
+
+
+def add_parser(sub, scene_args, epilog, fmt) -> None:
+    p = sub.add_parser("xr", help="show the scene in an OpenXR headset", epilog=epilog,
+                       formatter_class=fmt, description=DESCRIPTION)
+    scene_args(p)
+    p.add_argument("--runtime", choices=("system", "simulated"), default="system",
+                   help="the system's active OpenXR runtime (default), or the simulated Monado of "
+                        "`make xr-runtime`")
+    p.add_argument("--binding", choices=("auto", "egl", "glx", "wgl"), default="auto",
+                   help="OpenGL binding: auto (WGL on Windows, GLX with an X display, else EGL)")
+    p.add_argument("--frames", type=int, metavar="N", help="end the session after N frames")
+    p.add_argument("--record", type=Path, metavar="DIR",
+                   help="write each eye's image (frame_00000_left.png, _right.png) and its pose, "
+                        "field of view and times (frame_00000.json) into DIR")
+    p.set_defaults(func=cmd_xr, parser=p)
+
+
+def cmd_xr(args) -> int:
+    from ..cli import _scene
+    from .record import check_record_dir
+    from .runtime import SessionLostError
+    from .session import run_session
+    if args.frames is not None and args.frames < 1:
+        raise ParameterError(f"--frames {args.frames}: expected at least 1")
+    scene = _scene(args)
+    if args.record is not None:
+        check_record_dir(args.record)
+    try:
+        result = run_session(scene, runtime=args.runtime, binding=args.binding, frames=args.frames,
+                             record=args.record)
+    except SessionLostError as exc:
+        print(f"uwmr: error: {exc}", file=sys.stderr)
+        return 1
+    print(f"{result.runtime} ({result.binding}): {result.frames} frames at {result.view_size[0]}x"
+          f"{result.view_size[1]} per eye; states {' '.join(result.states)}"
+          + (f"; recorded into {args.record}" if args.record is not None else ""))
+    if result.exit_code == 130:
+        print("uwmr: interrupted; the session was ended", file=sys.stderr)
+    return result.exit_code

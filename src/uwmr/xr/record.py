@@ -1,0 +1,64 @@
+"""``uwmr xr --record DIR``: what each eye showed, frame by frame.
+
+``frame_00000_left.png`` / ``_right.png``: the swapchain image's half read back before it was
+released, top row at the top as the eye sees it; ``frame_00000.json``: ``display_time`` (ns, the
+runtime's ``XrTime``), ``video_time`` (s) and per view its ``pose`` {``position`` [x, y, z] m,
+``orientation`` [x, y, z, w]} and ``fov`` {``angle_left``, ``angle_right``, ``angle_up``,
+``angle_down``} in radians, as OpenXR gives them. Every file is written under a temporary name and
+renamed, so none is ever half-written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from ..errors import InputError
+
+EYE_NAMES = ("left", "right")
+
+
+def check_record_dir(path) -> Path:
+    """The recording folder, made when missing (its parent must exist); one line otherwise."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--record {path}: is a file, expected a folder")
+    if not path.exists():
+        if not path.resolve().parent.is_dir():
+            raise InputError(f"--record {path}: the folder {path.resolve().parent} does not exist")
+        path.mkdir()
+    if not os.access(path, os.W_OK):
+        raise InputError(f"--record {path}: the folder is not writable")
+    return path
+
+
+def _atomic(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.part{path.suffix}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+class Recorder:
+    """Writes one recorded frame at a time into ``folder``."""
+
+    def __init__(self, folder):
+        self.folder = check_record_dir(folder)
+        self.count = 0
+
+    def write(self, images, display_time: int, video_time: float, eyes) -> None:
+        """``images``: per view an (h, w, 3) uint8 array, top row first; ``eyes``: the
+        :class:`~uwmr.xr.views.EyeView` each was drawn with."""
+        from PIL import Image
+        stem = f"frame_{self.count:05d}"
+        for name, image in zip(EYE_NAMES, images):
+            _atomic(self.folder / f"{stem}_{name}.png",
+                    lambda tmp, image=image: Image.fromarray(image).save(tmp, format="PNG"))
+        meta = {"display_time": int(display_time), "video_time": float(video_time),
+                "views": [dict(eye=name, **eye.to_dict()) for name, eye in zip(EYE_NAMES, eyes)]}
+        _atomic(self.folder / f"{stem}.json", lambda tmp: tmp.write_text(json.dumps(meta, indent=1)))
+        self.count += 1

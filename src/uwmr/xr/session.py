@@ -1,0 +1,307 @@
+"""``uwmr xr``: the OpenXR session and its frame loop.
+
+Per frame (OpenXR 1.0 §10): ``xrWaitFrame`` gives the predicted display time; the video frame for
+that time (:class:`~uwmr.xr.clock.VideoClock`); ``xrLocateViews`` each eye's pose and field of
+view in a LOCAL space (the head's starting place, the 360° camera's); the controllers; each eye
+drawn into its half of the swapchain image, the per-frame work once (:func:`~uwmr.xr.eyes.draw_eyes`);
+``xrEndFrame`` with one projection layer of two views. The session goes IDLE -> READY (begun) ->
+SYNCHRONIZED -> VISIBLE -> FOCUSED, and on exit STOPPING (ended) -> IDLE -> EXITING.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import signal
+import time
+from dataclasses import dataclass, field
+
+from ..errors import UwmrError
+from .runtime import SessionLostError, XrUnavailableError
+
+#: Seconds to wait for the runtime to take the session through STOPPING to EXITING at the end.
+EXIT_WAIT = 5.0
+
+
+@dataclass
+class SessionResult:
+    """What a session did: ``exit_code`` (0 done or the runtime's exit request, 130 Ctrl-C),
+    the states it went through, frames rendered, and per-frame timings (s)."""
+
+    exit_code: int = 0
+    states: list = field(default_factory=list)
+    frames: int = 0
+    missed: int = 0
+    runtime: str = ""
+    binding: str = ""
+    swapchain_format: int = 0
+    view_size: tuple = (0, 0)
+    accepted_profiles: list = field(default_factory=list)
+    prepare_s: list = field(default_factory=list)
+    eyes_s: list = field(default_factory=list)
+    frame_s: list = field(default_factory=list)
+
+
+def _import_xr():
+    try:
+        import xr
+    except ImportError:
+        raise XrUnavailableError("uwmr xr needs pyopenxr: pip install 'uwmr[xr]'") from None
+    return xr
+
+
+class Stop:
+    """Ctrl-C during a session asks it to end cleanly (a second one interrupts at once)."""
+
+    def __init__(self):
+        self.requested = False
+        self._previous = None
+
+    def __enter__(self):
+        def handler(signum, frame):
+            if self.requested:
+                raise KeyboardInterrupt
+            self.requested = True
+        try:
+            self._previous = signal.signal(signal.SIGINT, handler)
+        except ValueError:  # not the main thread: Ctrl-C is the embedding program's
+            self._previous = None
+        return self
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+
+def run_session(scene, runtime: str = "system", binding: str = "auto", frames=None, record=None,
+                view_size=None, on_frame=None, stop: Stop | None = None) -> SessionResult:
+    """Show ``scene`` in the headset until ``frames`` frames were rendered, the runtime asks to
+    exit, or Ctrl-C.
+
+    Parameters
+    ----------
+    scene : Scene
+    runtime : str
+        ``"system"`` (the active OpenXR runtime) or ``"simulated"`` (``make xr-runtime``'s Monado).
+    binding : str
+        ``auto``, ``egl``, ``glx`` or ``wgl`` (:mod:`uwmr.xr.bindings`).
+    frames : int or None
+        Frames to render (with a projection layer) before ending the session.
+    record : path or None
+        Folder for :class:`~uwmr.xr.record.Recorder`.
+    view_size : (int, int) or None
+        Per-eye image size instead of the runtime's recommended one (``uwmr bench --xr``).
+    on_frame : callable or None
+        ``on_frame(scene, t)`` before each frame: parameter changes streamed in (the window).
+
+    Raises
+    ------
+    XrUnavailableError, SessionLostError, UwmrError
+        One line each.
+    """
+    from .runtime import available_extensions, create_instance, get_system, use_runtime
+    from .bindings import check_gl_requirements, choose_binding, extensions_for, make_binding
+    use_runtime(runtime)
+    xr = _import_xr()
+    extensions = available_extensions()
+    binding = choose_binding(binding, extensions)
+    instance, runtime_name = create_instance(extensions_for(binding))
+    result = SessionResult(runtime=runtime_name, binding=binding)
+    resources = []   # (release function) in creation order, undone in reverse
+    try:
+        system = get_system(instance, runtime_name)
+        stereo = xr.ViewConfigurationType.PRIMARY_STEREO
+        config_views = xr.enumerate_view_configuration_views(instance, system, stereo)
+        w, h = view_size or (config_views[0].recommended_image_rect_width,
+                             config_views[0].recommended_image_rect_height)
+        result.view_size = (w, h)
+        blend_modes = list(xr.enumerate_environment_blend_modes(instance, system, stereo))
+        blend = xr.EnvironmentBlendMode.OPAQUE if xr.EnvironmentBlendMode.OPAQUE in blend_modes \
+            else xr.EnvironmentBlendMode(blend_modes[0])
+        gl = make_binding(binding)
+        resources.append(gl.release)
+        check_gl_requirements(instance, system, gl.ctx, runtime_name)
+        session = xr.create_session(instance, xr.SessionCreateInfo(system_id=system, next=gl.pointer))
+        resources.append(lambda: xr.destroy_session(session))
+        space = xr.create_reference_space(session, xr.ReferenceSpaceCreateInfo(
+            reference_space_type=xr.ReferenceSpaceType.LOCAL))
+        resources.append(lambda: xr.destroy_space(space))
+        from .actions import Controllers
+        controllers = Controllers(instance, session)
+        resources.append(controllers.destroy)
+        result.accepted_profiles = list(controllers.accepted)
+        from .swapchain import StereoSwapchain
+        chain = StereoSwapchain(session, gl.ctx, w, h, xr.enumerate_swapchain_formats(session))
+        resources.append(chain.destroy)
+        result.swapchain_format = chain.format
+        loop = FrameLoop(xr, instance, scene, gl.ctx, session, space, chain, controllers, blend, record, on_frame)
+        resources.append(loop.release)
+        with (stop or Stop()) as stopper:
+            loop.run(result, frames, stopper)
+    except xr.SessionLostError:
+        raise SessionLostError(f"{runtime_name} lost the session (headset disconnected or the runtime "
+                               "stopped)") from None
+    except xr.XrException as exc:
+        from ..errors import first_line
+        raise UwmrError(f"{runtime_name}: {type(exc).__name__} ({first_line(exc)})") from None
+    finally:
+        for release in reversed(resources):
+            try:
+                release()
+            except Exception:  # the runtime may already have torn down what it owns
+                pass
+        xr.destroy_instance(instance)
+    return result
+
+
+class FrameLoop:
+    """The event handling and frames of one session (see the module's description)."""
+
+    def __init__(self, xr, instance, scene, ctx, session, space, chain, controllers, blend, record,
+                 on_frame):
+        from ..api import make_renderer, open_video
+        from .clock import VideoClock
+        from .interaction import HandInteraction
+        from .record import Recorder
+        self.xr, self.instance, self.scene, self.ctx = xr, instance, scene, ctx
+        self.session, self.space = session, space
+        self.chain, self.controllers, self.blend, self.on_frame = chain, controllers, blend, on_frame
+        self.layout = scene.video.layout
+        self.source = open_video(scene, packed=self.layout != "mono")
+        self.renderer = make_renderer(ctx, scene)
+        self.hands = HandInteraction()
+        self.renderer.pose_hook = self.hands.interaction.pose_hook
+        duration = 0.0 if self.source.is_still else float(self.source.duration)
+        self.clock = VideoClock(scene.video.start, duration, scene.video.loop)
+        self.recorder = Recorder(record) if record is not None else None
+        self.running = False
+        self.state = None
+        self._image, self._image_t = None, None
+
+    def release(self) -> None:
+        self.renderer.release()
+        self.source.close()
+
+    # -- events ------------------------------------------------------------------------------
+    def poll(self, result) -> str | None:
+        """Handle the queued events; 'exit' when the session is over, 'lost' when it was lost."""
+        xr = self.xr
+        while True:
+            try:
+                event = xr.poll_event(self.instance)
+            except xr.EventUnavailable:
+                return None
+            kind = xr.StructureType(event.type)
+            if kind == xr.StructureType.EVENT_DATA_INSTANCE_LOSS_PENDING:
+                return "lost"
+            if kind != xr.StructureType.EVENT_DATA_SESSION_STATE_CHANGED:
+                continue
+            e = ctypes.cast(ctypes.byref(event), ctypes.POINTER(xr.EventDataSessionStateChanged)).contents
+            self.state = xr.SessionState(e.state)
+            result.states.append(self.state.name)
+            if self.state == xr.SessionState.READY:
+                xr.begin_session(self.session, xr.SessionBeginInfo(
+                    primary_view_configuration_type=xr.ViewConfigurationType.PRIMARY_STEREO))
+                self.running = True
+            elif self.state == xr.SessionState.STOPPING:
+                xr.end_session(self.session)
+                self.running = False
+            elif self.state == xr.SessionState.LOSS_PENDING:
+                return "lost"
+            elif self.state == xr.SessionState.EXITING:
+                return "exit"
+
+    def run(self, result, frames, stopper) -> None:
+        xr = self.xr
+        deadline = None   # set once the session is asked to end
+        while True:
+            what = self.poll(result)
+            if what == "lost":
+                raise xr.SessionLostError()
+            if what == "exit":
+                return
+            if deadline is None and (stopper.requested or (frames is not None and result.frames >= frames)):
+                result.exit_code = 130 if stopper.requested else 0
+                if not self.running:
+                    return   # never begun: nothing to end
+                xr.request_exit_session(self.session)  # -> STOPPING -> IDLE -> EXITING
+                deadline = time.monotonic() + EXIT_WAIT
+            if deadline is not None or not self.running:
+                if deadline is not None and time.monotonic() > deadline:
+                    return
+                time.sleep(0.01)
+                continue
+            self.frame(result)
+
+    def frame(self, result) -> None:
+        xr = self.xr
+        start = time.perf_counter()
+        state = xr.wait_frame(self.session)
+        xr.begin_frame(self.session)
+        layers = []
+        if state.should_render:
+            layer = self._render(state, result)
+            if layer is not None:
+                layers = [ctypes.byref(layer)]
+        xr.end_frame(self.session, xr.FrameEndInfo(display_time=state.predicted_display_time,
+                                                   environment_blend_mode=self.blend, layers=layers))
+        if layers:
+            result.frames += 1
+            result.frame_s.append(time.perf_counter() - start)
+
+    def _video_frame(self, t: float):
+        """The frame at ``t`` (a still is read once; it is uploaded again each frame only when
+        stereo, as each eye's half goes into the video texture in turn)."""
+        if self.source.is_still and self._image is not None:
+            return self._image if self.layout != "mono" else None
+        self._image = self.source.frame_at(t)
+        return self._image
+
+    def _render(self, state, result):
+        from .eyes import draw_eyes
+        from .interaction import fish_positions
+        from .views import EyeView
+        xr = self.xr
+        t_display = state.predicted_display_time
+        view_state, views = xr.locate_views(self.session, xr.ViewLocateInfo(
+            view_configuration_type=xr.ViewConfigurationType.PRIMARY_STEREO,
+            display_time=t_display, space=self.space))
+        if not view_state.view_state_flags & xr.VIEW_STATE_ORIENTATION_VALID_BIT:
+            return None  # no head pose yet: nothing to draw this frame
+        t = self.clock.video_time(t_display)
+        if self.on_frame is not None:
+            self.on_frame(self.scene, t)
+        eyes = [EyeView.from_xr(v) for v in views]
+        hands = self.controllers.read(self.space, t_display)
+        positions = fish_positions(self.scene, t, lambda o: self.renderer.model_of(o).bounds,
+                                   self.hands.interaction)
+        for kind, hand, _ in self.hands.update(hands, t, positions, self.scene):
+            if kind == "grab":
+                self.controllers.pulse(hand)
+        fbo = self.chain.acquire()
+        try:
+            times = draw_eyes(self.renderer, self._video_frame(t), t, result.frames, eyes, fbo,
+                              self.chain.rects, self.layout)
+            result.prepare_s.append(times["prepare_s"])
+            result.eyes_s.append(times["eyes_s"])
+            if self.recorder is not None:
+                self.recorder.write([self.chain.read(k) for k in range(len(eyes))], t_display, t, eyes)
+        finally:
+            self.chain.release_image()
+        if self._last_display is not None and state.predicted_display_period > 0:
+            skipped = round((t_display - self._last_display) / state.predicted_display_period) - 1
+            result.missed += max(0, skipped)
+        self._last_display = t_display
+        pviews = (xr.CompositionLayerProjectionView * len(views))()
+        for k, (v, rect) in enumerate(zip(views, self.chain.rects)):
+            pv = pviews[k]
+            pv.type = xr.StructureType.COMPOSITION_LAYER_PROJECTION_VIEW
+            pv.pose, pv.fov = v.pose, v.fov
+            pv.sub_image.swapchain = self.chain.handle
+            pv.sub_image.image_rect.offset.x, pv.sub_image.image_rect.offset.y = rect.x, 0
+            pv.sub_image.image_rect.extent.width = rect.width
+            pv.sub_image.image_rect.extent.height = rect.height
+        self._layer = xr.CompositionLayerProjection(space=self.space, views=pviews)
+        self._pviews = pviews  # the layer points into it until xrEndFrame
+        return self._layer
+
+    _last_display = None
