@@ -166,3 +166,11 @@ class Camera:
         (tx, ty), (cx, cy) = self.tan_half(), self.tan_center()
         ndc_x, ndc_y = np.asarray(ndc_x, float)[..., None], np.asarray(ndc_y, float)[..., None]
         return self.forward + (ndc_x * tx + cx) * self.right + (ndc_y * ty + cy) * self.up
+
+
+def scene_camera(params, aspect: float) -> Camera:
+    """The camera of the scene's ``[camera]`` section: yaw, pitch and fov, or with
+    ``fov_angles`` a headset eye's pose and asymmetric field of view (``uwmr xr --record``)."""
+    if params.fov_angles:
+        return Camera.from_pose(params.position, params.orientation, params.fov_angles)
+    return Camera(params.yaw, params.pitch, params.fov, aspect)

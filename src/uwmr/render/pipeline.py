@@ -24,7 +24,7 @@ from ..animation import ObjectPose, euler_xyz, object_pose
 from ..scene import Scene, eye_width
 from ..water.caustics import CausticPass
 from ..water.surface import WaterPass
-from .camera import Camera
+from .camera import Camera, scene_camera
 from .budget import budgeted, is_software
 from .context import renderer_name
 from .equirect import EquirectView
@@ -644,7 +644,7 @@ class Renderer:
             center, radius = self._shadow_bounds(draws)
             light_vp = self.shadow.light_matrix(sun_dir, center, radius)
         ew, eh = self._eye_size
-        cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov, ew / eh)
+        cam = scene_camera(scene.camera, ew / eh)
         effects = Effects.of(scene, float(np.max(irr)) > 0)
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,

@@ -41,6 +41,9 @@ def _field_widget(label: str, value, meta: dict, typ):
             flags = imgui.SliderFlags_.logarithmic.value if lo > 0 and hi / lo >= 100 else 0
             return imgui.slider_float(label, value, float(lo), float(hi), "%.3f", flags)
         return imgui.input_float(label, value)
+    if typ is list and len(value) != 3:  # a headset eye's fov_angles/orientation: shown, not edited
+        imgui.text(f"{label}: {value!r}")
+        return False, value
     if typ is list:
         if label.endswith("color"):
             return imgui.color_edit3(label, value)

@@ -10,31 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def quat_matrix(q) -> np.ndarray:
-    """Rotation matrix (3, 3) of the unit quaternion ``q`` = (x, y, z, w)."""
-    x, y, z, w = (float(v) for v in q)
-    n = math.sqrt(x * x + y * y + z * z + w * w) or 1.0
-    x, y, z, w = x / n, y / n, z / n, w / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def frustum(fov, near: float, far: float) -> np.ndarray:
-    """The OpenGL projection (clip z in [-1, 1]) of an asymmetric field of view
-    ``(angle_left, angle_right, angle_up, angle_down)`` in radians."""
-    left, right, up, down = (math.tan(a) for a in fov)
-    m = np.zeros((4, 4))
-    m[0, 0] = 2.0 / (right - left)
-    m[0, 2] = (right + left) / (right - left)
-    m[1, 1] = 2.0 / (up - down)
-    m[1, 2] = (up + down) / (up - down)
-    m[2, 2] = (far + near) / (near - far)
-    m[2, 3] = 2.0 * far * near / (near - far)
-    m[3, 2] = -1.0
-    return m
+from ..render.camera import quat_matrix
 
 
 @dataclass
