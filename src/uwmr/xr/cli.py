@@ -32,10 +32,16 @@ def add_parser(sub, scene_args, epilog, fmt) -> None:
     p.set_defaults(func=cmd_xr, parser=p)
 
 
+def _announce(state: str) -> None:
+    if state == "FOCUSED":
+        print("uwmr xr: the session is focused; Ctrl-C ends it", file=sys.stderr, flush=True)
+
+
 def cmd_xr(args) -> int:
     from ..cli import _scene
     from .record import check_record_dir
     from .runtime import SessionLostError
+    from .actions import PROFILES
     from .session import run_session
     if args.frames is not None and args.frames < 1:
         raise ParameterError(f"--frames {args.frames}: expected at least 1")
@@ -44,13 +50,15 @@ def cmd_xr(args) -> int:
         check_record_dir(args.record)
     try:
         result = run_session(scene, runtime=args.runtime, binding=args.binding, frames=args.frames,
-                             record=args.record)
+                             record=args.record, on_state=_announce)
     except SessionLostError as exc:
         print(f"uwmr: error: {exc}", file=sys.stderr)
         return 1
     print(f"{result.runtime} ({result.binding}): {result.frames} frames at {result.view_size[0]}x"
           f"{result.view_size[1]} per eye; states {' '.join(result.states)}"
           + (f"; recorded into {args.record}" if args.record is not None else ""))
+    print(f"controllers: bindings accepted for {len(result.accepted_profiles)} of {len(PROFILES)} "
+          f"profiles ({', '.join(p.rsplit('/', 2)[-2] + '/' + p.rsplit('/', 1)[-1] for p in result.accepted_profiles)})")
     if result.exit_code == 130:
         print("uwmr: interrupted; the session was ended", file=sys.stderr)
     return result.exit_code

@@ -73,7 +73,7 @@ class Stop:
 
 
 def run_session(scene, runtime: str = "system", binding: str = "auto", frames=None, record=None,
-                view_size=None, on_frame=None, stop: Stop | None = None) -> SessionResult:
+                view_size=None, on_frame=None, on_state=None, stop: Stop | None = None) -> SessionResult:
     """Show ``scene`` in the headset until ``frames`` frames were rendered, the runtime asks to
     exit, or Ctrl-C.
 
@@ -92,6 +92,8 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
         Per-eye image size instead of the runtime's recommended one (``uwmr bench --xr``).
     on_frame : callable or None
         ``on_frame(scene, t)`` before each frame: parameter changes streamed in (the window).
+    on_state : callable or None
+        ``on_state(name)`` on each session state change (e.g. ``"FOCUSED"``).
 
     Raises
     ------
@@ -133,7 +135,9 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
         chain = StereoSwapchain(session, gl.ctx, w, h, xr.enumerate_swapchain_formats(session))
         resources.append(chain.destroy)
         result.swapchain_format = chain.format
-        loop = FrameLoop(xr, instance, scene, gl.ctx, session, space, chain, controllers, blend, record, on_frame)
+        loop = FrameLoop(xr, instance, scene, gl.ctx, session, space, chain, controllers, blend, record,
+                         on_frame)
+        loop.on_state = on_state
         resources.append(loop.release)
         with (stop or Stop()) as stopper:
             loop.run(result, frames, stopper)
@@ -198,6 +202,8 @@ class FrameLoop:
             e = ctypes.cast(ctypes.byref(event), ctypes.POINTER(xr.EventDataSessionStateChanged)).contents
             self.state = xr.SessionState(e.state)
             result.states.append(self.state.name)
+            if self.on_state is not None:
+                self.on_state(self.state.name)
             if self.state == xr.SessionState.READY:
                 xr.begin_session(self.session, xr.SessionBeginInfo(
                     primary_view_configuration_type=xr.ViewConfigurationType.PRIMARY_STEREO))
@@ -305,3 +311,4 @@ class FrameLoop:
         return self._layer
 
     _last_display = None
+    on_state = None
