@@ -235,7 +235,10 @@ def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
 
 def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
     """One frame at ``scene.video.start + t``: (RGBA image, the frame's textures or None)."""
-    with open_video(scene, packed=needs_packed_source(scene)) as source:
+    # A headset eye of a stereo source (camera.fov_angles) is drawn as `uwmr xr` draws it: the whole
+    # packed frame uploaded, the light from its left eye, the background from video.eye's half.
+    headset_eye = bool(scene.camera.fov_angles) and scene.video.layout != "mono"
+    with open_video(scene, packed=needs_packed_source(scene) or headset_eye) as source:
         check_time(scene, source, t)
         ctx = ctx or _context()
         with _gl_errors():
@@ -243,7 +246,12 @@ def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
         try:
             with _gl_errors():
                 t = scene.video.start + t
-                image = renderer.render(source.frame_at(t), t)
+                if headset_eye:
+                    from .xr.eyes import draw_eye
+                    image = draw_eye(renderer, source.frame_at(t), t, scene.video.layout,
+                                     ("left", "right").index(scene.video.eye))
+                else:
+                    image = renderer.render(source.frame_at(t), t)
                 return image, (renderer.textures() if textures else None)
         finally:
             renderer.release()

@@ -67,7 +67,9 @@ class CameraParams:
     # A headset eye's view (what `uwmr xr --record` writes per eye), for a still of it.
     fov_angles: list = param([], "[] uses yaw/pitch/fov; else an asymmetric field of view [left, right, "
                              "up, down] as OpenXR's XrFovf (left and down negative), with "
-                             "camera.position and camera.orientation", unit="rad", lo=-1.57, hi=1.57)
+                             "camera.position and camera.orientation; a stereo source gives it "
+                             "video.eye's half, lit as uwmr xr lights both eyes",
+                             unit="rad", lo=-1.57, hi=1.57)
     position: list = param([0.0, 0.0, 0.0], "the eye's position with camera.fov_angles (the 360° "
                            "camera is at the origin)", unit="m", lo=-100.0, hi=100.0, length=3)
     orientation: list = param([0.0, 0.0, 0.0, 1.0], "the eye's rotation with camera.fov_angles, a "

@@ -53,3 +53,15 @@ def draw_eyes(renderer, image, t: float, index: int, eyes, fbo, rects, layout: s
     renderer.draw(prepared, view)
     renderer.ctx.finish()
     return {"prepare_s": mid - start, "eyes_s": time.perf_counter() - mid}
+
+
+def draw_eye(renderer, image, t: float, layout: str, source_eye: int, index: int = 0):
+    """One eye as the headset draws it, into the renderer's own output (``uwmr still`` with
+    ``camera.fov_angles``): the scene's camera, eye ``source_eye`` of the ``layout``-packed
+    ``image`` as its background, the per-frame work as for both eyes. (h, w, 4) uint8 RGBA."""
+    renderer.packed_source = None if layout == "mono" else layout
+    renderer.output.srgb_store = renderer.srgb_target
+    prepared = renderer.prepare(image, t, index)
+    renderer.draw(prepared, View([Eye(prepared.frame.camera, (0, 0) + tuple(renderer.out_fbo.size),
+                                      source_eye)]))
+    return renderer.read()

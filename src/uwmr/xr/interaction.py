@@ -34,6 +34,11 @@ class Hand:
     def position(self):
         return None if self.pose is None else np.asarray(self.pose[0], float)
 
+    def to_dict(self) -> dict:
+        pose = None if self.pose is None else {"position": [float(v) for v in self.pose[0]],
+                                               "orientation": [float(v) for v in self.pose[1]]}
+        return {"pose": pose, "trigger": float(self.trigger), "grip": float(self.grip)}
+
 
 def fish_positions(scene, t: float, bounds_of, interaction: Interaction | None = None) -> dict:
     """Object index -> world position of each visible object at time ``t``, as drawn (its path,

@@ -4,7 +4,8 @@
 released, top row at the top as the eye sees it; ``frame_00000.json``: ``display_time`` (ns, the
 runtime's ``XrTime``), ``video_time`` (s) and per view its ``pose`` {``position`` [x, y, z] m,
 ``orientation`` [x, y, z, w]} and ``fov`` {``angle_left``, ``angle_right``, ``angle_up``,
-``angle_down``} in radians, as OpenXR gives them. Every file is written under a temporary name and
+``angle_down``} in radians, as OpenXR gives them; ``hands``: each controller's aim ``pose``
+(``null`` when untracked), ``trigger`` and ``grip``. Every file is written under a temporary name and
 renamed, so none is ever half-written.
 """
 
@@ -50,15 +51,17 @@ class Recorder:
         self.folder = check_record_dir(folder)
         self.count = 0
 
-    def write(self, images, display_time: int, video_time: float, eyes) -> None:
+    def write(self, images, display_time: int, video_time: float, eyes, hands=()) -> None:
         """``images``: per view an (h, w, 3) uint8 array, top row first; ``eyes``: the
-        :class:`~uwmr.xr.views.EyeView` each was drawn with."""
+        :class:`~uwmr.xr.views.EyeView` each was drawn with; ``hands``: the controllers
+        (:class:`~uwmr.xr.interaction.Hand`, left then right), written as ``hands``."""
         from PIL import Image
         stem = f"frame_{self.count:05d}"
         for name, image in zip(EYE_NAMES, images):
             _atomic(self.folder / f"{stem}_{name}.png",
                     lambda tmp, image=image: Image.fromarray(image).save(tmp, format="PNG"))
         meta = {"display_time": int(display_time), "video_time": float(video_time),
-                "views": [dict(eye=name, **eye.to_dict()) for name, eye in zip(EYE_NAMES, eyes)]}
+                "views": [dict(eye=name, **eye.to_dict()) for name, eye in zip(EYE_NAMES, eyes)],
+                "hands": [hand.to_dict() for hand in hands]}
         _atomic(self.folder / f"{stem}.json", lambda tmp: tmp.write_text(json.dumps(meta, indent=1)))
         self.count += 1

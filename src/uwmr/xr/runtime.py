@@ -49,7 +49,8 @@ def simulated_manifest() -> Path:
 
 
 def simulated_environment(manifest) -> dict:
-    """The environment that selects Monado's simulated HMD and null compositor."""
+    """The environment that selects Monado's simulated HMD and null compositor (the issue's
+    ``XR_RUNTIME_JSON``, ``XRT_COMPOSITOR_NULL=1``, ``SIMULATED_ENABLE=1``)."""
     return {"XR_RUNTIME_JSON": str(manifest), "XRT_COMPOSITOR_NULL": "1", "SIMULATED_ENABLE": "1"}
 
 
@@ -58,8 +59,13 @@ def use_runtime(runtime: str) -> None:
     ``"simulated"``. The loader reads the environment when the instance is created."""
     if runtime == "simulated":
         os.environ.update(simulated_environment(simulated_manifest()))
-        # Monado logs every subsystem at info level; keep its warnings and errors only.
-        os.environ.setdefault("XRT_LOG", "warning")
+        # Monado logs its prober and others at info level; keep its warnings and errors only.
+        for key in ("XRT_LOG", "PROBER_LOG"):
+            os.environ.setdefault(key, "warning")
+        # Two simulated controllers (Monado's "simple" ones, khr/simple_controller), tracked in
+        # front of the head, so the actions have something to bind to.
+        os.environ.setdefault("SIMULATED_LEFT", "simple")
+        os.environ.setdefault("SIMULATED_RIGHT", "simple")
     elif runtime != "system":
         raise XrUnavailableError(f"--runtime {runtime!r}: expected system or simulated")
 

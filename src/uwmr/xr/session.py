@@ -102,6 +102,7 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
     """
     from .runtime import available_extensions, create_instance, get_system, use_runtime
     from .bindings import check_gl_requirements, choose_binding, extensions_for, make_binding
+    check_inputs(scene)  # the errors of `uwmr still`, before any runtime starts
     use_runtime(runtime)
     xr = _import_xr()
     extensions = available_extensions()
@@ -155,6 +156,22 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
                 pass
         xr.destroy_instance(instance)
     return result
+
+
+def check_inputs(scene) -> None:
+    """Open the scene's video and read its models (one :class:`~uwmr.errors.InputError` line
+    each, as for ``uwmr still``), so that a bad input is refused before the runtime starts."""
+    from ..api import open_video
+    from ..errors import InputError
+    from ..render.model import load_model
+    open_video(scene, packed=scene.video.layout != "mono").close()
+    for i, obj in enumerate(scene.objects):
+        try:
+            load_model(scene.resolve(obj.model), textures=False)
+        except InputError as exc:
+            if getattr(scene, "source_file", None) is None:
+                raise
+            raise InputError(f"{scene.where(f'objects[{i}].model')}: {exc}") from None
 
 
 class FrameLoop:
@@ -290,7 +307,8 @@ class FrameLoop:
             result.prepare_s.append(times["prepare_s"])
             result.eyes_s.append(times["eyes_s"])
             if self.recorder is not None:
-                self.recorder.write([self.chain.read(k) for k in range(len(eyes))], t_display, t, eyes)
+                self.recorder.write([self.chain.read(k) for k in range(len(eyes))], t_display, t, eyes,
+                                    hands)
         finally:
             self.chain.release_image()
         if self._last_display is not None and state.predicted_display_period > 0:
