@@ -84,10 +84,23 @@ def finite(lo=None, hi=None, **kw):
     return st.floats(min_value=lo, max_value=hi, allow_nan=False, allow_infinity=False, **kw)
 
 
+#: A list whose elements constrain each other (camera.fov_angles: left < right, down < up, or all
+#: 0): its in-range values, and its widest valid value for the bounds tests.
+FOV = ("camera", "fov_angles")
+
+
+def fov_angles(lo, hi):
+    pair = st.tuples(finite(lo, hi), finite(lo, hi)).filter(lambda p: p[0] != p[1]).map(sorted)
+    return st.one_of(st.just([0.0] * 4),
+                     st.tuples(pair, pair).map(lambda p: [p[0][0], p[0][1], p[1][1], p[1][0]]))
+
+
 def in_range(row, small=False):
     """Strategy of in-range values for ``row``; ``small`` keeps sizes cheap to render."""
     section, name, default, meta = row
     lo, hi, t = meta["lo"], meta["hi"], kind(default)
+    if (section, name) == FOV:
+        return fov_angles(lo, hi)
     if t is bool:
         return st.booleans()
     if t is int:
@@ -365,6 +378,8 @@ def boundary_values(row):
     if t is str:
         return [c for c in meta["choices"] if c != default]
     lo, hi = meta["lo"], meta["hi"] if meta["hi"] is not None else 1e6
+    if (section, name) == FOV:
+        return [[lo, hi, hi, lo]]
     if t is list:
         return [[lo] * meta["length"], [hi] * meta["length"]]
     return [lo, hi]
@@ -416,6 +431,8 @@ def test_all_parameters_at_once_at_their_bounds_render_finite(ctx, render_base, 
             continue
         v = meta["lo"] if end == "lo" else (meta["hi"] if meta["hi"] is not None else 1e6)
         v = [v] * meta["length"] if kind(default) is list else v
+        if (section, name) == FOV:
+            v = [meta["lo"], meta["hi"], meta["hi"], meta["lo"]]
         for obj in (scene.objects if section == "objects" else [getattr(scene, section)]):
             setattr(obj, name, v)
     check_scene(scene)

@@ -237,7 +237,8 @@ def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
     """One frame at ``scene.video.start + t``: (RGBA image, the frame's textures or None)."""
     # A headset eye of a stereo source (camera.fov_angles) is drawn as `uwmr xr` draws it: the whole
     # packed frame uploaded, the light from its left eye, the background from video.eye's half.
-    headset_eye = bool(scene.camera.fov_angles) and scene.video.layout != "mono"
+    headset_eye = (any(scene.camera.fov_angles) and scene.video.layout != "mono"
+                   and scene.camera.projection == "perspective" and scene.camera.stereo == "mono")
     with open_video(scene, packed=needs_packed_source(scene) or headset_eye) as source:
         check_time(scene, source, t)
         ctx = ctx or _context()

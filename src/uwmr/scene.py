@@ -65,15 +65,16 @@ class CameraParams:
                         choices=("mono", "top-bottom", "left-right"))
     ipd: float = param(0.064, "distance between the eyes for stereo output", unit="m", lo=0.0, hi=1.0)
     # A headset eye's view (what `uwmr xr --record` writes per eye), for a still of it.
-    fov_angles: list = param([], "[] uses yaw/pitch/fov; else an asymmetric field of view [left, right, "
-                             "up, down] as OpenXR's XrFovf (left and down negative), with "
-                             "camera.position and camera.orientation; a stereo source gives it "
-                             "video.eye's half, lit as uwmr xr lights both eyes",
-                             unit="rad", lo=-1.57, hi=1.57)
+    fov_angles: list = param([0.0, 0.0, 0.0, 0.0], "all 0 uses yaw/pitch/fov; else a headset eye's "
+                             "asymmetric field of view [left, right, up, down] as OpenXR's XrFovf "
+                             "(left and down negative), at camera.position and camera.orientation; a "
+                             "stereo source gives it video.eye's half, lit as uwmr xr lights both eyes",
+                             unit="rad", lo=-1.57, hi=1.57, length=4)
     position: list = param([0.0, 0.0, 0.0], "the eye's position with camera.fov_angles (the 360° "
                            "camera is at the origin)", unit="m", lo=-100.0, hi=100.0, length=3)
     orientation: list = param([0.0, 0.0, 0.0, 1.0], "the eye's rotation with camera.fov_angles, a "
-                              "quaternion [x, y, z, w]", lo=-1.0, hi=1.0, length=4)
+                              "quaternion [x, y, z, w] (normalised; all 0: no rotation)", lo=-1.0,
+                              hi=1.0, length=4)
 
 
 @dataclass
@@ -335,22 +336,14 @@ def _fill(cls, table: dict, where: str, given: dict | None = None, prefix: str =
     return obj
 
 
-def _check_fov_angles(c, o) -> None:
-    """camera.fov_angles: four angles, left < right and down < up, for one perspective eye."""
-    a = c.fov_angles
-    if len(a) != 4:
-        raise ParameterError(f"camera.fov_angles: expected [] or 4 angles [left, right, up, down] in "
-                             f"radians, got {a!r}")
-    left, right, up, down = a
+def _check_fov_angles(c) -> None:
+    """camera.fov_angles, when given: left < right and down < up. No aspect check: the field of
+    view fills the output whatever its shape, as it fills a headset's image rectangle (Monado's
+    simulated HMD: 320x240 for a 0.93:1 field of view)."""
+    left, right, up, down = c.fov_angles
     if not (left < right and down < up):
-        raise ParameterError(f"camera.fov_angles: {a!r} needs left < right and down < up")
-    if math.sqrt(sum(v * v for v in c.orientation)) < 1e-6:
-        raise ParameterError(f"camera.orientation: {c.orientation!r} is not a rotation quaternion")
-    if c.projection != "perspective" or c.stereo != "mono":
-        raise ParameterError("camera.fov_angles: only with camera.projection = \"perspective\" and "
-                             "camera.stereo = \"mono\" (one eye's view)")
-    # No aspect check: the field of view fills the output whatever its shape, as it fills a
-    # headset's image rectangle (Monado's simulated HMD: 320x240 for a 0.93:1 field of view).
+        raise ParameterError(f"camera.fov_angles: {c.fov_angles!r} needs left < right and down < up "
+                             "(radians, left and down negative), or all 0 for yaw/pitch/fov")
 
 
 def _check(scene: Scene) -> Scene:
@@ -361,8 +354,8 @@ def _check(scene: Scene) -> Scene:
     if scene.fog.end <= scene.fog.start:
         raise ParameterError(f"fog.end: {scene.fog.end} must be greater than fog.start ({scene.fog.start})")
     c, o = scene.camera, scene.output
-    if c.fov_angles:
-        _check_fov_angles(c, o)
+    if any(c.fov_angles):
+        _check_fov_angles(c)
     if c.projection == "equirect":
         want = EQUIRECT_ASPECT[c.stereo]
         if o.width != want * o.height:

@@ -170,7 +170,9 @@ class Camera:
 
 def scene_camera(params, aspect: float) -> Camera:
     """The camera of the scene's ``[camera]`` section: yaw, pitch and fov, or with
-    ``fov_angles`` a headset eye's pose and asymmetric field of view (``uwmr xr --record``)."""
-    if params.fov_angles:
-        return Camera.from_pose(params.position, params.orientation, params.fov_angles)
+    ``fov_angles`` (not all 0) a headset eye's pose and asymmetric field of view (``uwmr xr
+    --record``); an all-0 ``orientation`` is no rotation."""
+    if any(params.fov_angles):
+        q = params.orientation if any(params.orientation) else (0.0, 0.0, 0.0, 1.0)
+        return Camera.from_pose(params.position, q, params.fov_angles)
     return Camera(params.yaw, params.pitch, params.fov, aspect)
