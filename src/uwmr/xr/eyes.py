@@ -38,12 +38,12 @@ def draw_eyes(renderer, image, t: float, index: int, eyes, fbo, rects, layout: s
         ``prepare_s`` and ``eyes_s``: wall seconds of the per-frame part and of both eyes (GPU
         finished after each), for ``uwmr bench --xr``.
     """
-    renderer.packed_source = None if layout == "mono" else layout
+    # The renderer must be made with srgb_target=True (make_renderer's default): linear values
+    # are then stored with GL_FRAMEBUFFER_SRGB, so an sRGB swapchain image is encoded once, by GL,
+    # and a linear one is left for the runtime to encode (uwmr.xr.swapchain).
+    renderer.options.packed_source = None if layout == "mono" else layout
     # The renderer's own output target is not drawn into: keep it small.
-    renderer.size_override = (rects[0].width, rects[0].height)
-    # Linear values stored with GL_FRAMEBUFFER_SRGB: an sRGB swapchain image is encoded once, by
-    # GL; a linear one is left for the runtime to encode (uwmr.xr.swapchain).
-    renderer.output.srgb_store = True
+    renderer.options.size_override = (rects[0].width, rects[0].height)
     start = time.perf_counter()
     prepared = renderer.prepare(image, t, index)
     renderer.ctx.finish()
@@ -59,8 +59,7 @@ def draw_eye(renderer, image, t: float, layout: str, source_eye: int, index: int
     """One eye as the headset draws it, into the renderer's own output (``uwmr still`` with
     ``camera.fov_angles``): the scene's camera, eye ``source_eye`` of the ``layout``-packed
     ``image`` as its background, the per-frame work as for both eyes. (h, w, 4) uint8 RGBA."""
-    renderer.packed_source = None if layout == "mono" else layout
-    renderer.output.srgb_store = renderer.srgb_target
+    renderer.options.packed_source = None if layout == "mono" else layout
     prepared = renderer.prepare(image, t, index)
     renderer.draw(prepared, View([Eye(prepared.frame.camera, (0, 0) + tuple(renderer.out_fbo.size),
                                       source_eye)]))

@@ -190,7 +190,7 @@ class FrameLoop:
         self.source = open_video(scene, packed=self.layout != "mono")
         self.renderer = make_renderer(ctx, scene)
         self.hands = HandInteraction()
-        self.renderer.pose_hook = self.hands.interaction.pose_hook
+        self.renderer.options.pose_hook = self.hands.interaction.pose_hook
         duration = 0.0 if self.source.is_still else float(self.source.duration)
         self.clock = VideoClock(scene.video.start, duration, scene.video.loop)
         self.recorder = Recorder(record) if record is not None else None
