@@ -258,6 +258,11 @@ def cmd_bench(args) -> int:
     if not 100 <= args.triangles <= 2_000_000:
         raise ParameterError(f"--triangles {args.triangles}: expected 100 to 2000000")
     parse_size(args.size)
+    if args.xr:
+        from .xr.bench import bench_xr, print_bench
+        result = bench_xr(frames=args.frames)
+        print(json.dumps(result, indent=2)) if args.json else print_bench(result)
+        return 0
     if args.skinning:
         return _bench_skinning(args)
     if args.workers is not None:
@@ -457,6 +462,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", metavar="N[,N...]",
                    help="with --export: also split the export over N local Ray workers, one run each, "
                         "and report a chunk's overheads (needs uwmr[cluster])")
+    p.add_argument("--xr", action="store_true",
+                   help="instead, time a headset session on the simulated runtime (make xr-runtime): "
+                        "ms per stereo frame, per-frame and per-eye parts, frames missed, at the "
+                        "runtime's eye size and at 1832x1920 (Quest 3)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_bench, parser=p)
 

@@ -86,14 +86,21 @@ class GLBinding:
 
 
 def _moderngl():
-    from ..render.context import REQUIRED_GL
+    """moderngl over the GL context current in this thread (EGL, GLX or WGL alike: moderngl's
+    default loader resolves GL through the current context). ``init_context`` each time, as
+    ``create_context`` would hand back a previous session's context."""
+    from ..render.context import REQUIRED_GL, _version
     import moderngl
     try:
-        return moderngl.create_context(require=REQUIRED_GL)
-    except Exception as exc:  # moderngl raises bare Exceptions for an old or missing driver
+        moderngl.init_context()
+        ctx = moderngl.get_context()
+    except Exception as exc:  # moderngl raises bare Exceptions for a missing driver
         from ..errors import first_line
-        raise XrUnavailableError(f"the OpenGL context for the headset has no OpenGL 4.3 "
-                                 f"({first_line(exc)})") from None
+        raise XrUnavailableError(f"no OpenGL context for the headset ({first_line(exc)})") from None
+    if ctx.version_code < REQUIRED_GL:
+        raise XrUnavailableError(f"the headset's OpenGL context has {_version(ctx.version_code)}; uwmr "
+                                 f"needs {_version(REQUIRED_GL)}")
+    return ctx
 
 
 def egl_binding() -> GLBinding:

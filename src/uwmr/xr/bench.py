@@ -1,0 +1,55 @@
+"""``uwmr bench --xr``: milliseconds per stereo frame of a headset session on the simulated
+runtime (Monado, null compositor), split into the per-frame part (upload, analysis, water, caustic
+map, shadow map: once for both eyes) and the per-eye part, with the frames the runtime's clock
+says were missed, at the runtime's recommended eye size and at a Quest 3's 1832x1920.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: 90 Hz: the frame budget of most current headsets.
+BUDGET_MS = 1000.0 / 90.0
+QUEST3_EYE = (1832, 1920)
+
+
+def bench_xr(sizes=(None, QUEST3_EYE), frames: int = 20, warmup: int = 3, binding: str = "auto") -> dict:
+    """One simulated session per eye size (``None``: the runtime's recommended one) over the demo
+    scene; the first ``warmup`` frames (shader compiles) are not counted."""
+    from ..api import demo_scene
+    from ..render.budget import is_software
+    from .session import run_session
+    runs = []
+    for size in sizes:
+        result = run_session(demo_scene(), runtime="simulated", binding=binding, frames=frames + warmup,
+                             view_size=size)
+        k = slice(warmup, None)
+        prepare = np.array(result.prepare_s[k]) * 1000
+        eyes = np.array(result.eyes_s[k]) * 1000
+        frame = np.array(result.frame_s[k]) * 1000
+        runs.append({"eye_size": list(result.view_size), "frames": len(frame),
+                     "frame_ms": float(frame.mean()), "per_frame_ms": float(prepare.mean()),
+                     "per_eye_ms": float(eyes.mean() / 2), "missed": int(result.missed),
+                     "runtime": result.runtime, "binding": result.binding})
+    renderer = _renderer_name()
+    return {"renderer": renderer, "software": is_software(renderer), "budget_ms": BUDGET_MS, "runs": runs}
+
+
+def _renderer_name() -> str:
+    from ..render.context import create_context, renderer_name
+    ctx = create_context()
+    try:
+        return renderer_name(ctx)
+    finally:
+        ctx.release()
+
+
+def print_bench(result: dict) -> None:
+    print(f"renderer: {result['renderer']}; runtime: {result['runs'][0]['runtime']} "
+          f"({result['runs'][0]['binding']}), demo scene")
+    print(f"  {'eye size':<12}{'frames':>7}{'stereo frame ms':>17}{'per frame ms':>14}{'per eye ms':>12}"
+          f"{'missed':>8}   budget at 90 Hz")
+    for r in result["runs"]:
+        w, h = r["eye_size"]
+        print(f"  {f'{w}x{h}':<12}{r['frames']:>7}{r['frame_ms']:>17.1f}{r['per_frame_ms']:>14.1f}"
+              f"{r['per_eye_ms']:>12.1f}{r['missed']:>8}   {result['budget_ms']:.1f} ms")
