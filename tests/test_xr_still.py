@@ -101,3 +101,43 @@ def test_bad_fov_angles_are_one_line(value, needle):
     with pytest.raises(ParameterError, match=needle) as info:
         apply_override(scene, f"camera.fov_angles={value}")
     assert str(info.value).startswith("camera.fov_angles") and "\n" not in str(info.value)
+
+
+def test_the_per_frame_work_is_done_once_for_both_eyes(ctx):
+    """draw_eyes: one upload, one analysis and one run of each per-frame pass (water, caustic
+    map, shadow map) for the two eyes; the per-camera and per-surface passes once per eye."""
+    from collections import Counter
+    from uwmr.xr.eyes import draw_eyes
+    from uwmr.xr.swapchain import EyeRect
+    scene = api.demo_scene()
+    scene.video.path = str(ROOT / "src" / "uwmr" / "assets" / "coral_top.jpg")
+    renderer = api.make_renderer(ctx, scene)
+    calls = Counter()
+
+    def counted(name, fn):
+        def wrapper(*a, **k):
+            calls[name] += 1
+            return fn(*a, **k)
+        return wrapper
+    for p in renderer.schedule.passes:
+        p.render = counted(p.name, p.render)
+    renderer.upload = counted("upload", renderer.upload)
+    renderer.analysis.analysis_image = counted("analysis", renderer.analysis.analysis_image)
+    tex = ctx.texture((128, 64), 4)
+    fbo = ctx.framebuffer([tex])
+    eyes = [EyeView((-0.032, 0, 0), (0, 0, 0, 1), (-0.7, 0.7, 0.6, -0.6)),
+            EyeView((0.032, 0, 0), (0, 0, 0, 1), (-0.7, 0.7, 0.6, -0.6))]
+    from uwmr.video import VideoSource
+    with VideoSource(scene.video.path) as src:
+        image = src.frame_at(0.0)
+    try:
+        draw_eyes(renderer, image, 0.0, 0, eyes, fbo, [EyeRect(0, 0, 64, 64), EyeRect(64, 0, 64, 64)])
+    finally:
+        renderer.release()
+    assert calls["upload"] == 1 and calls["analysis"] == 1
+    assert calls["water"] == calls["caustics"] == calls["shadow"] == 1
+    assert calls["background"] == calls["objects"] == calls["output"] == 2
+    out = np.frombuffer(fbo.read(components=3), np.uint8).reshape(64, 128, 3)
+    assert out[:, :64].std() > 5 and np.abs(out[:, :64].astype(int) - out[:, 64:]).max() > 0
+    fbo.release()
+    tex.release()
