@@ -91,6 +91,10 @@ RUNS = {
     "bench": [["--size", SMALL, "--frames", "1", "--models", "1", "--triangles", "1000", "--grids", "16",
                "--export", "--export-frames", "2", "--json"],
               ["--skinning", "--size", SMALL, "--frames", "1", "--models", "2", "--triangles", "1000", "--json"]],
+    # The headset with the simulated runtime (make xr-runtime); skipped without it.
+    "xr": [["--runtime", "simulated", "--frames", "3", "--record", "OUT"],
+           ["--runtime", "simulated", "--video", CORAL, "--model", FISH, "--set", "video.layout=mono",
+            "--frames", "2"]],
 }
 
 
@@ -105,6 +109,8 @@ RUN_ELSEWHERE = {
     ("render", "--ship-inputs"): "test_distributed.py::test_shipped_inputs_render_the_same",
     ("render", "--gpus-per-worker"): "test_distributed.py::test_gpus_per_worker_beyond_the_runtime_is_one_line",
     ("bench", "--workers"): "test_distributed_cli.py::test_bench_export_with_workers_reports_a_chunks_overheads",
+    ("bench", "--xr"): "test_xr_session.py::test_bench_xr_reports_both_eye_sizes",
+    ("xr", "--binding"): "test_xr_session.py::test_glx_binding_under_xvfb",
 }
 
 
@@ -297,3 +303,14 @@ def test_view(tmp_path):
         if "--screenshot" in args:
             assert Image.open(out.with_suffix(".png")).size == (1600, 900)
     assert not list(tmp_path.glob("*.ini"))  # hello_imgui's .ini is not left in the folder
+
+
+def test_xr(tmp_path, capsys):
+    from .xr_util import run_xr, simulated_manifest
+    simulated_manifest()
+    (a, out_a), (b, _) = runs("xr", tmp_path)
+    proc = run_xr(a)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "3 frames at" in proc.stdout and len(list(out_a.glob("frame_*_left.png"))) == 3
+    proc = run_xr(b)
+    assert proc.returncode == 0 and "2 frames at" in proc.stdout, proc.stderr[-2000:]

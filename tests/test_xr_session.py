@@ -275,3 +275,62 @@ def test_ctrl_c_mid_session_ends_it_cleanly(tmp_path):
     n = len(list(rec.glob("*.json")))
     assert n >= 3 and len(list(rec.glob("*_left.png"))) == len(list(rec.glob("*_right.png"))) == n
     assert not list(rec.glob(".*"))
+
+
+def _video_with_sound(path):
+    import av
+    with av.open(str(path), "w") as out:
+        v = out.add_stream("libx264", rate=10)
+        v.width, v.height, v.pix_fmt = 128, 64, "yuv420p"
+        a = out.add_stream("aac", rate=48000)
+        a.layout = "stereo"
+        for k in range(10):
+            for p in v.encode(av.VideoFrame.from_ndarray(np.full((64, 128, 3), 20 * k, np.uint8), format="rgb24")):
+                out.mux(p)
+        tone = (0.2 * np.sin(2 * np.pi * 440 * np.arange(48000) / 48000)).astype(np.float32)
+        for i in range(0, 48000, 1024):
+            f = av.AudioFrame.from_ndarray(np.stack([tone[i:i + 1024]] * 2), format="fltp", layout="stereo")
+            f.sample_rate, f.pts = 48000, i
+            for p in a.encode(f):
+                out.mux(p)
+        for s in (v, a):
+            for p in s.encode():
+                out.mux(p)
+
+
+def test_sound_plays_or_one_warning_line(session, tmp_path):
+    """A video with sound: played through the system output, or (no output, as on this machine)
+    one warning line; a still (the recorded session's photo) gets none."""
+    from uwmr.xr.sound import open_output
+    simulated_manifest()
+    video = tmp_path / "tone.mp4"
+    _video_with_sound(video)
+    proc = run_xr(["--runtime", "simulated", "--video", video, "--frames", 3])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    warnings = [line for line in proc.stderr.splitlines() if line.startswith("uwmr: warning:")]
+    try:
+        out, _ = open_output(48000)
+        out.close()
+        has_output = True
+    except OSError:
+        has_output = False
+    if has_output:
+        assert warnings == []
+    else:
+        assert len(warnings) == 1 and warnings[0].startswith("uwmr: warning: no sound output (")
+        assert warnings[0].endswith("the video's sound is not played")
+        assert "ALSA lib" not in proc.stderr  # alsa-lib's own lines are kept out
+    assert "uwmr: warning" not in session["proc"].stderr
+
+
+def test_bench_xr_reports_both_eye_sizes():
+    simulated_manifest()
+    proc = subprocess.run([sys.executable, "-m", "uwmr", "bench", "--xr", "--frames", "1", "--json"],
+                          capture_output=True, text=True, env=xr_env(), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    result = json.loads(proc.stdout)
+    assert [r["eye_size"] for r in result["runs"]] == [[320, 240], [1832, 1920]]
+    assert abs(result["budget_ms"] - 1000 / 90) < 1e-9
+    for r in result["runs"]:
+        assert r["frames"] == 1 and r["missed"] >= 0
+        assert r["frame_ms"] >= r["per_frame_ms"] + 2 * r["per_eye_ms"] - 1e-6

@@ -268,3 +268,12 @@ def test_form_factor_unavailable_waits_then_one_line(monkeypatch):
                                "XR_ERROR_FORM_FACTOR_UNAVAILABLE for 3 s; connect and switch on the "
                                "headset, or pass --runtime simulated")
     assert len(calls) > 5 and calls[-1] >= 3.0
+
+
+def test_missed_frames_count_the_refreshes_without_a_new_frame():
+    from uwmr.xr.session import missed_frames
+    # A 16 ms display; the runtime lengthens its predicted period for a slow application (Monado).
+    times = [0, 16_000_000, 48_000_000, 112_000_000, 128_000_000]
+    periods = [16_000_000, 16_000_000, 32_000_000, 64_000_000, 64_000_000]
+    assert missed_frames(times, periods) == 0 + 1 + 3 + 0
+    assert missed_frames(times[:1], periods[:1]) == 0

@@ -1,7 +1,7 @@
 """``uwmr bench --xr``: milliseconds per stereo frame of a headset session on the simulated
 runtime (Monado, null compositor), split into the per-frame part (upload, analysis, water, caustic
-map, shadow map: once for both eyes) and the per-eye part, with the frames the runtime's clock
-says were missed, at the runtime's recommended eye size and at a Quest 3's 1832x1920.
+map, shadow map: once for both eyes) and the per-eye part, with the display refreshes that showed
+no new frame (from the runtime's predicted display times), at the runtime's recommended eye size and at a Quest 3's 1832x1920.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ def bench_xr(sizes=(None, QUEST3_EYE), frames: int = 20, warmup: int = 3, bindin
         runs.append({"eye_size": list(result.view_size), "frames": len(frame),
                      "frame_ms": float(frame.mean()), "per_frame_ms": float(prepare.mean()),
                      "per_eye_ms": float(eyes.mean() / 2), "missed": int(result.missed),
+                     "display_hz": float(1e9 / min(p for p in result.display_periods if p > 0)),
                      "runtime": result.runtime, "binding": result.binding})
     renderer = _renderer_name()
     return {"renderer": renderer, "software": is_software(renderer), "budget_ms": BUDGET_MS, "runs": runs}
@@ -49,6 +50,8 @@ def print_bench(result: dict) -> None:
           f"({result['runs'][0]['binding']}), demo scene")
     print(f"  {'eye size':<12}{'frames':>7}{'stereo frame ms':>17}{'per frame ms':>14}{'per eye ms':>12}"
           f"{'missed':>8}   budget at 90 Hz")
+    print("  (missed: display refreshes of the runtime's nominal period, "
+          f"{result['runs'][0]['display_hz']:.1f} Hz, that showed no new frame)")
     for r in result["runs"]:
         w, h = r["eye_size"]
         print(f"  {f'{w}x{h}':<12}{r['frames']:>7}{r['frame_ms']:>17.1f}{r['per_frame_ms']:>14.1f}"

@@ -32,6 +32,10 @@ def add_parser(sub, scene_args, epilog, fmt) -> None:
     p.set_defaults(func=cmd_xr, parser=p)
 
 
+def _warn(message: str) -> None:
+    print(f"uwmr: warning: {message}", file=sys.stderr, flush=True)
+
+
 def _announce(state: str) -> None:
     if state == "FOCUSED":
         print("uwmr xr: the session is focused; Ctrl-C ends it", file=sys.stderr, flush=True)
@@ -50,7 +54,7 @@ def cmd_xr(args) -> int:
         check_record_dir(args.record)
     try:
         result = run_session(scene, runtime=args.runtime, binding=args.binding, frames=args.frames,
-                             record=args.record, on_state=_announce)
+                             record=args.record, on_state=_announce, on_warning=_warn)
     except SessionLostError as exc:
         print(f"uwmr: error: {exc}", file=sys.stderr)
         return 1

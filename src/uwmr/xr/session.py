@@ -39,6 +39,8 @@ class SessionResult:
     prepare_s: list = field(default_factory=list)
     eyes_s: list = field(default_factory=list)
     frame_s: list = field(default_factory=list)
+    display_times: list = field(default_factory=list)   # ns, of the frames rendered
+    display_periods: list = field(default_factory=list)  # ns, the runtime's predicted period each
 
 
 def _import_xr():
@@ -73,7 +75,8 @@ class Stop:
 
 
 def run_session(scene, runtime: str = "system", binding: str = "auto", frames=None, record=None,
-                view_size=None, on_frame=None, on_state=None, stop: Stop | None = None) -> SessionResult:
+                view_size=None, on_frame=None, on_state=None, on_warning=None, sound: bool = True,
+                stop: Stop | None = None) -> SessionResult:
     """Show ``scene`` in the headset until ``frames`` frames were rendered, the runtime asks to
     exit, or Ctrl-C.
 
@@ -94,6 +97,10 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
         ``on_frame(scene, t)`` before each frame: parameter changes streamed in (the window).
     on_state : callable or None
         ``on_state(name)`` on each session state change (e.g. ``"FOCUSED"``).
+    on_warning : callable or None
+        ``on_warning(message)`` for a one-line warning (no sound output).
+    sound : bool
+        Play the video's sound through the system output (:mod:`uwmr.xr.sound`).
 
     Raises
     ------
@@ -139,6 +146,8 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
         loop = FrameLoop(xr, instance, scene, gl.ctx, session, space, chain, controllers, blend, record,
                          on_frame)
         loop.on_state = on_state
+        loop.on_warning = on_warning
+        loop.sound_wanted = sound
         resources.append(loop.release)
         with (stop or Stop()) as stopper:
             loop.run(result, frames, stopper)
@@ -156,6 +165,16 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
                 pass
         xr.destroy_instance(instance)
     return result
+
+
+def missed_frames(display_times, periods) -> int:
+    """Display refreshes that showed no new frame: between consecutive rendered frames, the
+    refreshes of the display's nominal period (the shortest period the runtime predicted; Monado
+    lengthens its prediction for a slow application) beyond the first."""
+    if len(display_times) < 2 or not any(p > 0 for p in periods):
+        return 0
+    nominal = min(p for p in periods if p > 0)
+    return int(sum(max(0, round((b - a) / nominal) - 1) for a, b in zip(display_times, display_times[1:])))
 
 
 def check_inputs(scene) -> None:
@@ -199,6 +218,8 @@ class FrameLoop:
         self._image, self._image_t = None, None
 
     def release(self) -> None:
+        if self.sound is not None:
+            self.sound.stop()
         self.renderer.release()
         self.source.close()
 
@@ -291,6 +312,8 @@ class FrameLoop:
         if not view_state.view_state_flags & xr.VIEW_STATE_ORIENTATION_VALID_BIT:
             return None  # no head pose yet: nothing to draw this frame
         t = self.clock.video_time(t_display)
+        if self.sound is None and self.sound_wanted:
+            self._start_sound(t)
         if self.on_frame is not None:
             self.on_frame(self.scene, t)
         eyes = [EyeView.from_xr(v) for v in views]
@@ -311,10 +334,9 @@ class FrameLoop:
                                     hands)
         finally:
             self.chain.release_image()
-        if self._last_display is not None and state.predicted_display_period > 0:
-            skipped = round((t_display - self._last_display) / state.predicted_display_period) - 1
-            result.missed += max(0, skipped)
-        self._last_display = t_display
+        result.display_times.append(int(t_display))
+        result.display_periods.append(int(state.predicted_display_period))
+        result.missed = missed_frames(result.display_times, result.display_periods)
         pviews = (xr.CompositionLayerProjectionView * len(views))()
         for k, (v, rect) in enumerate(zip(views, self.chain.rects)):
             pv = pviews[k]
@@ -328,5 +350,16 @@ class FrameLoop:
         self._pviews = pviews  # the layer points into it until xrEndFrame
         return self._layer
 
-    _last_display = None
-    on_state = None
+    on_state = on_warning = sound = None
+    sound_wanted = False
+
+    def _start_sound(self, t: float) -> None:
+        """The video's sound from the first frame's video time (none for a still or a silent video)."""
+        from .sound import SoundPlayer, has_audio
+        self.sound_wanted = False
+        path = self.scene.resolve(self.scene.video.path)
+        if self.source.is_still or not has_audio(path):
+            return
+        player = SoundPlayer(path, t, self.scene.video.loop, self.on_warning or (lambda m: None))
+        if player.start():
+            self.sound = player
