@@ -189,6 +189,8 @@ class Panel:
         _, self.show_debug = imgui.checkbox("debug views (below the preview)", self.show_debug)
         if imgui.collapsing_header("Export", imgui.TreeNodeFlags_.default_open.value):
             self.draw_export()
+        if imgui.collapsing_header("Headset"):
+            self.draw_headset()
 
     def draw_objects(self) -> None:
         st = self.state
@@ -255,6 +257,22 @@ class Panel:
                     imgui.text_colored(RED, job.error)
                 else:
                     imgui.text(f"wrote {job.output}")
+
+    def draw_headset(self) -> None:
+        """Start or stop an OpenXR session of the current scene (uwmr xr); parameters stay live."""
+        st = self.state
+        job = st.headset
+        if job is not None and not job.finished:
+            imgui.text("in the headset" if job.focused else "starting...")
+            if imgui.button("Stop headset session"):
+                st.stop_headset()
+            return
+        _, self.headset_simulated = imgui.checkbox("simulated runtime (make xr-runtime)",
+                                                   getattr(self, "headset_simulated", False))
+        if imgui.button("Start headset session"):
+            st.start_headset("simulated" if self.headset_simulated else "system")
+        if job is not None and job.error:
+            imgui.text_colored(RED, job.error)
 
     def browse(self) -> None:
         """A native file dialog where one exists (it needs zenity/kdialog on Linux)."""

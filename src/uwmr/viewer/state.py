@@ -46,6 +46,8 @@ class ViewerState:
         self.speed = 1.0
         self.selected = 0 if scene.objects else None
         self.export: ExportJob | None = None
+        #: A headset session started from the panel (uwmr.viewer.headset), or None.
+        self.headset = None
         self.interaction = Interaction()
         self.render_ms = 0.0
         #: Preview resolution relative to ``output.width/height`` (a software renderer is slow).
@@ -136,6 +138,8 @@ class ViewerState:
             setattr(getattr(self.scene, section), name, old)
             self.error(str(exc))
             return False
+        if self.headset is not None:
+            self.headset.send(key, v)
         if key in VIDEO_KEYS and v != old:
             try:
                 source = self._open(self.scene)
@@ -155,6 +159,8 @@ class ViewerState:
             setattr(obj, name, coerce(ObjectParams, name, value, f"objects.{index}.{name}"))
             if name == "clip":
                 self.renderer.clip_of(index)  # a clip the model does not have is refused now
+            if self.headset is not None:
+                self.headset.send(f"objects.{index}.{name}", getattr(obj, name))
             return True
         except UwmrError as exc:
             setattr(obj, name, old)
@@ -343,7 +349,26 @@ class ViewerState:
         self.status = f"exporting {path}"
         return True
 
+    # -- headset -----------------------------------------------------------------------------
+    def start_headset(self, runtime: str = "system", extra_args=()) -> bool:
+        """Show the current scene in a headset (``uwmr xr`` in a child process); the window keeps
+        its preview and every parameter changed here is streamed to the session."""
+        from .headset import HeadsetJob
+        if self.headset is not None and not self.headset.finished:
+            self.error("a headset session is already running")
+            return False
+        self.headset = HeadsetJob(self.scene, runtime, extra_args)
+        self.status = "starting the headset session"
+        return True
+
+    def stop_headset(self) -> None:
+        if self.headset is not None:
+            self.headset.stop()
+
     def release(self) -> None:
+        if self.headset is not None and not self.headset.finished:
+            self.headset.stop()
+            self.headset.wait(10.0)
         if self.export is not None and not self.export.finished:
             self.export.cancel()  # the child removes its partial file
             self.export.wait(10.0)

@@ -29,6 +29,7 @@ def add_parser(sub, scene_args, epilog, fmt) -> None:
     p.add_argument("--record", type=Path, metavar="DIR",
                    help="write each eye's image (frame_00000_left.png, _right.png) and its pose, "
                         "field of view and times (frame_00000.json) into DIR")
+    p.add_argument("--param-stream", action="store_true", help=argparse.SUPPRESS)  # the window's
     p.set_defaults(func=cmd_xr, parser=p)
 
 
@@ -53,8 +54,13 @@ def cmd_xr(args) -> int:
     if args.record is not None:
         check_record_dir(args.record)
     try:
+        stream = None
+        if args.param_stream:
+            from .params import ParamStream
+            stream = ParamStream(warn=_warn)
         result = run_session(scene, runtime=args.runtime, binding=args.binding, frames=args.frames,
-                             record=args.record, on_state=_announce, on_warning=_warn)
+                             record=args.record, on_state=_announce, on_warning=_warn,
+                             on_frame=stream.apply if stream is not None else None)
     except SessionLostError as exc:
         print(f"uwmr: error: {exc}", file=sys.stderr)
         return 1
