@@ -50,9 +50,9 @@ def print_bench(result: dict) -> None:
           f"({result['runs'][0]['binding']}), demo scene")
     print(f"  {'eye size':<12}{'frames':>7}{'stereo frame ms':>17}{'per frame ms':>14}{'per eye ms':>12}"
           f"{'missed':>8}   budget at 90 Hz")
-    print("  (missed: display refreshes of the runtime's nominal period, "
-          f"{result['runs'][0]['display_hz']:.1f} Hz, that showed no new frame)")
     for r in result["runs"]:
         w, h = r["eye_size"]
         print(f"  {f'{w}x{h}':<12}{r['frames']:>7}{r['frame_ms']:>17.1f}{r['per_frame_ms']:>14.1f}"
               f"{r['per_eye_ms']:>12.1f}{r['missed']:>8}   {result['budget_ms']:.1f} ms")
+    print("  missed: display refreshes (the runtime's nominal "
+          f"{result['runs'][0]['display_hz']:.1f} Hz) that showed no new frame")
