@@ -13,7 +13,7 @@ VERSION=25.0.0
 SHA256=ddfa1899078173bea3db98034dc8b990df727a169f490896570ff6e3bda72113
 TARNAME="monado_${VERSION}+dfsg.orig.tar.xz"
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
-CACHE=${XR_RUNTIME_CACHE:-$ROOT/.cache/xr-runtime}
+CACHE=${UWMR_XR_RUNTIME_CACHE:-$ROOT/.cache/xr-runtime}
 BUILD=$CACHE/build-$VERSION
 JSON=$BUILD/openxr_monado-dev.json
 JOBS=${JOBS:-$(nproc 2>/dev/null || echo 2)}
@@ -70,9 +70,12 @@ if ! check "$TARBALL"; then
   say "fetching $TARNAME from Debian's source package (apt-get source)"
   # shellcheck disable=SC2086
   if command -v apt-get >/dev/null 2>&1 && apt-get $aptopt -qq update >/dev/null 2>&1; then
-    # shellcheck disable=SC2086
-    (cd "$APT/src" && apt-get $aptopt -qq source --download-only "monado=${VERSION}+dfsg-2" \
-      >/dev/null 2>&1 || true)
+    # The Debian revision may move on (-3, ...): the orig tarball is the same, its sha256 decides.
+    for pkg in "monado=${VERSION}+dfsg-2" monado; do
+      [ -f "$APT/src/$TARNAME" ] && break
+      # shellcheck disable=SC2086
+      (cd "$APT/src" && apt-get $aptopt -qq source --download-only "$pkg" >/dev/null 2>&1 || true)
+    done
     [ -f "$APT/src/$TARNAME" ] && mv "$APT/src/$TARNAME" "$TARBALL"
   fi
 fi
