@@ -1,7 +1,8 @@
 """``uwmr bench --xr``: milliseconds per stereo frame of a headset session on the simulated
 runtime (Monado, null compositor), split into the per-frame part (upload, analysis, water, caustic
 map, shadow map: once for both eyes) and the per-eye part, with the display refreshes that showed
-no new frame (from the runtime's predicted display times), at the runtime's recommended eye size and at a Quest 3's 1832x1920.
+no new frame (from the runtime's predicted display times), at the runtime's recommended eye size
+and at a Quest 3's 1832x1920.
 """
 
 from __future__ import annotations

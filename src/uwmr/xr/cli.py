@@ -67,8 +67,9 @@ def cmd_xr(args) -> int:
     print(f"{result.runtime} ({result.binding}): {result.frames} frames at {result.view_size[0]}x"
           f"{result.view_size[1]} per eye; states {' '.join(result.states)}"
           + (f"; recorded into {args.record}" if args.record is not None else ""))
+    names = ", ".join("/".join(p.split("/")[-2:]) for p in result.accepted_profiles)
     print(f"controllers: bindings accepted for {len(result.accepted_profiles)} of {len(PROFILES)} "
-          f"profiles ({', '.join(p.rsplit('/', 2)[-2] + '/' + p.rsplit('/', 1)[-1] for p in result.accepted_profiles)})")
+          f"profiles ({names})")
     if result.exit_code == 130:
         print("uwmr: interrupted; the session was ended", file=sys.stderr)
     return result.exit_code

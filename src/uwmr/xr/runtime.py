@@ -60,8 +60,8 @@ def use_runtime(runtime: str) -> None:
     if runtime == "simulated":
         os.environ.update(simulated_environment(simulated_manifest()))
         # Monado logs its prober and others at info level; keep its warnings and errors only.
-        for key in ("XRT_LOG", "PROBER_LOG"):
-            os.environ.setdefault(key, "warning")
+        for key in ("XRT_LOG", "PROBER_LOG", "XRT_COMPOSITOR_LOG"):
+            os.environ.setdefault(key, "warn")
         # Two simulated controllers (Monado's "simple" ones, khr/simple_controller), tracked in
         # front of the head, so the actions have something to bind to.
         os.environ.setdefault("SIMULATED_LEFT", "simple")
