@@ -334,3 +334,37 @@ def test_bench_xr_reports_both_eye_sizes():
     for r in result["runs"]:
         assert r["frames"] == 1 and r["missed"] >= 0
         assert r["frame_ms"] >= r["per_frame_ms"] + 2 * r["per_eye_ms"] - 1e-6
+
+
+def test_the_runtimes_exit_request_ends_the_session_with_exit_0(monkeypatch):
+    """STOPPING that the application did not ask for (the runtime's exit request, here made by
+    calling xrRequestExitSession behind the loop's back after 3 frames): ended, exit code 0."""
+    simulated_manifest()
+    import xr
+    from uwmr.api import build_scene
+    from uwmr.xr import session as xs
+    original = xs.FrameLoop.frame
+
+    def frame(self, result):
+        original(self, result)
+        if result.frames == 3:
+            xr.request_exit_session(self.session)
+    monkeypatch.setattr(xs.FrameLoop, "frame", frame)
+    result = xs.run_session(build_scene(size="160x90"), runtime="simulated", frames=1000, sound=False)
+    assert result.exit_code == 0 and 3 <= result.frames < 10
+    assert result.states[-3:] == ["STOPPING", "IDLE", "EXITING"]
+
+
+def test_a_lost_session_is_one_line_and_exit_1(monkeypatch, capsys):
+    simulated_manifest()
+    import xr
+    from uwmr.cli import main
+    from uwmr.xr import session as xs
+
+    def lost(self, result, frames, stopper):
+        raise xr.SessionLostError()
+    monkeypatch.setattr(xs.FrameLoop, "run", lost)
+    assert main(["xr", "--runtime", "simulated", "--frames", "5", "--size", "160x90"]) == 1
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("uwmr")]
+    assert len(err) == 1 and err[0].startswith("uwmr: error: Monado(XRT)")
+    assert err[0].endswith("25.0.0 lost the session (headset disconnected or the runtime stopped)")
