@@ -25,8 +25,11 @@ def simulated_manifest() -> Path:
 
 
 def api_layer_dir() -> Path:
+    """pyopenxr's bundled Khronos layers for this machine."""
+    import platform
     import xr
-    return Path(xr.__file__).parent / "api_layer" / "linux_x86_64"
+    arch = {"x86_64": "linux_x86_64", "aarch64": "linux_aarch64"}.get(platform.machine(), "linux")
+    return Path(xr.__file__).parent / "api_layer" / arch
 
 
 def xr_env(dump=None, **extra) -> dict:
