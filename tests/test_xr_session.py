@@ -368,3 +368,28 @@ def test_a_lost_session_is_one_line_and_exit_1(monkeypatch, capsys):
     err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("uwmr")]
     assert len(err) == 1 and err[0].startswith("uwmr: error: Monado(XRT)")
     assert err[0].endswith("25.0.0 lost the session (headset disconnected or the runtime stopped)")
+
+
+def test_a_linear_swapchain_is_not_encoded_twice(monkeypatch, tmp_path):
+    """With a linear RGBA8 swapchain (the runtime would encode for the display) the renderer stores
+    linear light: the eye, encoded as the runtime would, matches the still of its pose (8-bit
+    linear storage costs precision in the darks, not brightness); twice-encoded would be far
+    brighter."""
+    simulated_manifest()
+    from uwmr.api import build_scene, render_still
+    from uwmr.xr import session as xs
+    from uwmr.xr import swapchain
+    monkeypatch.setattr(swapchain, "PREFERRED", (swapchain.GL_RGBA8,))
+    result = xs.run_session(build_scene(size="160x90"), runtime="simulated", frames=2, record=tmp_path,
+                            sound=False)
+    assert result.swapchain_format == swapchain.GL_RGBA8
+    meta, images, eyes = frame({"rec": tmp_path}, 1)
+    view = meta["views"][0]
+    f = view["fov"]
+    angles = [f["angle_left"], f["angle_right"], f["angle_up"], f["angle_down"]]
+    scene = build_scene(None, None, [], [f"camera.fov_angles={angles}",
+                                         f"camera.position={view['pose']['position']}",
+                                         f"camera.orientation={view['pose']['orientation']}"], size="320x240")
+    still = render_still(scene, None, t=meta["video_time"])[..., :3].astype(int)
+    diff = np.abs(still - images[0])
+    assert diff.mean() < 2.0 and np.median(diff) <= 1, (diff.mean(), np.median(diff))
