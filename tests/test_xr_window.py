@@ -52,9 +52,13 @@ def test_a_headset_session_from_the_window_keeps_the_preview_and_takes_live_para
         assert state.headset.wait(60) and state.headset.returncode == 130
     finally:
         state.release()
-    before = np.asarray(Image.open(rec / f"frame_{frame - 1:05d}_left.png")).astype(float)
-    after = np.asarray(Image.open(rec / f"frame_{frame + 1:05d}_left.png")).astype(float)
-    assert after.mean() > 1.3 * before.mean()  # exposure 2.5: clearly brighter from that frame on
+    def mean(k):
+        return np.asarray(Image.open(rec / f"frame_{k:05d}_left.png")).astype(float).mean()
+    # Exposure 2.5 brightens the frames from then on by about 40 levels (the sky clips at 255);
+    # the head's wobble moves neighbouring frames' means by a few levels only.
+    assert frame >= 2  # the change was sent after frame 2 was recorded
+    assert abs(mean(frame - 1) - mean(frame - 2)) < 8
+    assert mean(frame + 1) > mean(frame - 1) + 20
     assert json.loads((rec / f"frame_{frame:05d}.json").read_text())["display_time"] > 0
 
 
