@@ -393,3 +393,21 @@ def test_a_linear_swapchain_is_not_encoded_twice(monkeypatch, tmp_path):
     still = render_still(scene, None, t=meta["video_time"])[..., :3].astype(int)
     diff = np.abs(still - images[0])
     assert diff.mean() < 2.0 and np.median(diff) <= 1, (diff.mean(), np.median(diff))
+
+
+def test_the_haptic_pulse_is_accepted_by_the_runtime(monkeypatch):
+    """xrApplyHapticFeedback on each simulated controller (what a grab sends) succeeds."""
+    simulated_manifest()
+    from uwmr.api import build_scene
+    from uwmr.xr import session as xs
+    original, pulses = xs.FrameLoop.frame, []
+
+    def frame(self, result):
+        original(self, result)
+        if result.frames == 2 and not pulses:
+            for hand in (0, 1):
+                self.controllers.pulse(hand)
+                pulses.append(hand)
+    monkeypatch.setattr(xs.FrameLoop, "frame", frame)
+    result = xs.run_session(build_scene(size="160x90"), runtime="simulated", frames=4, sound=False)
+    assert pulses == [0, 1] and result.frames == 4 and result.exit_code == 0
