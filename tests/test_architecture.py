@@ -28,7 +28,8 @@ LAYERS = [
     ["uwmr.export"],                                         # open -> render -> encode, one loop
     ["uwmr.distributed"],                                    # the same loop in chunks, over Ray
     ["uwmr.api"],                                            # the scripting API
-    ["uwmr.bench", "uwmr.viewer", "uwmr.xr", "uwmr.cli_parser"],  # tools built on the API; the CLI's options
+    ["uwmr.bench", "uwmr.viewer", "uwmr.xr"],                 # tools built on the API
+    ["uwmr.cli_parser"],                                     # the CLI's options (xr's among them)
     ["uwmr.cli"],
     ["uwmr.__main__"],
 ]

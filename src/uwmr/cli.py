@@ -270,6 +270,11 @@ def cmd_bench(args) -> int:
     if not 100 <= args.triangles <= 2_000_000:
         raise ParameterError(f"--triangles {args.triangles}: expected 100 to 2000000")
     parse_size(args.size)
+    if args.xr:
+        from .xr.bench import bench_xr, print_bench
+        result = bench_xr(frames=args.frames)
+        print(json.dumps(result, indent=2)) if args.json else print_bench(result)
+        return 0
     if args.skinning:
         return _bench_skinning(args)
     if args.workers is not None:
@@ -371,10 +376,16 @@ def _unrecognized(parser: argparse.ArgumentParser, unknown: list) -> None:
     parser.error(message + (f" (did you mean {near[0]}?)" if near else ""))
 
 
+def cmd_xr(args) -> int:
+    """``uwmr xr``: the scene in an OpenXR headset (:mod:`uwmr.xr.cli`)."""
+    from .xr.cli import cmd_xr as run_xr
+    return run_xr(args, _scene)
+
+
 def main(argv=None) -> int:
     parser = build_parser({"render": cmd_render, "still": cmd_still, "view": cmd_view, "textures": cmd_textures,
                            "detect_sun": cmd_detect_sun, "camera": cmd_camera, "demo": cmd_demo,
-                           "bench": cmd_bench})
+                           "bench": cmd_bench, "xr": cmd_xr})
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         # The subcommand's usage, not the top level's, and the nearest option it has.

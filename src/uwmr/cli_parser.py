@@ -185,6 +185,13 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
     p.add_argument("--workers", metavar="N[,N...]",
                    help="with --export: also split the export over N local Ray workers, one run each, "
                         "and report a chunk's overheads (needs uwmr[cluster])")
+    p.add_argument("--xr", action="store_true",
+                   help="instead, time a headset session on the simulated runtime (make xr-runtime): "
+                        "ms per stereo frame, per-frame and per-eye parts, frames missed, at the "
+                        "runtime's eye size and at 1832x1920 (Quest 3)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=commands["bench"], parser=p)
+
+    from .xr.cli import add_parser as add_xr
+    add_xr(sub, scene_args, SCENE_HELP, fmt, commands["xr"])
     return parser

@@ -50,12 +50,13 @@ def create_context(window: bool = False, device_index: int | None = None) -> mod
         else:
             ctx = moderngl.create_standalone_context(backend="egl", require=REQUIRED_GL)
     except Exception as exc:  # moderngl/glcontext raise bare Exceptions for a missing driver
-        raise GLUnavailableError(f"no OpenGL {_version(REQUIRED_GL)} context ({_reason(exc)}); "
+        raise GLUnavailableError(f"no OpenGL {gl_version(REQUIRED_GL)} context ({_reason(exc)}); "
                                  f"{INSTALL_HINT}") from None
     return ctx
 
 
-def _version(code: int) -> str:
+def gl_version(code: int) -> str:
+    """``430`` -> ``"4.3"``."""
     return f"{code // 100}.{code // 10 % 10}"
 
 
@@ -64,7 +65,7 @@ def _reason(exc: BaseException) -> str:
     text = " ".join(str(exc).strip().splitlines()[:1]) or type(exc).__name__
     found = re.search(r"got version (\d+)", text)
     if found:
-        return f"the driver offers only OpenGL {_version(int(found.group(1)))}"
+        return f"the driver offers only OpenGL {gl_version(int(found.group(1)))}"
     return text[:300]
 
 

@@ -20,7 +20,7 @@ from ..gl.context import renderer_name
 from ..gl.utils import GL_SRGB8_ALPHA8
 from ..scene import Scene
 from .budget import budgeted, is_software
-from .camera import Camera
+from .camera import scene_camera
 from .camera_match import CameraMatch
 from .frame import Draw, Effects, Frame, FrameTargets, PassTimes, Prepared  # noqa: F401 (public names)
 from .frame_analysis import MIPMAP_MINIFICATION, FrameAnalysis  # noqa: F401
@@ -180,7 +180,7 @@ class Renderer:
         if c.projection == "equirect":
             return View.equirect(c.stereo, c.ipd, self.out_fbo)
         ew, eh = self._eye_size(scene, self._size)
-        cam = Camera(c.yaw, c.pitch, c.fov, ew / eh)
+        cam = scene_camera(c, ew / eh)
         if c.stereo == "mono":
             return View([Eye(cam, (0, 0, ew, eh))], self.out_fbo)
         eyes = []
@@ -326,7 +326,7 @@ class Renderer:
             center, radius = self.cache.shadow_bounds(draws)
             light_vp = ShadowPass.light_matrix(sun_dir, center, radius)
         ew, eh = self._eye_size(scene, self._size)
-        cam = Camera(scene.camera.yaw, scene.camera.pitch, scene.camera.fov, ew / eh)
+        cam = scene_camera(scene.camera, ew / eh)
         effects = Effects.of(scene, float(np.max(irr)) > 0)
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,

@@ -84,6 +84,16 @@ def _fill(cls, table: dict, where: str, given: dict | None = None, prefix: str =
     return obj
 
 
+def _check_fov_angles(c) -> None:
+    """camera.fov_angles, when given: left < right and down < up. No aspect check: the field of
+    view fills the output whatever its shape, as it fills a headset's image rectangle (Monado's
+    simulated HMD: 320x240 for a 0.93:1 field of view)."""
+    left, right, up, down = c.fov_angles
+    if not (left < right and down < up):
+        raise ParameterError(f"camera.fov_angles: {c.fov_angles!r} needs left < right and down < up "
+                             "(radians, left and down negative), or all 0 for yaw/pitch/fov")
+
+
 def _check(scene: Scene) -> Scene:
     """Checks across fields, which one field's range cannot express."""
     for i, obj in enumerate(scene.objects):
@@ -92,6 +102,8 @@ def _check(scene: Scene) -> Scene:
     if scene.fog.end <= scene.fog.start:
         raise ParameterError(f"fog.end: {scene.fog.end} must be greater than fog.start ({scene.fog.start})")
     c, o = scene.camera, scene.output
+    if any(c.fov_angles):
+        _check_fov_angles(c)
     if c.projection == "equirect":
         want = EQUIRECT_ASPECT[c.stereo]
         if o.width != want * o.height:

@@ -132,6 +132,17 @@ class CameraParams:
                         choices=STEREO_LAYOUTS)
     ipd: float = param(0.064, "distance between the eyes for stereo output", unit="m", lo=0.0, hi=1.0,
                        when=(STEREO_OUTPUT,))
+    # A headset eye's view (what `uwmr xr --record` writes per eye), for a still of it.
+    fov_angles: list = param([0.0, 0.0, 0.0, 0.0], "all 0 uses yaw/pitch/fov; else a headset eye's "
+                             "asymmetric field of view [left, right, up, down] as OpenXR's XrFovf "
+                             "(left and down negative), at camera.position and camera.orientation; a "
+                             "stereo source gives it video.eye's half, lit as uwmr xr lights both eyes",
+                             unit="rad", lo=-1.57, hi=1.57, length=4)
+    position: list = param([0.0, 0.0, 0.0], "the eye's position with camera.fov_angles (the 360° "
+                           "camera is at the origin)", unit="m", lo=-100.0, hi=100.0, length=3)
+    orientation: list = param([0.0, 0.0, 0.0, 1.0], "the eye's rotation with camera.fov_angles, a "
+                              "quaternion [x, y, z, w] (normalised; all 0: no rotation)", lo=-1.0,
+                              hi=1.0, length=4)
 
 
 @dataclass
