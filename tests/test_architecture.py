@@ -22,7 +22,7 @@ LAYERS = [
     ["uwmr", "uwmr.procinfo"],                               # the package root: version, UwmrError
     ["uwmr.scene"],                                          # the parameter schema, TOML in and out
     ["uwmr.animation", "uwmr.gl", "uwmr.video", "uwmr.model"],
-    ["uwmr.analysis", "uwmr.placement"],                     # lighting from the frame (numpy); models laid out
+    ["uwmr.analysis", "uwmr.placement", "uwmr.interaction"],  # light from the frame; models laid out; feed, grab
     ["uwmr.water"],                                          # waves, caustics (numpy + GL passes)
     ["uwmr.render"],                                         # the frame's passes
     ["uwmr.export"],                                         # open -> render -> encode, one loop

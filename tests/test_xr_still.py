@@ -108,7 +108,7 @@ def test_the_per_frame_work_is_done_once_for_both_eyes(ctx):
     map, shadow map) for the two eyes; the per-camera and per-surface passes once per eye."""
     from collections import Counter
 
-    from uwmr.xr.eyes import draw_eyes
+    from uwmr.render.eyes import draw_eyes
     from uwmr.xr.swapchain import EyeRect
     scene = api.demo_scene()
     scene.video.path = str(ROOT / "src" / "uwmr" / "assets" / "coral_top.jpg")

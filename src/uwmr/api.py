@@ -191,7 +191,7 @@ def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
             with gl_errors():
                 t = scene.video.start + t
                 if headset_eye:
-                    from .xr.eyes import draw_eye
+                    from .render.eyes import draw_eye
                     image = draw_eye(renderer, source.frame_at(t), t, scene.video.layout,
                                      ("left", "right").index(scene.video.eye))
                 else:

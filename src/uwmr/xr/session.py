@@ -301,7 +301,7 @@ class FrameLoop:
         return self._image
 
     def _render(self, state, result):
-        from .eyes import draw_eyes
+        from ..render.eyes import draw_eyes
         from .interaction import fish_positions
         from .views import EyeView
         xr = self.xr

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import time
 
-from ..render.camera import Camera
-from ..render.view import Eye, View
+from .camera import Camera
+from .view import Eye, View
 
 
 def eye_cameras(eyes) -> list:
