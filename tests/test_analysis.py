@@ -308,7 +308,11 @@ def test_radiance_map_and_remove_sun():
     img = add_sun(background(512, 256, rng), 40, -30, amp=100.0)
     rad = radiance_map(img)
     assert rad.shape == (32, 64, 3) and rad.dtype == np.float32
-    np.testing.assert_allclose(rad.mean(), img.mean(), rtol=1e-5)
+    # Solid-angle weighted: the map keeps sum L dOmega (an equirect pixel's area is cos-latitude).
+    from uwmr.analysis.equirect import solid_angles
+
+    np.testing.assert_allclose((rad * solid_angles(64, 32)[..., None]).sum((0, 1)),
+                               (img * solid_angles(512, 256)[..., None]).sum((0, 1)), rtol=1e-4)
     y = luminance(img)
     thr = float(y.mean() + 2 * y.std())
     mask = y > thr

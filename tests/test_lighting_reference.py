@@ -331,3 +331,77 @@ def test_8bit_level_where_the_clipped_sun_is_not_most_of_the_light(skies, reques
     shape, level = shape_and_level(renderer_irradiance(img, N)[0], k * truth)
     print(f"{name} {curve}: shape {shape:.1%} level {level:.2f}")
     assert abs(level - 1.0) <= 0.15
+
+
+# ------------------------------------------------- the zenith sun and the sun above half float
+def test_downsample_equirect_keeps_every_irradiance():
+    from uwmr.analysis.equirect import downsample_equirect
+
+    sky = analytic_sky(SkySpec("z", 89, 150, 0.27, 8e4, 4000, 2.5), 512, supersample=2)
+    e = lambda img: (luminance(img) * solid_angles(img.shape[1], img.shape[0])).sum()
+    small = downsample_equirect(sky, 128, 64)
+    assert e(small) == pytest.approx(e(sky), rel=1e-4)  # sum L dOmega kept at the pole
+    assert abs(e(downsample_area(sky, 128, 64)) / e(sky) - 1) > 0.1  # the plain mean does not
+
+
+@pytest.mark.parametrize("el", [80, 85, 89])
+def test_hdr_zenith_sun_against_brute_force(el):
+    from uwmr.analysis.equirect import downsample_equirect
+
+    sky = analytic_sky(SkySpec("z", el, 150, 0.27, 8e4, 4000, 2.5), 512, supersample=2)
+    truth = brute_force_irradiance(sky, N)  # full resolution, exact solid angles
+    shape, level = shape_and_level(ours(analyse_frame(downsample_equirect(sky, 256, 128))), truth)
+    print(f"zenith sun {el} deg: shape {shape:.2%} level {level:.3f}")
+    assert shape <= 0.03 and abs(level - 1.0) <= 0.05
+
+
+def _gpu_white_sphere(ctx, tmp_path, sky):
+    """The renderer's white rough sphere (no shadows) over a float HDR frame: (normals, linear
+    radiance, the frame's lighting)."""
+    from uwmr.render.camera import Camera
+    from uwmr.render.pipeline import Renderer
+    from uwmr.scene import ObjectParams
+
+    from .test_render import H, W, make_scene, sphere_model
+
+    truth_max = float(brute_force_irradiance(downsample_area(sky, 64, 32), np.array([[0, 1.0, 0]])).max())
+    k = 0.7 * np.pi / truth_max  # the output exposure that keeps the sphere below white
+    model = sphere_model(tmp_path / "sphere.glb", radius=0.5)
+    scene = make_scene(tmp_path, tmp_path / "unused.hdr",
+                       [ObjectParams(model=str(model), position=[0.0, 0.0, -2.0])],
+                       lighting__shadows="false", output__exposure=f"{k:.6g}")
+    r = Renderer(ctx, scene)
+    try:
+        rgba = np.concatenate([sky, np.ones(sky.shape[:2] + (1,), np.float32)], -1)
+        img = r.render(rgba, 0.0)[..., :3]
+        f = r.last_frame
+    finally:
+        r.release()
+    cam = Camera(aspect=W / H)
+    ys, xs = np.mgrid[0:H, 0:W]
+    tx, ty = cam.tan_half()
+    d = (cam.forward + ((xs + 0.5) / W * 2 - 1)[..., None] * tx * cam.right
+         + (1 - (ys + 0.5) / H * 2)[..., None] * ty * cam.up)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    c = np.array([0.0, 0.0, -2.0])
+    b = d @ c
+    hit = b * b - (c @ c - 0.45 ** 2) > 0
+    n = (d[hit] * (b[hit] - np.sqrt(b[hit] ** 2 - (c @ c - 0.25)))[:, None] - c) / 0.5
+    return n, srgb_to_linear(img[hit]).astype(np.float64) / k, f
+
+
+@pytest.mark.parametrize("el,radiance", [(85, 8e4), (89, 8e4), (55, 1.6e5)])
+def test_gpu_path_zenith_sun_and_sun_above_half_float(ctx, tmp_path, el, radiance):
+    # Issue 18: the GPU path made an 85 deg sun 23-37 % too bright (the sun's mip-averaged glossy
+    # reflection, weighted by 1/cos(latitude)) and a sun above 65 504 black or dark (half-float
+    # textures): the frame's light must match the brute force and the image the model.
+    sky = analytic_sky(SkySpec("z", el, 150, 0.27, radiance, 4000, 2.5), 512, supersample=2)
+    assert radiance < 1e5 or sky.max() > 65504  # some texel is above half float
+    n, got, f = _gpu_white_sphere(ctx, tmp_path, sky)
+    truth = brute_force_irradiance(sky, n) / np.pi
+    light = model_irradiance(f.sh9, f.sun_dir, f.sun_irradiance, n, ambient=f.ambient) / np.pi
+    s_l, l_l = shape_and_level(light, truth)
+    s_g, l_g = shape_and_level(got, truth)
+    print(f"el {el} L {radiance:g}: GPU light {s_l:.2%} / {l_l:.3f}, GPU image {s_g:.2%} / {l_g:.3f}")
+    assert s_l <= 0.03 and abs(l_l - 1.0) <= 0.05
+    assert s_g <= 0.04 and abs(l_g - 1.0) <= 0.05  # plus the 4 % Fresnel share of the image

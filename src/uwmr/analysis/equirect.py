@@ -21,6 +21,7 @@ __all__ = [
     "direction_to_uv",
     "uv_to_direction",
     "downsample_area",
+    "downsample_equirect",
 ]
 
 
@@ -195,3 +196,35 @@ def downsample_area(img: np.ndarray, width: int, height: int) -> np.ndarray:
     tmp = np.tensordot(wy, a, axes=(1, 0))  # (h, W[, C])
     out = np.tensordot(wx, tmp, axes=(1, 1))  # (w, h[, C])
     return np.ascontiguousarray(np.swapaxes(out, 0, 1), dtype=np.float32)
+
+
+def downsample_equirect(img: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Resize an equirect image by solid-angle weighted area averaging.
+
+    :func:`downsample_area` weights every source pixel alike, but an equirect pixel's solid angle
+    is proportional to ``cos(latitude)``: near the poles the rows one output row merges differ by
+    up to ``2k - 1`` times in solid angle (``k`` rows merged), and a sun near the zenith, in the
+    smallest of them, was counted up to 4x over (docs/LIGHTING.md). Here each source row weighs
+    its solid angle, so the sum ``L dOmega`` over the sphere, and every irradiance, is kept.
+
+    Parameters
+    ----------
+    img : numpy.ndarray
+        ``(H, W)`` or ``(H, W, C)`` equirect image.
+    width, height : int
+        Output size.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(height, width[, C])`` ``float32``.
+    """
+    a = np.asarray(img)
+    if a.ndim not in (2, 3):
+        raise InputError(f"image must be (H, W) or (H, W, C), got shape {a.shape}")
+    H, W = a.shape[:2]
+    wr = solid_angles(W, H)[:, 0].astype(np.float64)  # per source row
+    wr = (wr / wr.mean()).reshape((H, 1) + (1,) * (a.ndim - 2))
+    num = downsample_area(a.astype(np.float64) * wr, width, height)
+    den = downsample_area(np.broadcast_to(wr, (H, W) + (1,) * (a.ndim - 2)), width, height)
+    return (num / np.maximum(den, 1e-30)).astype(np.float32)

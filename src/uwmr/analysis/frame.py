@@ -67,12 +67,19 @@ class FrameLighting:
         for the basis order: ``E(n) = sum_i sh9[i] * P_i(n)``).
     sun : SunEstimate
         The (smoothed, when a tracker is given) sun.
+    specular : numpy.ndarray or None
+        ``(h, w, 3)`` ``float32`` the analysis-resolution frame with the sun's region clamped, as
+        ``radiance`` but sharp: the glossy-reflection map. The sun's own highlight is the
+        directional light's specular term; left in this map too it would be counted twice, and a
+        mip chain (which averages in uv, not solid angle) weights a sun near the zenith by
+        ``1 / cos(latitude)``: 23 % too bright a rough white sphere under an 85 deg sun.
     """
 
     radiance: np.ndarray
     radiance_full: np.ndarray
     sh9: np.ndarray
     sun: SunEstimate
+    specular: np.ndarray | None = None
 
 
 def analyse_frame(
@@ -114,10 +121,32 @@ def analyse_frame(
         remainder, estimate = split_sun(det)
         radiance = radiance_map(remainder)
     else:
+        remainder = np.asarray(hdr[..., :3], dtype=np.float32)
         radiance, estimate = full.copy(), det.estimate
     sh9 = sh9_shader_constants(sh9_project(radiance))
     sun = tracker.update(estimate) if tracker is not None else estimate
-    return FrameLighting(radiance=radiance, radiance_full=full, sh9=sh9, sun=sun)
+    return FrameLighting(radiance=radiance, radiance_full=full, sh9=sh9, sun=sun,
+                         specular=remainder)
+
+
+def _grow_on_sphere(mask: np.ndarray, r0: int, r1: int, r: int) -> np.ndarray:
+    """Rows ``r0:r1`` of ``mask`` grown by ``r`` rows' worth of angle in every direction.
+
+    ``r`` rows up and down, then ``r / cos(latitude)`` columns along each row (longitude wraps), so
+    that the growth is about the same angle everywhere: a fixed number of columns is a vanishing
+    angle near the poles, and a sun near the zenith then kept its aureole on the far side of the
+    pole in the IBL, where SH9 rang (8 % shape, +9 % level at 89 deg elevation). A row within ``r``
+    of a pole takes the whole row (the pole is within reach in every longitude)."""
+    h, w = mask.shape
+    col = ndimage.maximum_filter1d(mask[r0:r1], size=2 * r + 1, axis=0, mode="nearest")
+    lat = np.pi * (0.5 - (np.arange(r0, r1) + 0.5) / h)
+    half = np.minimum(np.ceil(r / np.maximum(np.cos(lat), 1e-6)), w // 2).astype(int)
+    half[(np.arange(r0, r1) < r) | (np.arange(r0, r1) >= h - r)] = w // 2
+    c = np.concatenate([np.zeros((r1 - r0, 1)), np.cumsum(np.tile(col, (1, 3)), axis=1)], axis=1)
+    j = np.arange(w)[None, :] + w  # the middle copy of the three
+    lo = np.clip(j - half[:, None], 0, 3 * w)
+    hi = np.clip(j + half[:, None] + 1, 0, 3 * w)
+    return (np.take_along_axis(c, hi, 1) - np.take_along_axis(c, lo, 1)) > 0
 
 
 def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
@@ -149,8 +178,7 @@ def split_sun(det: _Detection, removal_k: float = REMOVAL_K,
     # All the work happens on the rows the grown region can reach (a sun is small: cheap).
     r0, r1 = max(int(rows[0]) - r, 0), min(int(rows[-1]) + r + 1, h)
     win = hdr[r0:r1].astype(np.float64)
-    near = ndimage.maximum_filter(det.mask[r0:r1], size=(2 * r + 1, 2 * r + 1),
-                                  mode=("nearest", "wrap"))
+    near = _grow_on_sphere(det.mask, r0, r1, r)
     y = luminance(win)
     region = (y > level) & near
     scale = level / np.maximum(y[region], 1e-30)

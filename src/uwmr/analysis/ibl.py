@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import InputError
 from .color import luminance
-from .equirect import downsample_area, equirect_directions, solid_angles
+from .equirect import downsample_area, downsample_equirect, equirect_directions, solid_angles
 
 __all__ = [
     "SH9_C",
@@ -76,7 +76,7 @@ def _check_map(img: np.ndarray, name: str) -> np.ndarray:
 
 
 def radiance_map(hdr_rgb: np.ndarray, width: int = 64, height: int = 32) -> np.ndarray:
-    """Area-averaged low-resolution radiance map for IBL (paper §3.1: 64x32).
+    """Solid-angle weighted, area-averaged low-resolution radiance map for IBL (paper §3.1: 64x32).
 
     Parameters
     ----------
@@ -91,7 +91,7 @@ def radiance_map(hdr_rgb: np.ndarray, width: int = 64, height: int = 32) -> np.n
         ``(height, width, 3)`` ``float32``.
     """
     a = _check_map(hdr_rgb, "hdr_rgb")
-    return downsample_area(a, width, height)
+    return downsample_equirect(a, width, height)  # solid-angle weighted: the poles as they are
 
 
 def sh9_basis(d: np.ndarray) -> np.ndarray:

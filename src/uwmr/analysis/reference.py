@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import InputError, ParameterError
 from .color import linear_to_srgb, luminance
-from .equirect import downsample_area, equirect_directions, solid_angles
+from .equirect import downsample_area, downsample_equirect, equirect_directions, solid_angles
 
 __all__ = [
     "CURVES",
@@ -312,8 +312,8 @@ def renderer_irradiance(image: np.ndarray, normals: np.ndarray, *, itm: bool = T
                         max_gain: float = 8.0, size: int = 256):
     """The diffuse irradiance the renderer derives from a frame, in numpy (the pipeline's steps).
 
-    ``uint8`` frames are sRGB-decoded and area-averaged to ``size x size/2`` (what the GPU analysis
-    pass hands over), expanded when ``itm`` (:func:`uwmr.analysis.itm.expand_highlights`), then
+    ``uint8`` frames are sRGB-decoded and area-averaged (solid-angle weighted) to
+    ``size x size/2`` (what the GPU analysis pass hands over), expanded when ``itm`` (:func:`uwmr.analysis.itm.expand_highlights`), then
     analysed (:func:`uwmr.analysis.analyse_frame`); float frames are linear HDR and only averaged.
 
     Parameters
@@ -342,7 +342,7 @@ def renderer_irradiance(image: np.ndarray, normals: np.ndarray, *, itm: bool = T
 
     a = np.asarray(image)[..., :3]
     lin = srgb_to_linear(a) if a.dtype == np.uint8 else a.astype(np.float32)
-    small = downsample_area(lin, size, size // 2)
+    small = downsample_equirect(lin, size, size // 2)  # the GPU pass weighs taps by solid angle
     if a.dtype == np.uint8 and itm:
         small = expand_highlights(small, max_gain=max_gain, top_half_only=True)
     lighting = analyse_frame(small)

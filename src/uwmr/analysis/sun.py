@@ -83,7 +83,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import InputError, ParameterError
 from .color import luminance, srgb_to_linear
-from .equirect import downsample_area, equirect_directions, solid_angles
+from .equirect import downsample_area, downsample_equirect, equirect_directions, solid_angles
 from .itm import expand_highlights
 
 __all__ = ["SunEstimate", "SunTracker", "detect_sun", "prepare_hdr"]
@@ -246,7 +246,7 @@ def prepare_hdr(
             f"equirect frame must be uint8 sRGB or float linear HDR, got dtype {rgb.dtype}"
         )
     if w > ww:
-        lin = downsample_area(lin, ww, ww // 2)
+        lin = downsample_equirect(lin, ww, ww // 2)  # solid-angle weighted (the poles)
     if is_ldr and itm:
         # Paper §3.1: inverse tone mapping on the top half of the video only.
         lin = expand_highlights(lin, max_gain=max_luminance, top_half_only=True)

@@ -68,7 +68,8 @@ class AnalysisPass:
         self.fbo = ctx.framebuffer([self.tex])
         self.size = (width, height)
 
-    def render(self, video_tex, region=(0.0, 0.0, 1.0, 1.0), mipmapped: bool = True) -> np.ndarray:
+    def render(self, video_tex, region=(0.0, 0.0, 1.0, 1.0), mipmapped: bool = True,
+               texel_taps: bool = False) -> np.ndarray:
         """The frame (the ``region`` of it holding one eye) as an (h, w, 3) float32 linear image.
 
         With ``mipmapped`` the average comes from the mip level whose 2x2 texels cover an output
@@ -76,6 +77,8 @@ class AnalysisPass:
         w = video_tex.width * region[2]
         lod = max(0.0, math.log2(w / self.size[0]) - 1.0)  # 2x2 taps at this level cover the footprint
         taps = 0 if mipmapped else int(min(8, max(1, math.ceil(w / self.size[0] / 2.0))))
+        if texel_taps:  # one tap per texel centre: each texel weighs its own solid angle (HDR)
+            taps = int(min(16, max(1, math.ceil(w / self.size[0]))))
         set_uniform(self.prog, "u_taps", taps)
         set_uniform(self.prog, "u_footprint", (region[2] / self.size[0], region[3] / self.size[1]))
         self.fbo.use()

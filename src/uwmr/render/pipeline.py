@@ -324,15 +324,15 @@ class Renderer:
         if self.video_tex is None or self._video_key != key:
             if self.video_tex is not None:
                 self.video_tex.release()
-            if linear:
-                self.video_tex = self.ctx.texture((w, h), 4, dtype="f2")
+            if linear:  # f4: a sun's radiance exceeds half float's 65 504 (docs/LIGHTING.md)
+                self.video_tex = self.ctx.texture((w, h), 4, dtype="f4")
             else:
                 self.video_tex = self.ctx.texture((w, h), 4, internal_format=GL_SRGB8_ALPHA8)
             self.video_tex.repeat_x, self.video_tex.repeat_y = True, False
             # No anisotropic filtering: llvmpipe then ignores textureGrad's explicit derivatives and
             # the longitude seam samples the coarsest mip (a grey column in the background).
             self._video_key = key
-        data = image.astype(np.float16) if linear else image
+        data = image.astype(np.float32) if linear else image
         self.video_tex.write(np.ascontiguousarray(data).tobytes())
         # The mip chain costs more than the upload itself for a 4K frame on a software renderer;
         # it is built only when the view minifies the video (the analysis then averages with taps).
@@ -371,9 +371,9 @@ class Renderer:
 
     def _specular(self, hdr: np.ndarray):
         h, w = hdr.shape[:2]
-        rgba = np.concatenate([hdr, np.ones((h, w, 1), np.float32)], axis=2).astype(np.float16)
+        rgba = np.concatenate([hdr, np.ones((h, w, 1), np.float32)], axis=2).astype(np.float32)
         if self.specular_tex is None:
-            self.specular_tex = self.ctx.texture((w, h), 4, dtype="f2")
+            self.specular_tex = self.ctx.texture((w, h), 4, dtype="f4")
             self.specular_tex.repeat_y = False
         self.specular_tex.write(rgba.tobytes())
         build_mipmaps(self.specular_tex)
@@ -506,7 +506,10 @@ class Renderer:
     def _analysis_image(self):
         """The small linear analysis image of the uploaded frame: (as filmed, highlights expanded)."""
         L = self.scene.lighting
-        linear_small = self.analysis.render(self.video_tex, self.source_region(0), self.video_mipmapped)
+        # HDR frames take the solid-angle weighted taps (mips average in uv, wrong at the poles).
+        linear_small = self.analysis.render(self.video_tex, self.source_region(0),
+                                            self.video_mipmapped and not self.video_linear,
+                                            texel_taps=self.video_linear)
         small = linear_small
         if not self.video_linear and L.itm:
             small = expand_highlights(small, max_gain=L.itm_max_luminance, top_half_only=True)
@@ -566,7 +569,7 @@ class Renderer:
         with self._timed("ibl"):
             linear_small, small = self._analysis_image()
             lighting = self.lighting_for(small, t)
-            specular_lods = self._specular(small)
+            specular_lods = self._specular(lighting.specular)  # the sun is the directional light
 
         naive = L.mode == "naive"
         sun = lighting.sun

@@ -16,13 +16,19 @@ void main() {
     if (u_taps > 0) {
         // Without mips: a u_taps² grid of bilinear taps (each averaging 2x2 texels) tiles this
         // output pixel's footprint, exactly when the footprint is 2 * u_taps texels wide.
+        // Each tap weighs its solid angle (cos latitude): near a pole the rows of one footprint
+        // differ in area many times over, and a sun there would count as much as its row's width.
         vec3 c = vec3(0.0);
+        float wsum = 0.0;
         for (int j = 0; j < u_taps; ++j)
             for (int i = 0; i < u_taps; ++i) {
                 vec2 o = (vec2(i, j) + 0.5) / float(u_taps) - 0.5;
-                c += textureLod(u_video, uv + o * u_footprint, 0.0).rgb;  // sRGB samples as linear
+                vec2 t = uv + o * u_footprint;
+                float wt = cos(PI * (0.5 - (t.y - u_src_region.y) / u_src_region.w));
+                c += wt * textureLod(u_video, t, 0.0).rgb;  // sRGB samples as linear
+                wsum += wt;
             }
-        f_color = vec4(c / float(u_taps * u_taps), 1.0);
+        f_color = vec4(c / max(wsum, 1e-20), 1.0);
         return;
     }
     // Four taps at half a texel of the chosen level average across its 2x2 footprint.
