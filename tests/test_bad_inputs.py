@@ -402,14 +402,14 @@ def test_exr_with_nan_and_inf_is_made_finite(capsys, tmp_path):
 
 
 def test_radiance_hdr_with_huge_values_is_clamped(capsys, tmp_path):
-    """RGBE cannot hold NaN or Inf, but its largest exponent gives 1e38, beyond a half float."""
+    """RGBE cannot hold NaN or Inf, but its largest exponent gives 1e38: clamped to HDR_MAX (1e9)."""
     path = radiance(tmp_path / "huge.hdr", 64, 32, (200, 100, 50, 255))
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # clamping is silent: a real sun may exceed a half float
+        warnings.simplefilter("error")  # clamping is silent
         with VideoSource(path) as source:
             frame = source.frame_at(0)
     assert source.clamped_values == 64 * 32 * 3 and source.non_finite_values == 0
-    assert frame[..., :3].max() == 65504.0
+    assert frame[..., :3].max() == 1.0e9
     code, _, err, _ = run(capsys, "textures", "--video", path, "-o", tmp_path / "tex")
     assert code == 0, err
     for name in ("ibl_radiance", "fog"):

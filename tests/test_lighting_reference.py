@@ -142,16 +142,32 @@ def test_yaw_panorama_moves_the_sun():
 def test_expansion_keeps_the_linear_part_and_reaches_the_gain():
     img = np.full((64, 128, 3), 0.3, np.float32)
     img[5:20, 50:80] = 1.0  # a large saturated patch high in the sky
-    g = brightness_enhancement(img, max_gain=8.0, sigma_deg=4.0)
+    g = brightness_enhancement(img, max_gain=8.0, sigma_deg=4.0, evidence=False)
     assert g[12, 65] == pytest.approx(8.0, rel=1e-4)  # inside: the full gain
     assert g[12, 10] == pytest.approx(1.0, abs=1e-4)  # far away: untouched
     assert np.all(g[34:] == 1.0)  # below the horizon blend: never expanded (paper §3.1)
-    out = expand_highlights(img, max_gain=8.0)
+    out = expand_highlights(img, max_gain=8.0, evidence=False)
     np.testing.assert_allclose(out, img * g[..., None], rtol=1e-6)
     flat = np.full((64, 128, 3), 0.85, np.float32)  # below the knee: nothing is expanded
     np.testing.assert_array_equal(expand_highlights(flat), flat)
     with pytest.raises(ParameterError, match="max_gain"):
         brightness_enhancement(img, max_gain=0.5)
+
+
+def test_expansion_only_where_the_sky_around_says_sun():
+    # Issue 18 item 2: a clipped region in a coloured (clear, blue) sky is a sun and is expanded; the
+    # same region in a grey (overcast) sky stays as filmed; each region is judged on its own ring.
+    blue = np.broadcast_to(np.array([0.15, 0.3, 0.6], np.float32), (64, 128, 3)).copy()
+    grey = np.broadcast_to(np.array([0.5, 0.5, 0.5], np.float32), (64, 128, 3)).copy()
+    for img in (blue, grey):
+        img[8:14, 50:60] = 1.0
+    assert brightness_enhancement(blue)[11, 55] == pytest.approx(8.0, rel=1e-3)
+    np.testing.assert_array_equal(expand_highlights(grey), grey)
+    both = grey.copy()
+    both[:, 80:] = blue[:, 80:]
+    both[8:14, 100:110] = 1.0
+    g = brightness_enhancement(both)
+    assert g[11, 55] == 1.0 and g[11, 105] == pytest.approx(8.0, rel=1e-3)
 
 
 def test_sun_leaves_the_ibl_exactly_once():
@@ -200,8 +216,10 @@ def test_8bit_default_never_worse_than_itm_off(skies, curve):
         assert on[0] <= off[0] + 0.01
 
 
-@pytest.mark.parametrize("name", ["clear_high", "clear_low", "hazy_high", "hazy_sunset"])
+@pytest.mark.parametrize("name", ["clear_high", "clear_low", "hazy_sunset"])
 def test_sun_direction_from_clipped_copies(skies, name):
+    # hazy_high's 8-bit copy is grey around its clipped blob (ring saturation 0.02, as the overcast
+    # panorama's): the evidence says "no sun" and it stays as filmed (next test).
     # hazy_sunset's clipped blob is cut by the horizon: its centroid is 6.1 deg too high, the
     # centroid of its white core (every channel clipped) 3.6 deg.
     spec = next(s for s in SKIES if s.name == name)
@@ -209,6 +227,13 @@ def test_sun_direction_from_clipped_copies(skies, name):
     est = analyse_frame(img).sun  # the 8-bit path with the default expansion
     assert est.found
     assert angle_deg(est.direction, direction(spec.sun_elevation, spec.sun_azimuth)) <= 4.0
+
+
+def test_grey_hazy_sky_is_left_as_filmed(skies):
+    img, _ = camera_copy(skies["hazy_high"], "clip", 98.0)
+    on, _ = renderer_irradiance(img, N)
+    off, _ = renderer_irradiance(img, N, itm=False)
+    np.testing.assert_allclose(on, off, rtol=1e-6)
 
 
 def test_sun_direction_from_clipped_quarry(quarry):

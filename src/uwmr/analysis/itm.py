@@ -80,7 +80,18 @@ __all__ = [
     "top_half_weights",
     "brightness_enhancement",
     "expand_highlights",
+    "sun_like_regions",
+    "SUN_RING_SATURATION",
+    "SUN_SKY_SATURATION",
 ]
+
+#: Median saturation ``(max - min) / max`` of the unclipped sky around a clipped region above which
+#: the region counts as a sun (:func:`sun_like_regions`).
+SUN_RING_SATURATION = 0.15
+#: Median saturation of the whole unclipped upper hemisphere above which every clipped region of
+#: the frame counts as a sun: a clearly coloured (Rayleigh) sky, whose near-sun ring a camera's
+#: shoulder curve may have bleached (Reinhard, filmic).
+SUN_SKY_SATURATION = 0.3
 
 
 def _check_white(max_luminance: float) -> float:
@@ -228,6 +239,7 @@ def brightness_enhancement(
     sigma_deg: float = 4.0,
     top_half_only: bool = True,
     blend_deg: float = 5.0,
+    evidence: bool = True,
 ) -> np.ndarray:
     """Per-pixel gain of the brightness-enhancement expansion (see :func:`expand_highlights`).
 
@@ -245,6 +257,9 @@ def brightness_enhancement(
         Paper §3.1: expand only above the horizon (blended over ``blend_deg``).
     blend_deg : float
         Half-width of the horizon blend.
+    evidence : bool
+        Expand only the near-saturated regions that the frame says are a sun
+        (:func:`sun_like_regions`); others stay as filmed.
 
     Returns
     -------
@@ -272,7 +287,9 @@ def brightness_enhancement(
     r1 = int(rows[-1]) + 1
     pad = min(h, r1 + int(np.ceil(3.0 * s)))
     mask = _smoothstep(float(knee), 1.0, luminance(np.clip(a[:pad, :, :3], 0.0, 1.0)))
-    if not mask.any():  # nothing near saturation: the frame stays as it is
+    if evidence and mask.any():
+        mask = mask * sun_like_regions(a[..., :3], mask > 0, pad)
+    if not mask.any():  # nothing near saturation (or nothing like a sun): the frame stays as it is
         return out
     # Normalised blur (longitude wraps; at the poles "nearest" repeats the last row): b = 1 inside a
     # region larger than the kernel, about 1/2 on its rim, and falls off smoothly outside it.
@@ -288,6 +305,7 @@ def expand_highlights(
     sigma_deg: float = 4.0,
     top_half_only: bool = True,
     blend_deg: float = 5.0,
+    evidence: bool = True,
 ) -> np.ndarray:
     """Energy-restoring inverse tone mapping: expand only near-saturated regions (Rempel 2007).
 
@@ -299,7 +317,7 @@ def expand_highlights(
     ----------
     linear_rgb : numpy.ndarray
         ``(H, W, 3|4)`` linear-light values in [0, 1] (sRGB-decoded LDR).
-    max_gain, knee, sigma_deg, top_half_only, blend_deg
+    max_gain, knee, sigma_deg, top_half_only, blend_deg, evidence
         As :func:`brightness_enhancement`.
 
     Returns
@@ -307,6 +325,72 @@ def expand_highlights(
     numpy.ndarray
         ``(H, W, 3)`` ``float32`` linear HDR.
     """
-    g = brightness_enhancement(linear_rgb, max_gain, knee, sigma_deg, top_half_only, blend_deg)
+    g = brightness_enhancement(linear_rgb, max_gain, knee, sigma_deg, top_half_only, blend_deg,
+                               evidence)
     rgb = np.clip(np.asarray(linear_rgb)[..., :3].astype(np.float32), 0.0, 1.0)
     return rgb * g[..., None]
+
+
+def sun_like_regions(linear_rgb: np.ndarray, clipped: np.ndarray, rows: int | None = None,
+                     ring_deg: float = 10.0) -> np.ndarray:
+    """1 on the near-saturated regions whose surroundings say "a sun", 0 on the others.
+
+    Evidence: the colour of the sky around the region. A clipped sun sits in a clear or hazy sky,
+    whose Rayleigh-scattered light is blue by day and orange at sunset: coloured, with a median
+    saturation ``(max - min) / max`` of 0.22-0.63 in the ring around the clipped blob of the
+    development panoramas (docs/LIGHTING.md). A clipped region in an overcast sky is bright cloud
+    whose surroundings are cloud too, scattered by droplets far larger than the wavelength and so
+    grey (0.02-0.11 on the sunless one). A region counts as a sun where the median saturation of
+    the unclipped pixels above the horizon within ``ring_deg`` of it is at least
+    :data:`SUN_RING_SATURATION`; a region with no such pixels (a clipped sky) is not expanded.
+    Where the whole unclipped upper hemisphere has a median saturation of at least
+    :data:`SUN_SKY_SATURATION` (a clear sky: 0.22-0.72 on the sunny development panoramas and
+    generated skies, 0.10-0.19 on the sunless one, over clip, Reinhard and filmic copies) every
+    region counts: a shoulder curve bleaches the ring next to the blob (a Reinhard copy of quarry:
+    0.09) but not the sky as a whole.
+
+    Parameters
+    ----------
+    linear_rgb : numpy.ndarray
+        ``(H, W, 3)`` linear-light frame in [0, 1].
+    clipped : numpy.ndarray
+        ``(rows, W)`` boolean near-saturated pixels of the first ``rows`` rows.
+    rows : int, optional
+        Rows ``clipped`` covers (all by default).
+    ring_deg : float
+        Width of the ring around each region.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(rows, W)`` ``float32`` 0/1 weights.
+    """
+    from scipy import ndimage
+
+    from .sun import _label_sphere
+
+    a = np.clip(np.asarray(linear_rgb, dtype=np.float32)[..., :3], 0.0, 1.0)
+    h, w = a.shape[:2]
+    rows = h if rows is None else int(rows)
+    full = np.zeros((h, w), bool)
+    full[:rows] = clipped
+    lab, n = _label_sphere(full)
+    keep = np.zeros(n + 1, np.float32)
+    if n == 0:
+        return np.zeros((rows, w), np.float32)
+    mx, mn = a.max(axis=-1), a.min(axis=-1)
+    sat = (mx - mn) / np.maximum(mx, 1e-6)
+    above = (np.arange(h) < h // 2)[:, None]
+    free = above & (luminance(a) < 0.9) & ~full
+    if free.any() and float(np.median(sat[free])) >= SUN_SKY_SATURATION:
+        return (lab[:rows] > 0).astype(np.float32)
+    r = max(1, int(round(ring_deg * h / 180.0)))
+    objs = ndimage.find_objects(lab)
+    for i, sl in enumerate(objs, start=1):
+        y0, y1 = max(sl[0].start - r, 0), min(sl[0].stop + r, h)
+        reg = lab[y0:y1] == i
+        grown = ndimage.binary_dilation(reg, iterations=r) if reg.sum() < w * (y1 - y0) else reg
+        ring = grown & free[y0:y1]
+        if ring.any() and float(np.median(sat[y0:y1][ring])) >= SUN_RING_SATURATION:
+            keep[i] = 1.0
+    return keep[lab[:rows]]

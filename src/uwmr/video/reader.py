@@ -26,9 +26,10 @@ Bad input, and what happens to it (the messages are one line and start with the 
   reported by one :class:`InputWarning` when the source is closed.
 - NaN and Inf in an HDR still: handled, NaN and -Inf become 0, +Inf the largest finite value (at
   most `HDR_MAX`); counted in `VideoSource.non_finite_values` and reported by one
-  :class:`InputWarning`. Then every value is clamped to [0, `HDR_MAX`] (the largest half float, what
-  the GPU textures hold; negative light is 0), counted in `VideoSource.clamped_values` without a
-  warning, since the sun of a real HDRI can be brighter (quarry_01_1k.hdr: 86528).
+  :class:`InputWarning`. Then every value is clamped to [0, `HDR_MAX`] (1e9: the GPU's linear textures are 32-bit
+  floats, which hold a real sun, e.g. quarry_01_1k.hdr's 86528, beyond a half float's 65504; the
+  clamp keeps RGBE's 1e38 from overflowing the analysis; negative light is 0), counted in
+  `VideoSource.clamped_values` without a warning.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ EYES = ("left", "right")
 #: The smallest frame (one eye, pixels) that is rendered; below it a source is refused.
 MIN_WIDTH, MIN_HEIGHT = 16, 8
 #: The largest value of a linear HDR still: the largest finite half float (the GPU texture format).
-HDR_MAX = 65504.0
+HDR_MAX = 1.0e9  # far above any sun in file units; its squares stay finite in float32 sums
 
 # What the first bytes say a file is, and the extensions for each kind.
 _KIND_NAMES = {"image": "a JPEG or PNG image", "hdr": "a Radiance HDR image", "exr": "an OpenEXR image",
@@ -286,7 +287,11 @@ class VideoSource:
                 # The native float layout: swscale clamps float grey to [0, 1] when converting.
                 pixels = frame.to_ndarray()
         except (av.FFmpegError, OSError, ValueError, IndexError) as exc:
-            raise InputError(f"{self.path}: cannot be read as {what}: {_reason(exc)}") from None
+            if self.path.suffix.lower() != ".hdr":
+                raise InputError(f"{self.path}: cannot be read as {what}: {_reason(exc)}") from None
+            from .rgbe import read_rgbe  # FFmpeg refuses some valid RGBE files (Poly Haven's)
+
+            pixels = read_rgbe(self.path)
         if pixels.dtype.kind != "f":
             raise InputError(f"{self.path}: expected float pixels in an HDR image, got {frame.format.name}")
         if pixels.ndim == 2:
@@ -297,7 +302,7 @@ class VideoSource:
 
     def _replace_non_finite(self, rgba: np.ndarray) -> np.ndarray:
         """Replace NaN and -Inf by 0 and +Inf by the largest finite value (warning once), then clamp
-        to [0, `HDR_MAX`] (silently: a real sun may be brighter than a half float holds)."""
+        to [0, `HDR_MAX`] (silently)."""
         rgb = rgba[..., :3]
         bad = ~np.isfinite(rgb)
         self.non_finite_values = int(np.count_nonzero(bad))
