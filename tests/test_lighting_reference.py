@@ -430,3 +430,63 @@ def test_gpu_path_zenith_sun_and_sun_above_half_float(ctx, tmp_path, el, radianc
     print(f"el {el} L {radiance:g}: GPU light {s_l:.2%} / {l_l:.3f}, GPU image {s_g:.2%} / {l_g:.3f}")
     assert s_l <= 0.03 and abs(l_l - 1.0) <= 0.05
     assert s_g <= 0.04 and abs(l_g - 1.0) <= 0.05  # plus the 4 % Fresnel share of the image
+
+
+# -------------------------------------------------------------- the sun's energy from shadows
+@pytest.mark.parametrize("spec", [SKIES[0], SKIES[1], SkySpec("mid", 35, 150, 0.27, 8e4, 4000, 2.5)],
+                         ids=lambda s: s.name)
+def test_sun_from_shadows_on_a_generated_scene(spec):
+    from uwmr.analysis.equirect import downsample_equirect
+    from uwmr.analysis.reference import shadow_scene
+    from uwmr.analysis.shadows import sun_from_shadows
+
+    img, e_sun = shadow_scene(spec, caster=True)
+    lit = analyse_frame(downsample_equirect(img, 256, 128))
+    est = sun_from_shadows(img, lit.sun.direction, lit.sun.color, lit.sh9)
+    assert est.source == "shadows" and est.pairs >= 20
+    # From the HDR the ratio law holds: E_sun within 10 % of the truth.
+    assert np.mean(est.irradiance) / np.mean(e_sun) == pytest.approx(1.0, abs=0.1)
+    # The 8-bit copy: shadows give far more of the clipped sun than the expansion does (its sky
+    # light near the sun is clipped too, so E_sky and the estimate are low: docs/LIGHTING.md).
+    u8, k = camera_copy(img, "clip", 98.0)
+    lin = srgb_to_linear(u8)
+    lit8 = analyse_frame(expand_highlights(downsample_equirect(lin, 256, 128)))
+    est8 = sun_from_shadows(lin, lit8.sun.direction, lit8.sun.color, lit8.sh9)
+    ratio = np.mean(est8.irradiance) / (k * np.mean(e_sun))
+    print(f"{spec.name}: HDR {np.mean(est.irradiance) / np.mean(e_sun):.3f}, 8-bit {ratio:.3f} "
+          f"({est8.pairs} pairs), expansion {lit8.sun.intensity / (k * np.mean(e_sun)):.3f}")
+    assert est8.source == "shadows" and ratio > 2.5 * lit8.sun.intensity / (k * np.mean(e_sun))
+    # Without the caster nothing straddles a shadow edge: it abstains.
+    bare, _ = shadow_scene(spec, caster=False)
+    none = sun_from_shadows(bare, lit.sun.direction, lit.sun.color, lit.sh9)
+    assert none.source == "none" and none.irradiance is None and none.pairs < 20
+
+
+def test_sun_from_shadows_abstains_for_a_low_sun():
+    from uwmr.analysis.shadows import sun_from_shadows
+
+    img = np.full((64, 128, 3), 0.3)
+    est = sun_from_shadows(img, direction(3, 0), (1, 1, 1), np.eye(9, 3))
+    assert est.source == "none" and "too low" in est.reason
+
+
+def test_detect_sun_json_reports_the_energy_source(tmp_path):
+    import json
+
+    from PIL import Image
+
+    from uwmr.analysis.reference import shadow_scene
+
+    from .test_cli import run_cli
+
+    spec = SkySpec("mid", 35, 150, 0.27, 8e4, 4000, 2.5)
+    for caster, want in ((True, "shadows"), (False, "expansion")):
+        img, _ = shadow_scene(spec, caster=caster)
+        u8, _ = camera_copy(img, "clip", 98.0)
+        path = tmp_path / f"scene_{caster}.png"
+        Image.fromarray(u8).save(path)
+        code, out, err = run_cli("detect-sun", path, "--json")
+        assert code == 0, err
+        energy = json.loads(out)["energy"]
+        assert energy["source"] == want
+        assert (energy["pairs"] >= 20) == caster and (energy["irradiance"] is not None) == caster

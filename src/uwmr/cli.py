@@ -222,13 +222,21 @@ def cmd_detect_sun(args) -> int:
     L = scene.lighting
     sun = detect_sun(image, itm=L.itm and not args.no_itm, max_luminance=L.itm_max_luminance,
                      sigma_k=L.sun_threshold_sigma)
+    from .analysis.shadows import sun_energy
+    _, shadows, source = sun_energy(image, itm=L.itm and not args.no_itm,
+                                    max_luminance=L.itm_max_luminance, sigma_k=L.sun_threshold_sigma)
+    energy = {**shadows.to_dict(), "source": source}
     if args.json:
-        print(json.dumps(sun.to_dict(), indent=2))
+        print(json.dumps({**sun.to_dict(), "energy": energy}, indent=2))
     elif sun.found:
         print(f"sun: elevation {sun.elevation_deg:+.1f}°, azimuth {sun.azimuth_deg:+.1f}°, "
               f"direction ({sun.direction[0]:+.3f}, {sun.direction[1]:+.3f}, {sun.direction[2]:+.3f}), "
               f"colour ({sun.color[0]:.2f}, {sun.color[1]:.2f}, {sun.color[2]:.2f}), "
               f"intensity {sun.intensity:.3g}")
+        if source == "shadows":
+            print(f"sun from shadows: intensity {energy['intensity']:.3g} ({shadows.pairs} lit/shadow pairs)")
+        else:
+            print(f"sun's energy from: {source} (shadows: {shadows.reason})")
     else:
         print("no sun: nothing in the frame stands out as a light source")
     return 0

@@ -60,6 +60,8 @@ __all__ = [
     "direction",
     "model_irradiance",
     "renderer_irradiance",
+    "shadow_scene",
+    "SHADOW_BOX",
     "shape_and_level",
     "sphere_normals",
     "yaw_panorama",
@@ -403,3 +405,64 @@ def camera_copy(hdr: np.ndarray, curve: str, percentile: float = 98.0) -> tuple[
     x = CURVES[curve](k * a)
     code = x ** (1.0 / 2.2) if curve == "gamma" else linear_to_srgb(x)
     return (np.clip(code, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8), k
+
+
+def _ray_box(o: np.ndarray, d: np.ndarray, lo, hi) -> np.ndarray:
+    """Distance along rays ``o + t d`` to an axis-aligned box (inf where they miss it)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (np.asarray(lo) - o) / d
+        t2 = (np.asarray(hi) - o) / d
+    tn = np.nanmax(np.minimum(t1, t2), axis=-1)
+    tf = np.nanmin(np.maximum(t1, t2), axis=-1)
+    hit = (tf >= np.maximum(tn, 0.0))
+    return np.where(hit, np.maximum(tn, 0.0), np.inf)
+
+
+#: The box of :func:`shadow_scene` (camera height 1, ground at y = -1): 0.8 wide, 0.9 tall.
+SHADOW_BOX = ((0.6, -1.0, -2.2), (1.4, -0.1, -1.4))
+
+
+def shadow_scene(spec: SkySpec, caster: bool = True, width: int = 512,
+                 albedo=(0.25, 0.22, 0.18), seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A sky over a Lambertian ground plane, optionally with a box casting a shadow, in numpy.
+
+    The camera is one unit above the plane. The ground reflects ``albedo / pi (E(+Y) - E_sun n.l
+    vis)`` less nothing where lit: ``E(+Y)`` is the sky's brute-force irradiance of an upward
+    normal and ``E_sun`` the sun that :func:`uwmr.analysis.analyse_frame` takes out of the HDR sky
+    (the truth the shadow estimate is judged against), so a shadow lacks exactly ``E_sun n.l``.
+    The ground has a 4 % multiplicative texture; the box (:data:`SHADOW_BOX`) is a grey of a
+    third of the ground's shade. The part of the sky the box hides from the ground is ignored.
+
+    Returns
+    -------
+    image : numpy.ndarray
+        ``(width/2, width, 3)`` ``float32`` linear panorama.
+    sun_irradiance : numpy.ndarray
+        ``(3,)`` the true sun (RGB irradiance at normal incidence).
+    """
+    from .frame import analyse_frame
+
+    sky = analytic_sky(spec, width, supersample=2)
+    h = width // 2
+    lit = analyse_frame(downsample_equirect(sky, 256, 128)).sun
+    e_sun = np.asarray(lit.color) * lit.intensity
+    l = np.asarray(lit.direction, np.float64)
+    e_up = brute_force_irradiance(downsample_equirect(sky, 256, 128), np.array([[0.0, 1.0, 0.0]]))[0]
+    d = equirect_directions(width, h).astype(np.float64)
+    below = d[..., 1] < -1e-6
+    t = np.where(below, -1.0 / np.where(below, d[..., 1], -1.0), np.inf)
+    p = d * t[..., None]  # ground points
+    rng = np.random.default_rng(seed)
+    tex = 1.0 + 0.04 * rng.standard_normal((h, width))
+    shade = np.broadcast_to(e_up, p.shape).copy()
+    if caster:
+        lo, hi = SHADOW_BOX
+        shadowed = np.isfinite(_ray_box(p, np.broadcast_to(l, p.shape), lo, hi)) & below
+        shade[shadowed] -= e_sun * max(float(l[1]), 0.0)
+    ground = np.asarray(albedo) / np.pi * shade * tex[..., None]
+    img = np.where(below[..., None], ground, sky)
+    if caster:
+        tb = _ray_box(np.zeros(3), d, *SHADOW_BOX)
+        box = np.isfinite(tb) & (tb < t)
+        img[box] = np.asarray(albedo) / np.pi * e_up / 3.0
+    return img.astype(np.float32), e_sun
