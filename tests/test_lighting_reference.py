@@ -490,3 +490,21 @@ def test_detect_sun_json_reports_the_energy_source(tmp_path):
         energy = json.loads(out)["energy"]
         assert energy["source"] == want
         assert (energy["pairs"] >= 20) == caster and (energy["irradiance"] is not None) == caster
+
+
+def test_debug_view_draws_the_pairs():
+    from uwmr.analysis.equirect import downsample_equirect
+    from uwmr.analysis.reference import shadow_scene
+    from uwmr.analysis.shadows import sun_from_shadows
+    from uwmr.viewer.debug import draw_pairs
+
+    img, _ = shadow_scene(SkySpec("mid", 35, 150, 0.27, 8e4, 4000, 2.5), caster=True)
+    small = downsample_equirect(img, 256, 128)
+    lit = analyse_frame(small)
+    est = sun_from_shadows(small, lit.sun.direction, lit.sun.color, lit.sh9)
+    out = draw_pairs(np.clip(small, 0, 1), est)
+    assert out.shape == (128, 256, 4) and est.pairs >= 20
+    lit_px, shadow_px = est.pixels[:, 0], est.pixels[:, 1]
+    assert np.all(out[shadow_px[:, 1], shadow_px[:, 0], :3] == (255, 0, 0))
+    green = np.all(out[..., :3] == (0, 255, 0), axis=-1)
+    assert green[lit_px[:, 1], lit_px[:, 0]].sum() >= len(lit_px) // 2  # unless also a shadow pixel

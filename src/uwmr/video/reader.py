@@ -291,7 +291,10 @@ class VideoSource:
                 raise InputError(f"{self.path}: cannot be read as {what}: {_reason(exc)}") from None
             from .rgbe import read_rgbe  # FFmpeg refuses some valid RGBE files (Poly Haven's)
 
-            pixels = read_rgbe(self.path)
+            try:
+                pixels = read_rgbe(self.path)
+            except InputError:  # not RGBE either: FFmpeg's reason, as before
+                raise InputError(f"{self.path}: cannot be read as {what}: {_reason(exc)}") from None
         if pixels.dtype.kind != "f":
             raise InputError(f"{self.path}: expected float pixels in an HDR image, got {frame.format.name}")
         if pixels.ndim == 2:

@@ -1,5 +1,6 @@
 """Debug views of the toolkit window: the water surface, the caustic map, the IBL and fog textures,
-and the frame with the detected sun marked, as small 8-bit textures the panel shows."""
+the frame with the detected sun marked and the lit/shadow pairs the sun's energy is measured from
+(:mod:`uwmr.analysis.shadows`), as small 8-bit textures the panel shows."""
 
 from __future__ import annotations
 
@@ -16,7 +17,23 @@ VIEWS = {  # name: (size, mode)
     "IBL radiance": ((128, 64), 4),
     "fog texture": ((128, 64), 3),
     "frame and sun": ((256, 128), 5),
+    "shadow pairs": ((256, 128), None),  # drawn on the CPU (draw_pairs)
 }
+
+
+def draw_pairs(linear_rgb: np.ndarray, estimate) -> np.ndarray:
+    """The frame (sRGB, ``(h, w, 4)`` ``uint8``) with each lit/shadow pair of ``estimate``
+    (:class:`uwmr.analysis.shadows.ShadowEstimate`) marked: the lit pixel green, the shadowed
+    one red (pixel positions at the frame's own size)."""
+    from ..analysis.color import linear_to_srgb
+
+    a = np.clip(np.asarray(linear_rgb, np.float32)[..., :3], 0.0, 1.0)
+    img = np.full(a.shape[:2] + (4,), 255, np.uint8)
+    img[..., :3] = (linear_to_srgb(a) * 255.0 + 0.5).astype(np.uint8)
+    px = np.asarray(estimate.pixels, int).reshape(-1, 2, 2)
+    img[px[:, 0, 1], px[:, 0, 0], :3] = (0, 255, 0)
+    img[px[:, 1, 1], px[:, 1, 0], :3] = (255, 0, 0)
+    return img
 
 
 class DebugViews:
@@ -44,8 +61,24 @@ class DebugViews:
         sources = {"water normal": renderer.water.tex, "water height": renderer.water.tex,
                    "caustic map": renderer.caustics.tex, "IBL radiance": self.ibl,
                    "fog texture": self.fog, "frame and sun": renderer.video_tex}
+        if sun is not None and sun.found and frame.lighting.specular is not None:
+            from ..analysis.shadows import sun_from_shadows
+
+            # The ground of the analysis frame is as filmed (the expansion touches the sky only).
+            spec = frame.lighting.specular
+            est = sun_from_shadows(np.clip(spec, 0.0, 1.0), sun.direction, sun.color, frame.lighting.sh9)
+            pairs = draw_pairs(spec, est)
+        else:
+            pairs = np.zeros((128, 256, 4), np.uint8)
+        tex = self.textures["shadow pairs"]
+        if pairs.shape[:2] != (tex.height, tex.width):
+            from ..analysis.equirect import downsample_area
+            pairs = downsample_area(pairs, tex.width, tex.height).astype(np.uint8)
+        tex.write(np.ascontiguousarray(pairs).tobytes())
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         for name, (_, mode) in VIEWS.items():
+            if mode is None:
+                continue
             sources[name].use(0)
             set_uniform(self.prog, "u_src", 0)
             set_uniform(self.prog, "u_mode", mode)
