@@ -365,7 +365,6 @@ def sun_like_regions(linear_rgb: np.ndarray, clipped: np.ndarray, rows: int | No
     numpy.ndarray
         ``(rows, W)`` ``float32`` 0/1 weights.
     """
-    from scipy import ndimage
 
     from .sun import _label_sphere
 
@@ -374,23 +373,38 @@ def sun_like_regions(linear_rgb: np.ndarray, clipped: np.ndarray, rows: int | No
     rows = h if rows is None else int(rows)
     full = np.zeros((h, w), bool)
     full[:rows] = clipped
+    r, g, b = a[..., 0], a[..., 1], a[..., 2]
+    mx = np.maximum(np.maximum(r, g), b)  # not a.max(-1): a reduction over 3 is 20x slower
+    sat = (mx - np.minimum(np.minimum(r, g), b)) / np.maximum(mx, 1e-6)
+    free = luminance(a) < 0.9
+    free[h // 2:] = False  # the sky only
+    free &= ~full
+    if free.any() and float(np.median(sat[free])) >= SUN_SKY_SATURATION:
+        return full[:rows].astype(np.float32)
     lab, n = _label_sphere(full)
-    keep = np.zeros(n + 1, np.float32)
     if n == 0:
         return np.zeros((rows, w), np.float32)
-    mx, mn = a.max(axis=-1), a.min(axis=-1)
-    sat = (mx - mn) / np.maximum(mx, 1e-6)
-    above = (np.arange(h) < h // 2)[:, None]
-    free = above & (luminance(a) < 0.9) & ~full
-    if free.any() and float(np.median(sat[free])) >= SUN_SKY_SATURATION:
-        return (lab[:rows] > 0).astype(np.float32)
+    # Every region's ring at once: the largest label within ring_deg rows and columns, |dy| + |dx|
+    # <= r (a diamond, as r steps of a 4-connected growth); where two regions are that close the
+    # ring counts for the one with the larger label.
     r = max(1, int(round(ring_deg * h / 180.0)))
-    objs = ndimage.find_objects(lab)
-    for i, sl in enumerate(objs, start=1):
-        y0, y1 = max(sl[0].start - r, 0), min(sl[0].stop + r, h)
-        reg = lab[y0:y1] == i
-        grown = ndimage.binary_dilation(reg, iterations=r) if reg.sum() < w * (y1 - y0) else reg
-        ring = grown & free[y0:y1]
-        if ring.any() and float(np.median(sat[y0:y1][ring])) >= SUN_RING_SATURATION:
-            keep[i] = 1.0
+    near = lab.copy()
+    for _ in range(r):  # r steps of a 4-neighbour max: the diamond, longitude wrapping
+        step = np.maximum(np.roll(near, 1, axis=1), np.roll(near, -1, axis=1))
+        step[1:] = np.maximum(step[1:], near[:-1])
+        step[:-1] = np.maximum(step[:-1], near[1:])
+        near = np.maximum(near, step)
+    ring = np.where(free, near, 0)
+    # Each ring's median: one sort by (label, saturation), then the middle of each label's run.
+    on = ring > 0
+    labs, vals = ring[on], sat[on]
+    order = np.lexsort((vals, labs))
+    labs, vals = labs[order], vals[order]
+    idx = np.arange(1, n + 1)
+    start, end = np.searchsorted(labs, idx, "left"), np.searchsorted(labs, idx, "right")
+    has = end > start
+    med = np.zeros(n)
+    med[has] = vals[(start[has] + end[has] - 1) // 2]
+    keep = np.zeros(n + 1, np.float32)
+    keep[1:] = (has & (med >= SUN_RING_SATURATION)).astype(np.float32)
     return keep[lab[:rows]]
