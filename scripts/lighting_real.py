@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uwmr.analysis.color import luminance, srgb_to_linear
+from uwmr.analysis.color import luminance
 from uwmr.analysis.equirect import downsample_equirect, equirect_directions, solid_angles
 from uwmr.analysis.frame import analyse_frame
 from uwmr.analysis.reference import (brute_force_irradiance, camera_copy, renderer_irradiance,

@@ -29,7 +29,6 @@ fewer than :data:`MIN_PAIRS` pairs or ``n.l <`` :data:`MIN_NDL`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
