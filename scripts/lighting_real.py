@@ -107,11 +107,13 @@ def summary(rs, title):
     hdr_ok = sum(r["hdr"][0] <= 0.03 and abs(r["hdr"][1] - 1) <= 0.05 for r in rs)
     shadow = [c["shadow"] for _, c in cases if c["shadow"] is not None]
     within = sum(1 / 1.5 <= s <= 1.5 for s in shadow)
+    abstained = sum(c["source"] != "shadows" for _, c in cases)
     print(f"\n{title}: HDR within 3 % / 5 %: {hdr_ok} of {len(rs)}; 8-bit default (3 exposures x "
           f"{len(rs)}): level within ±25 % {np.mean(np.abs(lv - 1) <= 0.25):.0%}, within x1.5 "
           f"{np.mean((lv >= 1 / 1.5) & (lv <= 1.5)):.0%} (range {lv.min():.2f}-{lv.max():.2f}), shape <= 15 % "
           f"{np.mean(sh <= 0.15):.0%}; sunless cases worse than itm = false by > 5 %: {worse} of "
-          f"{len(sunless)}; shadow estimates within x1.5: {within} of {len(shadow)}")
+          f"{len(sunless)}; shadow estimates within x1.5: {within} of {len(shadow)} "
+          f"(abstained on {abstained} of {len(cases)})")
 
 
 def main() -> int:

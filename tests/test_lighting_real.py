@@ -104,3 +104,27 @@ def test_rgbe_reader_decodes_flat_and_run_length_scanlines(tmp_path):
 
     with pytest.raises(InputError, match="bad.hdr: cannot be read as a Radiance HDR image"):
         read_rgbe(bad)
+
+
+def test_shadow_estimate_abstains_on_real_ground(shared_data):
+    """Issue 18 item 3: real ground texture is not a shadow edge. Before the step and edge tests a
+    thousand pairs passed on every panorama (3 400 on the overcast one); now the development
+    panoramas and the overcast one show no coherent shadow edge one camera height down and the
+    sun's energy falls back to the expansion (or there is no sun). chinese_garden (held out) keeps
+    ~150 pairs along its paving's border at 1.61x the HDR's sun: bounded here, not claimed."""
+    from uwmr.analysis.color import luminance
+    from uwmr.analysis.frame import analyse_frame
+    from uwmr.analysis.shadows import sun_energy
+
+    for name in REAL:
+        p = load(shared_data, name)
+        img, k = camera_copy(p, "clip", 98.0)
+        _, est, source = sun_energy(img)
+        if name == "chinese_garden":
+            sun = analyse_frame(downsample_equirect(p, 256, 128)).sun
+            ratio = float(luminance(est.irradiance)) / (k * sun.intensity)
+            print(f"{name}: {est.pairs} pairs, {ratio:.2f} of the HDR's sun")
+            assert source == "shadows" and 0.5 <= ratio <= 2.0
+            continue
+        assert est.source == "none" and est.irradiance is None, name
+        assert source in ("expansion", "none"), name

@@ -462,6 +462,25 @@ def test_sun_from_shadows_on_a_generated_scene(spec):
     assert none.source == "none" and none.irradiance is None and none.pairs < 20
 
 
+@pytest.mark.parametrize("spec", [SKIES[0], SkySpec("mid", 35, 150, 0.27, 8e4, 4000, 2.5)],
+                         ids=lambda s: s.name)
+def test_sun_from_shadows_on_textured_ground(spec):
+    """Pebbles (a 20 % per-pixel texture): the box's shadow edge is still found, texture alone is not."""
+    from uwmr.analysis.equirect import downsample_equirect
+    from uwmr.analysis.reference import shadow_scene
+    from uwmr.analysis.shadows import sun_from_shadows
+
+    for caster in (True, False):
+        img, e_sun = shadow_scene(spec, caster=caster, texture=0.2)
+        lit = analyse_frame(downsample_equirect(img, 256, 128))
+        est = sun_from_shadows(img, lit.sun.direction, lit.sun.color, lit.sh9)
+        if caster:  # measured 0.94-1.02
+            assert est.source == "shadows"
+            assert np.mean(est.irradiance) / np.mean(e_sun) == pytest.approx(1.0, abs=0.15)
+        else:
+            assert est.source == "none" and est.pairs == 0 and "shadow edges" in est.reason
+
+
 def test_sun_from_shadows_abstains_for_a_low_sun():
     from uwmr.analysis.shadows import sun_from_shadows
 

@@ -423,14 +423,16 @@ SHADOW_BOX = ((0.6, -1.0, -2.2), (1.4, -0.1, -1.4))
 
 
 def shadow_scene(spec: SkySpec, caster: bool = True, width: int = 512,
-                 albedo=(0.25, 0.22, 0.18), seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                 albedo=(0.25, 0.22, 0.18), seed: int = 0,
+                 texture: float = 0.04) -> tuple[np.ndarray, np.ndarray]:
     """A sky over a Lambertian ground plane, optionally with a box casting a shadow, in numpy.
 
     The camera is one unit above the plane. The ground reflects ``albedo / pi (E(+Y) - E_sun n.l
     vis)`` less nothing where lit: ``E(+Y)`` is the sky's brute-force irradiance of an upward
     normal and ``E_sun`` the sun that :func:`uwmr.analysis.analyse_frame` takes out of the HDR sky
     (the truth the shadow estimate is judged against), so a shadow lacks exactly ``E_sun n.l``.
-    The ground has a 4 % multiplicative texture; the box (:data:`SHADOW_BOX`) is a grey of a
+    The ground has a multiplicative per-pixel texture ``exp(texture N(0, 1))`` (0.04: 4 %; 0.4:
+    pebbles whose neighbouring pixels differ as much as a shadow's step); the box (:data:`SHADOW_BOX`) is a grey of a
     third of the ground's shade. The part of the sky the box hides from the ground is ignored.
 
     Returns
@@ -453,7 +455,7 @@ def shadow_scene(spec: SkySpec, caster: bool = True, width: int = 512,
     t = np.where(below, -1.0 / np.where(below, d[..., 1], -1.0), np.inf)
     p = d * t[..., None]  # ground points
     rng = np.random.default_rng(seed)
-    tex = 1.0 + 0.04 * rng.standard_normal((h, width))
+    tex = np.exp(float(texture) * rng.standard_normal((h, width)))
     shade = np.broadcast_to(e_up, p.shape).copy()
     if caster:
         lo, hi = SHADOW_BOX

@@ -19,12 +19,24 @@ floor of a 360° rig). Points of a grid on it within :data:`REACH` camera height
 the frame; each is paired with the point ``DELTA`` away along the sun's horizontal direction and
 across it (shadow edges run both ways: the sides of a shadow along the sun, its end across).
 A pair is kept when both pixels are unclipped (every channel below 0.95) and lit from the
-ground's side, their luminance ratio is at least :data:`MIN_RATIO` (an edge, not texture), and
-it is **colour-matched**: a shadow edge changes every channel by ``C_c - 1 = E_sun,c (n.l) /
-E_sky,c``, so ``(C_c - 1) E_sky,c / sun_c`` must agree across the three channels within
-:data:`COLOUR_TOL` (a change of material, e.g. dark rock on pale sand, does not follow the
-sun-to-sky colour ratio). ``E_sun`` is the median over the kept pairs; the estimate abstains with
-fewer than :data:`MIN_PAIRS` pairs or ``n.l <`` :data:`MIN_NDL`.
+ground's side, their luminance ratio is at least :data:`MIN_RATIO`, and it is **colour-matched**:
+a shadow edge changes every channel by ``C_c - 1 = E_sun,c (n.l) / E_sky,c``, so
+``(C_c - 1) E_sky,c / sun_c`` must agree across the three channels within :data:`COLOUR_TOL` (a
+change of material, e.g. dark rock on pale sand, does not follow the sun-to-sky colour ratio).
+
+Coherent edges, not texture
+---------------------------
+On real ground (pebbles, grass, tyre tracks) those tests pass for a thousand pairs per frame on
+every panorama of the real set, the overcast one included (docs/LIGHTING.md): at 0.35-0.7 deg a
+pixel, texture has steps as large as a shadow's. What texture lacks is what a cast shadow has:
+**a step between two plateaus** (the lit ground goes on lit, the shadow goes on dark: the points
+``DELTA`` before and after the pair agree with their neighbour within :data:`PLATEAU`) **along a
+long edge** (the pair's grid points form an 8-connected chain at least :data:`EDGE_MIN` camera
+heights across). Only pairs on such edges count. On the generated scene (a 0.8 x 0.9 box) that
+keeps 70-320 pairs on its one shadow; on the seven real panoramas it keeps none (their ground
+shows no cast shadow one camera height down: Poly Haven removes the rig's), so the estimate
+abstains there. ``E_sun`` is the median over the kept pairs; the estimate abstains with fewer than
+:data:`MIN_PAIRS` pairs or ``n.l <`` :data:`MIN_NDL`.
 """
 
 from __future__ import annotations
@@ -32,11 +44,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import ndimage
 
 from .color import luminance
 
 __all__ = ["ShadowEstimate", "sun_from_shadows", "sun_energy", "sky_irradiance",
-           "REACH", "DELTA", "MIN_RATIO", "COLOUR_TOL", "MIN_PAIRS", "MIN_NDL"]
+           "REACH", "DELTA", "MIN_RATIO", "COLOUR_TOL", "MIN_PAIRS", "MIN_NDL", "PLATEAU",
+           "EDGE_MIN"]
 
 #: Ground points within this many camera heights of the camera's foot are used.
 REACH = 4.0
@@ -46,6 +60,11 @@ DELTA = 0.12
 MIN_RATIO = 1.4
 #: Largest max/min across channels of the per-channel sun estimates of one pair.
 COLOUR_TOL = 1.25
+#: Largest change, as a power of the pair's step ratio, between a pair's pixel and the next point
+#: on its own side: the step must be the largest change around it (in log luminance, twice).
+PLATEAU = 0.5
+#: Shortest extent (camera heights) of a connected chain of pairs that counts as a shadow edge.
+EDGE_MIN = 0.5
 #: Fewest pairs for an estimate.
 MIN_PAIRS = 20
 #: Smallest n.l (the sun's elevation's sine for the ground): below it shadows say little.
@@ -104,6 +123,13 @@ def _lookup(img: np.ndarray, pts: np.ndarray):
     return img[py, px], np.stack([px, py], axis=1)
 
 
+def _sample(img: np.ndarray, ground_mask: np.ndarray, pts: np.ndarray):
+    """Values, usable flags (ground, unclipped, not black) and pixels of ground points."""
+    v, px = _lookup(img, pts)
+    ok = ground_mask[px[:, 1], px[:, 0]] & (v.max(1) < 0.95) & (v.min(1) > 1e-4)
+    return v, ok, px
+
+
 def sun_from_shadows(linear_rgb: np.ndarray, sun_direction, sun_color, sh9,
                      ground_mask: np.ndarray | None = None, step: float = 0.04) -> ShadowEstimate:
     """Estimate the sun's irradiance from lit/shadow pairs on the ground (module docstring).
@@ -143,41 +169,56 @@ def sun_from_shadows(linear_rgb: np.ndarray, sun_direction, sun_color, sh9,
         ground_mask = np.broadcast_to((lat <= -5.0)[:, None], (h, w))
     g = np.arange(-REACH, REACH + 1e-9, step)
     gx, gz = np.meshgrid(g, g)
-    pts = np.stack([gx.ravel(), gz.ravel()], 1)
-    pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= REACH]
+    grid = np.stack([gx.ravel(), gz.ravel()], 1)
+    inside = np.flatnonzero(np.hypot(grid[:, 0], grid[:, 1]) <= REACH)
+    pts = grid[inside]
     along = np.array([l[0], l[2]])
     along = along / max(float(np.linalg.norm(along)), 1e-9) if np.linalg.norm(along) > 1e-6 else np.array([1.0, 0])
     across = np.array([-along[1], along[0]])
-    a_val, a_px = _lookup(img, pts)
-    a_ok = ground_mask[a_px[:, 1], a_px[:, 0]] & (a_val.max(1) < 0.95) & (a_val.min(1) > 1e-4)
-    lit_l, sh_l, px_l = [], [], []
+    keep_l, ratio_l, px_l = [], [], []
+    mark = np.zeros(len(grid), bool)  # on the square grid, for the edge labels
+    v0, ok0, px0 = _sample(img, ground_mask, pts)
     for u in (along, across):
-        b_val, b_px = _lookup(img, pts + DELTA * u)
-        ok = a_ok & ground_mask[b_px[:, 1], b_px[:, 0]] & (b_val.max(1) < 0.95) & (b_val.min(1) > 1e-4)
-        ok &= np.any(a_px != b_px, axis=1)
-        ya, yb = luminance(a_val), luminance(b_val)
-        a_lit = ya >= yb
-        lit = np.where(a_lit[:, None], a_val, b_val)
-        sh = np.where(a_lit[:, None], b_val, a_val)
-        lit_l.append(lit[ok]), sh_l.append(sh[ok])
-        px_l.append(np.stack([np.where(a_lit[:, None], a_px, b_px), np.where(a_lit[:, None], b_px, a_px)], 1)[ok])
-    lit, sh, px = np.concatenate(lit_l), np.concatenate(sh_l), np.concatenate(px_l)
-    ratio = luminance(lit) / np.maximum(luminance(sh), 1e-12)
-    edge = ratio >= MIN_RATIO
-    # Colour match: per channel (C_c - 1) E_sky,c / sun_c is the sun's luminance-1 irradiance times
-    # n.l; it must agree across channels for a shadow edge.
-    k = (lit[edge] / np.maximum(sh[edge], 1e-12) - 1.0) * e_sky / sun_c
-    kmin, kmax = k.min(axis=1) if len(k) else k, k.max(axis=1) if len(k) else k
-    match = (kmin > 0) & (kmax <= COLOUR_TOL * np.maximum(kmin, 1e-12)) if len(k) else np.zeros(0, bool)
-    n_pairs = int(match.sum())
+        _, okm, pxm = _sample(img, ground_mask, pts - DELTA * u)
+        v1, ok1, px1 = _sample(img, ground_mask, pts + DELTA * u)
+        _, ok2, px2 = _sample(img, ground_mask, pts + 2.0 * DELTA * u)
+        ok = okm & ok0 & ok1 & ok2 & np.any(px0 != px1, axis=1)
+        ym, y0, y1, y2 = (luminance(img[q[:, 1], q[:, 0]]) for q in (pxm, px0, px1, px2))
+        a_lit = y0 >= y1
+        lit = np.where(a_lit[:, None], v0, v1)
+        sh = np.where(a_lit[:, None], v1, v0)
+        ratio = luminance(lit) / np.maximum(luminance(sh), 1e-12)
+        # A step between plateaus: each side goes on as it is for one more DELTA, changing by no
+        # more than the PLATEAU-th power of the step (0.5: a step twice the texture's, in log).
+        lim = np.maximum(ratio, 1.0) ** PLATEAU
+        flat = (np.maximum(ym, y0) <= lim * np.minimum(ym, y0)) & \
+               (np.maximum(y1, y2) <= lim * np.minimum(y1, y2))
+        # Colour match: per channel (C_c - 1) E_sky,c / sun_c is the sun's luminance-1 irradiance
+        # times n.l; it must agree across channels for a shadow edge.
+        k = (lit / np.maximum(sh, 1e-12) - 1.0) * e_sky / sun_c
+        kmin, kmax = k.min(axis=1), k.max(axis=1)
+        keep = ok & flat & (ratio >= MIN_RATIO) & (kmin > 0) & (kmax <= COLOUR_TOL * np.maximum(kmin, 1e-12))
+        mark[inside] |= keep
+        keep_l.append(keep), ratio_l.append(ratio)
+        px_l.append(np.stack([np.where(a_lit[:, None], px0, px1), np.where(a_lit[:, None], px1, px0)], 1))
+    # Long edges only: 8-connected chains of grid points with a kept pair, EDGE_MIN or more across.
+    lab, n_lab = ndimage.label(mark.reshape(len(g), len(g)), structure=np.ones((3, 3), bool))
+    good = np.zeros(n_lab + 1, bool)
+    for i, sl in enumerate(ndimage.find_objects(lab), 1):
+        good[i] = step * np.hypot(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) >= EDGE_MIN
+    on_edge = good[lab.ravel()[inside]]
+    c = np.concatenate([ratio_l[j][keep_l[j] & on_edge] for j in range(2)])
+    px = np.concatenate([px_l[j][keep_l[j] & on_edge] for j in range(2)])
+    n_edges = int(good.sum())
+    n_steps = int(sum(int(k.sum()) for k in keep_l))
+    n_pairs = len(c)
     if n_pairs < MIN_PAIRS:
         return ShadowEstimate(None, n_pairs, "none",
-                              f"{n_pairs} colour-matched lit/shadow pairs (fewer than {MIN_PAIRS})",
-                              px[edge][match])
-    c = ratio[edge][match]
+                              f"{n_pairs} lit/shadow pairs on {n_edges} shadow edges (fewer than "
+                              f"{MIN_PAIRS}; {n_steps} steps in all)", px)
     e_sun = (float(np.median(c)) - 1.0) * float(luminance(e_sky)) / ndl
     col = sun_c / float(luminance(sun_c))
-    return ShadowEstimate(col * e_sun, n_pairs, "shadows", "", px[edge][match])
+    return ShadowEstimate(col * e_sun, n_pairs, "shadows", "", px)
 
 
 def sun_energy(image: np.ndarray, *, itm: bool = True, max_luminance: float = 8.0,
