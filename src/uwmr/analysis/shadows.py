@@ -9,8 +9,7 @@ material is
           E_{sun} = (C - 1)\, E_{sky}(n) / (n \cdot l),
 
 in unclipped pixels, whatever the exposure (it cancels in ``C``). ``E_sky(n)`` is the sun-free
-IBL's irradiance (the frame's own SH9 without the sun, :mod:`uwmr.analysis.frame`); the part of the
-sky the caster hides from the shadow is not subtracted (a limit: it makes ``C`` a little larger).
+IBL's irradiance (the frame's own SH9 without the sun, :mod:`uwmr.analysis.frame`).
 
 Pairs
 -----
@@ -30,12 +29,16 @@ On real ground (pebbles, grass, tyre tracks) those tests pass for a thousand pai
 every panorama of the real set, the overcast one included (docs/LIGHTING.md): at 0.35-0.7 deg a
 pixel, texture has steps as large as a shadow's. What texture lacks is what a cast shadow has:
 **a step between two plateaus** (the lit ground goes on lit, the shadow goes on dark: the points
-``DELTA`` before and after the pair agree with their neighbour within :data:`PLATEAU`) **along a
+``DELTA`` before and after the pair differ from their neighbour by at most the step ratio to the
+power :data:`PLATEAU`, i.e. the step is twice any change around it in log luminance) **along a
 long edge** (the pair's grid points form an 8-connected chain at least :data:`EDGE_MIN` camera
 heights across). Only pairs on such edges count. On the generated scene (a 0.8 x 0.9 box) that
-keeps 70-320 pairs on its one shadow; on the seven real panoramas it keeps none (their ground
-shows no cast shadow one camera height down: Poly Haven removes the rig's), so the estimate
-abstains there. ``E_sun`` is the median over the kept pairs; the estimate abstains with fewer than
+keeps 45-220 pairs on its one shadow and none without the box, at 4-40 % albedo grain; on six of
+the seven real panoramas of docs/LIGHTING.md it keeps none (their ground shows no cast shadow one
+camera height down; Poly Haven removes the rig's), so the estimate abstains there; on the
+seventh it keeps ~150 along a paving's border, at 1.61x its sun. The part of the sky a caster
+hides from its shadow is not taken off (it makes ``C`` too large; it needs the caster's shape).
+``E_sun`` is the median over the kept pairs; the estimate abstains with fewer than
 :data:`MIN_PAIRS` pairs or ``n.l <`` :data:`MIN_NDL`.
 """
 
@@ -48,9 +51,8 @@ from scipy import ndimage
 
 from .color import luminance
 
-__all__ = ["ShadowEstimate", "sun_from_shadows", "sun_energy", "sky_irradiance",
-           "REACH", "DELTA", "MIN_RATIO", "COLOUR_TOL", "MIN_PAIRS", "MIN_NDL", "PLATEAU",
-           "EDGE_MIN"]
+__all__ = ["COLOUR_TOL", "DELTA", "EDGE_MIN", "MIN_NDL", "MIN_PAIRS", "MIN_RATIO", "PLATEAU", "REACH",
+           "ShadowEstimate", "sky_irradiance", "sun_energy", "sun_from_shadows"]
 
 #: Ground points within this many camera heights of the camera's foot are used.
 REACH = 4.0
