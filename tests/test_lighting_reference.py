@@ -142,16 +142,32 @@ def test_yaw_panorama_moves_the_sun():
 def test_expansion_keeps_the_linear_part_and_reaches_the_gain():
     img = np.full((64, 128, 3), 0.3, np.float32)
     img[5:20, 50:80] = 1.0  # a large saturated patch high in the sky
-    g = brightness_enhancement(img, max_gain=8.0, sigma_deg=4.0)
+    g = brightness_enhancement(img, max_gain=8.0, sigma_deg=4.0, evidence=False)
     assert g[12, 65] == pytest.approx(8.0, rel=1e-4)  # inside: the full gain
     assert g[12, 10] == pytest.approx(1.0, abs=1e-4)  # far away: untouched
     assert np.all(g[34:] == 1.0)  # below the horizon blend: never expanded (paper §3.1)
-    out = expand_highlights(img, max_gain=8.0)
+    out = expand_highlights(img, max_gain=8.0, evidence=False)
     np.testing.assert_allclose(out, img * g[..., None], rtol=1e-6)
     flat = np.full((64, 128, 3), 0.85, np.float32)  # below the knee: nothing is expanded
     np.testing.assert_array_equal(expand_highlights(flat), flat)
     with pytest.raises(ParameterError, match="max_gain"):
         brightness_enhancement(img, max_gain=0.5)
+
+
+def test_expansion_only_where_the_sky_around_says_sun():
+    # Issue 18 item 2: a clipped region in a coloured (clear, blue) sky is a sun and is expanded; the
+    # same region in a grey (overcast) sky stays as filmed; each region is judged on its own ring.
+    blue = np.broadcast_to(np.array([0.15, 0.3, 0.6], np.float32), (64, 128, 3)).copy()
+    grey = np.broadcast_to(np.array([0.5, 0.5, 0.5], np.float32), (64, 128, 3)).copy()
+    for img in (blue, grey):
+        img[8:14, 50:60] = 1.0
+    assert brightness_enhancement(blue)[11, 55] == pytest.approx(8.0, rel=1e-3)
+    np.testing.assert_array_equal(expand_highlights(grey), grey)
+    both = grey.copy()
+    both[:, 80:] = blue[:, 80:]
+    both[8:14, 100:110] = 1.0
+    g = brightness_enhancement(both)
+    assert g[11, 55] == 1.0 and g[11, 105] == pytest.approx(8.0, rel=1e-3)
 
 
 def test_sun_leaves_the_ibl_exactly_once():
@@ -200,8 +216,10 @@ def test_8bit_default_never_worse_than_itm_off(skies, curve):
         assert on[0] <= off[0] + 0.01
 
 
-@pytest.mark.parametrize("name", ["clear_high", "clear_low", "hazy_high", "hazy_sunset"])
+@pytest.mark.parametrize("name", ["clear_high", "clear_low", "hazy_sunset"])
 def test_sun_direction_from_clipped_copies(skies, name):
+    # hazy_high's 8-bit copy is grey around its clipped blob (ring saturation 0.02, as the overcast
+    # panorama's): the evidence says "no sun" and it stays as filmed (next test).
     # hazy_sunset's clipped blob is cut by the horizon: its centroid is 6.1 deg too high, the
     # centroid of its white core (every channel clipped) 3.6 deg.
     spec = next(s for s in SKIES if s.name == name)
@@ -209,6 +227,13 @@ def test_sun_direction_from_clipped_copies(skies, name):
     est = analyse_frame(img).sun  # the 8-bit path with the default expansion
     assert est.found
     assert angle_deg(est.direction, direction(spec.sun_elevation, spec.sun_azimuth)) <= 4.0
+
+
+def test_grey_hazy_sky_is_left_as_filmed(skies):
+    img, _ = camera_copy(skies["hazy_high"], "clip", 98.0)
+    on, _ = renderer_irradiance(img, N)
+    off, _ = renderer_irradiance(img, N, itm=False)
+    np.testing.assert_allclose(on, off, rtol=1e-6)
 
 
 def test_sun_direction_from_clipped_quarry(quarry):
@@ -331,3 +356,174 @@ def test_8bit_level_where_the_clipped_sun_is_not_most_of_the_light(skies, reques
     shape, level = shape_and_level(renderer_irradiance(img, N)[0], k * truth)
     print(f"{name} {curve}: shape {shape:.1%} level {level:.2f}")
     assert abs(level - 1.0) <= 0.15
+
+
+# ------------------------------------------------- the zenith sun and the sun above half float
+def test_downsample_equirect_keeps_every_irradiance():
+    from uwmr.analysis.equirect import downsample_equirect
+
+    sky = analytic_sky(SkySpec("z", 89, 150, 0.27, 8e4, 4000, 2.5), 512, supersample=2)
+    e = lambda img: (luminance(img) * solid_angles(img.shape[1], img.shape[0])).sum()
+    small = downsample_equirect(sky, 128, 64)
+    assert e(small) == pytest.approx(e(sky), rel=1e-4)  # sum L dOmega kept at the pole
+    assert abs(e(downsample_area(sky, 128, 64)) / e(sky) - 1) > 0.1  # the plain mean does not
+
+
+@pytest.mark.parametrize("el", [80, 85, 89])
+def test_hdr_zenith_sun_against_brute_force(el):
+    from uwmr.analysis.equirect import downsample_equirect
+
+    sky = analytic_sky(SkySpec("z", el, 150, 0.27, 8e4, 4000, 2.5), 512, supersample=2)
+    truth = brute_force_irradiance(sky, N)  # full resolution, exact solid angles
+    shape, level = shape_and_level(ours(analyse_frame(downsample_equirect(sky, 256, 128))), truth)
+    print(f"zenith sun {el} deg: shape {shape:.2%} level {level:.3f}")
+    assert shape <= 0.03 and abs(level - 1.0) <= 0.05
+
+
+def _gpu_white_sphere(ctx, tmp_path, sky):
+    """The renderer's white rough sphere (no shadows) over a float HDR frame: (normals, linear
+    radiance, the frame's lighting)."""
+    from uwmr.render.camera import Camera
+    from uwmr.render.pipeline import Renderer
+    from uwmr.scene import ObjectParams
+
+    from .test_render import H, W, make_scene, sphere_model
+
+    truth_max = float(brute_force_irradiance(downsample_area(sky, 64, 32), np.array([[0, 1.0, 0]])).max())
+    k = 0.7 * np.pi / truth_max  # the output exposure that keeps the sphere below white
+    model = sphere_model(tmp_path / "sphere.glb", radius=0.5)
+    scene = make_scene(tmp_path, tmp_path / "unused.hdr",
+                       [ObjectParams(model=str(model), position=[0.0, 0.0, -2.0])],
+                       lighting__shadows="false", output__exposure=f"{k:.6g}")
+    r = Renderer(ctx, scene)
+    try:
+        rgba = np.concatenate([sky, np.ones(sky.shape[:2] + (1,), np.float32)], -1)
+        img = r.render(rgba, 0.0)[..., :3]
+        f = r.last_frame
+    finally:
+        r.release()
+    cam = Camera(aspect=W / H)
+    ys, xs = np.mgrid[0:H, 0:W]
+    tx, ty = cam.tan_half()
+    d = (cam.forward + ((xs + 0.5) / W * 2 - 1)[..., None] * tx * cam.right
+         + (1 - (ys + 0.5) / H * 2)[..., None] * ty * cam.up)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    c = np.array([0.0, 0.0, -2.0])
+    b = d @ c
+    hit = b * b - (c @ c - 0.45 ** 2) > 0
+    n = (d[hit] * (b[hit] - np.sqrt(b[hit] ** 2 - (c @ c - 0.25)))[:, None] - c) / 0.5
+    return n, srgb_to_linear(img[hit]).astype(np.float64) / k, f
+
+
+@pytest.mark.parametrize("el,radiance", [(85, 8e4), (89, 8e4), (55, 1.6e5)])
+def test_gpu_path_zenith_sun_and_sun_above_half_float(ctx, tmp_path, el, radiance):
+    # Issue 18: the GPU path made an 85 deg sun 23-37 % too bright (the sun's mip-averaged glossy
+    # reflection, weighted by 1/cos(latitude)) and a sun above 65 504 black or dark (half-float
+    # textures): the frame's light must match the brute force and the image the model.
+    sky = analytic_sky(SkySpec("z", el, 150, 0.27, radiance, 4000, 2.5), 512, supersample=2)
+    assert radiance < 1e5 or sky.max() > 65504  # some texel is above half float
+    n, got, f = _gpu_white_sphere(ctx, tmp_path, sky)
+    truth = brute_force_irradiance(sky, n) / np.pi
+    light = model_irradiance(f.sh9, f.sun_dir, f.sun_irradiance, n, ambient=f.ambient) / np.pi
+    s_l, l_l = shape_and_level(light, truth)
+    s_g, l_g = shape_and_level(got, truth)
+    print(f"el {el} L {radiance:g}: GPU light {s_l:.2%} / {l_l:.3f}, GPU image {s_g:.2%} / {l_g:.3f}")
+    assert s_l <= 0.03 and abs(l_l - 1.0) <= 0.05
+    assert s_g <= 0.04 and abs(l_g - 1.0) <= 0.05  # plus the 4 % Fresnel share of the image
+
+
+# -------------------------------------------------------------- the sun's energy from shadows
+@pytest.mark.parametrize("spec", [SKIES[0], SKIES[1], SkySpec("mid", 35, 150, 0.27, 8e4, 4000, 2.5)],
+                         ids=lambda s: s.name)
+def test_sun_from_shadows_on_a_generated_scene(spec):
+    from uwmr.analysis.equirect import downsample_equirect
+    from uwmr.analysis.reference import shadow_scene
+    from uwmr.analysis.shadows import sun_from_shadows
+
+    img, e_sun = shadow_scene(spec, caster=True)
+    lit = analyse_frame(downsample_equirect(img, 256, 128))
+    est = sun_from_shadows(img, lit.sun.direction, lit.sun.color, lit.sh9)
+    assert est.source == "shadows" and est.pairs >= 20
+    # From the HDR the ratio law holds: E_sun within 10 % of the truth.
+    assert np.mean(est.irradiance) / np.mean(e_sun) == pytest.approx(1.0, abs=0.1)
+    # The 8-bit copy: shadows give far more of the clipped sun than the expansion does (its sky
+    # light near the sun is clipped too, so E_sky and the estimate are low: docs/LIGHTING.md).
+    u8, k = camera_copy(img, "clip", 98.0)
+    lin = srgb_to_linear(u8)
+    lit8 = analyse_frame(expand_highlights(downsample_equirect(lin, 256, 128)))
+    est8 = sun_from_shadows(lin, lit8.sun.direction, lit8.sun.color, lit8.sh9)
+    ratio = np.mean(est8.irradiance) / (k * np.mean(e_sun))
+    print(f"{spec.name}: HDR {np.mean(est.irradiance) / np.mean(e_sun):.3f}, 8-bit {ratio:.3f} "
+          f"({est8.pairs} pairs), expansion {lit8.sun.intensity / (k * np.mean(e_sun)):.3f}")
+    assert est8.source == "shadows" and ratio > 2.5 * lit8.sun.intensity / (k * np.mean(e_sun))
+    # Without the caster nothing straddles a shadow edge: it abstains.
+    bare, _ = shadow_scene(spec, caster=False)
+    none = sun_from_shadows(bare, lit.sun.direction, lit.sun.color, lit.sh9)
+    assert none.source == "none" and none.irradiance is None and none.pairs < 20
+
+
+@pytest.mark.parametrize("spec", [SKIES[0], SkySpec("mid", 35, 150, 0.27, 8e4, 4000, 2.5)],
+                         ids=lambda s: s.name)
+def test_sun_from_shadows_on_textured_ground(spec):
+    """Pebbles (a 20 % per-pixel texture): the box's shadow edge is still found, texture alone is not."""
+    from uwmr.analysis.equirect import downsample_equirect
+    from uwmr.analysis.reference import shadow_scene
+    from uwmr.analysis.shadows import sun_from_shadows
+
+    for caster in (True, False):
+        img, e_sun = shadow_scene(spec, caster=caster, texture=0.2)
+        lit = analyse_frame(downsample_equirect(img, 256, 128))
+        est = sun_from_shadows(img, lit.sun.direction, lit.sun.color, lit.sh9)
+        if caster:  # measured 0.94-1.02
+            assert est.source == "shadows"
+            assert np.mean(est.irradiance) / np.mean(e_sun) == pytest.approx(1.0, abs=0.15)
+        else:
+            assert est.source == "none" and est.pairs == 0 and "shadow edges" in est.reason
+
+
+def test_sun_from_shadows_abstains_for_a_low_sun():
+    from uwmr.analysis.shadows import sun_from_shadows
+
+    img = np.full((64, 128, 3), 0.3)
+    est = sun_from_shadows(img, direction(3, 0), (1, 1, 1), np.eye(9, 3))
+    assert est.source == "none" and "too low" in est.reason
+
+
+def test_detect_sun_json_reports_the_energy_source(tmp_path):
+    import json
+
+    from PIL import Image
+
+    from uwmr.analysis.reference import shadow_scene
+
+    from .test_cli import run_cli
+
+    spec = SkySpec("mid", 35, 150, 0.27, 8e4, 4000, 2.5)
+    for caster, want in ((True, "shadows"), (False, "expansion")):
+        img, _ = shadow_scene(spec, caster=caster)
+        u8, _ = camera_copy(img, "clip", 98.0)
+        path = tmp_path / f"scene_{caster}.png"
+        Image.fromarray(u8).save(path)
+        code, out, err = run_cli("detect-sun", path, "--json")
+        assert code == 0, err
+        energy = json.loads(out)["energy"]
+        assert energy["source"] == want
+        assert (energy["pairs"] >= 20) == caster and (energy["irradiance"] is not None) == caster
+
+
+def test_debug_view_draws_the_pairs():
+    from uwmr.analysis.equirect import downsample_equirect
+    from uwmr.analysis.reference import shadow_scene
+    from uwmr.analysis.shadows import sun_from_shadows
+    from uwmr.viewer.debug import draw_pairs
+
+    img, _ = shadow_scene(SkySpec("mid", 35, 150, 0.27, 8e4, 4000, 2.5), caster=True)
+    small = downsample_equirect(img, 256, 128)
+    lit = analyse_frame(small)
+    est = sun_from_shadows(small, lit.sun.direction, lit.sun.color, lit.sh9)
+    out = draw_pairs(np.clip(small, 0, 1), est)
+    assert out.shape == (128, 256, 4) and est.pairs >= 20
+    lit_px, shadow_px = est.pixels[:, 0], est.pixels[:, 1]
+    assert np.all(out[shadow_px[:, 1], shadow_px[:, 0], :3] == (255, 0, 0))
+    green = np.all(out[..., :3] == (0, 255, 0), axis=-1)
+    assert green[lit_px[:, 1], lit_px[:, 0]].sum() >= len(lit_px) // 2  # unless also a shadow pixel

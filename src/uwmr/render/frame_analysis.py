@@ -53,15 +53,15 @@ class FrameAnalysis:
         if self.video_tex is None or self._video_key != key:
             if self.video_tex is not None:
                 self.video_tex.release()
-            if linear:
-                self.video_tex = self.ctx.texture((w, h), 4, dtype="f2")
+            if linear:  # f4: a sun's radiance exceeds half float's 65 504 (docs/LIGHTING.md)
+                self.video_tex = self.ctx.texture((w, h), 4, dtype="f4")
             else:
                 self.video_tex = self.ctx.texture((w, h), 4, internal_format=GL_SRGB8_ALPHA8)
             self.video_tex.repeat_x, self.video_tex.repeat_y = True, False
             # No anisotropic filtering: llvmpipe then ignores textureGrad's explicit derivatives and
             # the longitude seam samples the coarsest mip (a grey column in the background).
             self._video_key = key
-        data = image.astype(np.float16) if linear else image
+        data = image.astype(np.float32) if linear else image
         self.video_tex.write(np.ascontiguousarray(data).tobytes())
         # The mip chain costs more than the upload itself for a 4K frame on a software renderer;
         # it is built only when the view minifies the video (the analysis then averages with taps).
@@ -102,7 +102,9 @@ class FrameAnalysis:
     def analysis_image(self, scene, region):
         """The small linear analysis image of the uploaded frame: (as filmed, highlights expanded)."""
         L = scene.lighting
-        linear_small = self.pass_.render(self.video_tex, region, self.video_mipmapped)
+        # HDR frames take the solid-angle weighted taps (mips average in uv, wrong at the poles).
+        linear_small = self.pass_.render(self.video_tex, region, self.video_mipmapped and not self.video_linear,
+                                         texel_taps=self.video_linear)
         small = linear_small
         if not self.video_linear and L.itm:
             small = expand_highlights(small, max_gain=L.itm_max_luminance, top_half_only=True)
@@ -121,9 +123,9 @@ class FrameAnalysis:
     def specular(self, hdr: np.ndarray) -> float:
         """Upload the radiance with its mips (glossy reflections); returns the number of levels."""
         h, w = hdr.shape[:2]
-        rgba = np.concatenate([hdr, np.ones((h, w, 1), np.float32)], axis=2).astype(np.float16)
+        rgba = np.concatenate([hdr, np.ones((h, w, 1), np.float32)], axis=2).astype(np.float32)
         if self.specular_tex is None:
-            self.specular_tex = self.ctx.texture((w, h), 4, dtype="f2")
+            self.specular_tex = self.ctx.texture((w, h), 4, dtype="f4")
             self.specular_tex.repeat_y = False
         self.specular_tex.write(rgba.tobytes())
         build_mipmaps(self.specular_tex)

@@ -305,7 +305,7 @@ class Renderer:
         with timed("ibl"):
             linear_small, small = self.analysis.analysis_image(scene, self.source_region(0))
             lighting = self.analysis.lighting_for(scene, small, t)
-            specular_lods = self.analysis.specular(small)
+            specular_lods = self.analysis.specular(lighting.specular)  # the sun is the directional light
 
         naive = L.mode == "naive"
         sun = lighting.sun
