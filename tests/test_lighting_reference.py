@@ -363,7 +363,8 @@ def test_downsample_equirect_keeps_every_irradiance():
     from uwmr.analysis.equirect import downsample_equirect
 
     sky = analytic_sky(SkySpec("z", 89, 150, 0.27, 8e4, 4000, 2.5), 512, supersample=2)
-    e = lambda img: (luminance(img) * solid_angles(img.shape[1], img.shape[0])).sum()
+    def e(img):
+        return (luminance(img) * solid_angles(img.shape[1], img.shape[0])).sum()
     small = downsample_equirect(sky, 128, 64)
     assert e(small) == pytest.approx(e(sky), rel=1e-4)  # sum L dOmega kept at the pole
     assert abs(e(downsample_area(sky, 128, 64)) / e(sky) - 1) > 0.1  # the plain mean does not
