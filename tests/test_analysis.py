@@ -39,7 +39,7 @@ CORAL = DATA / "panoramas" / "coral.jpg"
 
 # --------------------------------------------------------------------------------------- helpers
 def sph(elev_deg: float, azim_deg: float) -> np.ndarray:
-    """DESIGN's direction for an elevation/azimuth."""
+    """ARCHITECTURE's direction for an elevation/azimuth."""
     e, a = math.radians(elev_deg), math.radians(azim_deg)
     return np.array([math.sin(a) * math.cos(e), math.sin(e), -math.cos(a) * math.cos(e)])
 
@@ -153,7 +153,7 @@ def test_equirect_directions_match_design():
     d = equirect_directions(w, h)
     assert d.shape == (h, w, 3) and d.dtype == np.float32
     np.testing.assert_allclose(np.linalg.norm(d, axis=-1), 1.0, atol=1e-6)
-    # DESIGN formula at one arbitrary pixel
+    # ARCHITECTURE formula at one arbitrary pixel
     x, y = 37, 90
     u, v = (x + 0.5) / w, (y + 0.5) / h
     phi, th = 2 * np.pi * (u - 0.5), np.pi * (0.5 - v)

@@ -130,7 +130,7 @@ def test_the_ground_shadow_is_posed(strip_model):
 
 
 def _equirect_pixels(tris, w, h):
-    """Equirect pixel coordinates (DESIGN convention) of world points seen from the origin."""
+    """Equirect pixel coordinates (ARCHITECTURE convention) of world points seen from the origin."""
     d = tris / np.linalg.norm(tris, axis=-1, keepdims=True)
     phi = np.arctan2(d[..., 0], -d[..., 2])
     theta = np.arcsin(np.clip(d[..., 1], -1, 1))

@@ -46,7 +46,7 @@ def test_sh9_basis_is_orthonormal():
 
 def test_sun_direction_is_the_luminance_weighted_centre_of_its_region():
     """A sun region of two touching blobs, one 4x brighter: its direction is their luminance-weighted
-    centre, not the region's plain centroid (paper §3.1, DESIGN: luminance-weighted mean direction)."""
+    centre, not the region's plain centroid (paper §3.1, ARCHITECTURE: luminance-weighted mean direction)."""
     from uwmr.analysis import detect_sun
     w, h = 512, 256
     d = equirect_directions(w, h).astype(np.float64)

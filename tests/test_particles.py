@@ -1,4 +1,4 @@
-"""Particulates (paper §3.2, DESIGN item 8): the numpy reference and the GPU pass against it."""
+"""Particulates (paper §3.2, ARCHITECTURE item 8): the numpy reference and the GPU pass against it."""
 
 from types import SimpleNamespace
 

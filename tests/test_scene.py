@@ -7,7 +7,7 @@ import pytest
 from uwmr.errors import InputError, ParameterError
 from uwmr.scene import SECTIONS, apply_override, describe, dump_scene, load_scene, scene_from_dict
 
-DESIGN_EXAMPLE = '''
+SCENE_EXAMPLE = '''
 [video]
 path = "coral.jpg"
 layout = "top-bottom"
@@ -44,7 +44,7 @@ animation = "none"
 
 def test_design_example_scene_loads_with_every_name(tmp_path):
     f = tmp_path / "scene.toml"
-    f.write_text(DESIGN_EXAMPLE)
+    f.write_text(SCENE_EXAMPLE)
     s = load_scene(f)
     assert s.video.layout == "top-bottom" and s.camera.fov == 90.0
     assert s.lighting.sun_direction == [0.0, 1.0, 0.0] and s.lighting.ground_height == -1.5

@@ -78,7 +78,7 @@ def stereo_panorama(path, width=512) -> np.ndarray:
 
 
 def equirect_lookup(image: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-    """Bilinear lookup of an (h, w, 3) equirect image in world directions (DESIGN's mapping):
+    """Bilinear lookup of an (h, w, 3) equirect image in world directions (ARCHITECTURE's mapping):
     longitude wraps, latitude clamps."""
     h, w = image.shape[:2]
     lon = np.arctan2(dirs[..., 0], -dirs[..., 2])

@@ -3,7 +3,7 @@
 The paper's fish "swam with a semi-random motion" (§5.2). Here each swimming object follows a smooth
 seeded path inside a box around its position — a sum of sines of incommensurate frequencies per axis,
 so it never repeats exactly — heads along its velocity, and undulates its body in the vertex shader
-(``shaders/lib/swim.glsl``). Everything is a pure function of time and seed (DESIGN: time is injected).
+(``shaders/lib/swim.glsl``). Everything is a pure function of time and seed (ARCHITECTURE: time is injected).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ The paper's Table 1 rows (§6.3: the textures generated each frame) are formed f
 
 ``--export`` also times a real export of a 3840×1920 H.264 video to 1280×720 with every effect on,
 split into decode, upload, render, read-back and encode, beside decoding and encoding the same
-video alone (the floor a CPU export is measured against, DESIGN "Measured facts").
+video alone (the floor a CPU export is measured against, ARCHITECTURE "Measured facts").
 
 ``--export --workers 1,2`` (:func:`run_workers_bench`): split-render throughput and the overheads
 of a chunk. For each worker count N the same export runs once in one process and once split over a

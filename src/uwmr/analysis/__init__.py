@@ -1,6 +1,6 @@
 """Per-frame lighting from the video: inverse tone mapping, IBL, SH9 irradiance, sun detection.
 
-Paper §3.1 (after MR360 [29] and Iorns & Rhee [12]); see DESIGN "Per-frame pipeline", item 2.
+Paper §3.1 (after MR360 [29] and Iorns & Rhee [12]); see ARCHITECTURE "Per-frame pipeline", item 2.
 """
 
 from .color import linear_to_srgb, luminance, srgb_to_linear

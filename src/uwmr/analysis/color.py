@@ -1,6 +1,6 @@
 """sRGB transfer curves and luminance.
 
-Video frames are sRGB-encoded and lighting is computed in linear light (DESIGN, "Colours"), so
+Video frames are sRGB-encoded and lighting is computed in linear light (ARCHITECTURE, "Colours"), so
 every analysis step starts by decoding with the exact IEC 61966-2-1 piecewise curve, not a
 gamma-2.2 approximation.
 """
@@ -11,7 +11,7 @@ import numpy as np
 
 __all__ = ["srgb_to_linear", "linear_to_srgb", "luminance", "LUMA_WEIGHTS"]
 
-#: Luminance weights used for sun detection (DESIGN "Per-frame pipeline" item 2, after MR360 [29]).
+#: Luminance weights used for sun detection (ARCHITECTURE "Per-frame pipeline" item 2, after MR360 [29]).
 LUMA_WEIGHTS = np.array([0.3, 0.59, 0.11], dtype=np.float32)
 
 
@@ -69,7 +69,7 @@ def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
-    """Luminance ``Y = 0.3 R + 0.59 G + 0.11 B`` of linear RGB (DESIGN, sun detection).
+    """Luminance ``Y = 0.3 R + 0.59 G + 0.11 B`` of linear RGB (ARCHITECTURE, sun detection).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Equirectangular geometry: per-pixel directions, solid angles and area-averaging resize.
 
-Conventions (DESIGN, "Conventions"): pixel ``(x, y)`` of a ``W x H`` frame has
+Conventions (ARCHITECTURE, "Conventions"): pixel ``(x, y)`` of a ``W x H`` frame has
 ``u = (x + 0.5) / W``, ``v = (y + 0.5) / H``, longitude ``phi = 2 pi (u - 0.5)`` (positive to the
 right), latitude ``theta = pi (0.5 - v)`` (positive up) and world direction
 ``d = (sin(phi) cos(theta), sin(theta), -cos(phi) cos(theta))``: the frame centre is -Z, +X is to
@@ -72,7 +72,7 @@ def equirect_directions(width: int, height: int) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        ``(height, width, 3)`` ``float32`` unit vectors, DESIGN's mapping. The array is cached and
+        ``(height, width, 3)`` ``float32`` unit vectors, ARCHITECTURE's mapping. The array is cached and
         read-only; copy it before modifying.
     """
     return _directions(*_check_size(width, height))
@@ -123,7 +123,7 @@ def direction_to_uv(d: np.ndarray) -> np.ndarray:
 
 
 def uv_to_direction(uv: np.ndarray) -> np.ndarray:
-    """Map equirect ``(u, v)`` to unit world directions (DESIGN's mapping).
+    """Map equirect ``(u, v)`` to unit world directions (ARCHITECTURE's mapping).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Image-based directional fog, the numpy reference (paper §3.2 "Fog", eq. 2, Figs. 5-6).
 
-DESIGN "Per-frame pipeline" items 2 (fog texture) and 6 (fog on the objects).
+ARCHITECTURE "Per-frame pipeline" items 2 (fog texture) and 6 (fog on the objects).
 
 The fog colour in a view direction is the colour of the 360° video in that direction, taken from
 a 16×8 equirectangular fog texture built per frame:
@@ -20,7 +20,7 @@ a 16×8 equirectangular fog texture built per frame:
    :func:`fill_overexposed`.
 4. **Eq. 2**: ``fog = tanh(rgb) / s`` with ``s = 1.7`` (``fog.darken``), applied after the fill.
 
-At render time (DESIGN item 6) the texture is sampled bilinearly in the view direction
+At render time (ARCHITECTURE item 6) the texture is sampled bilinearly in the view direction
 (:func:`fog_color`) and objects are mixed towards it linearly between ``fog.start`` and
 ``fog.end`` (:func:`apply_fog`), so distant objects become silhouettes of the water colour in
 their direction.
@@ -184,7 +184,7 @@ def fog_texture(frame, darken: float = 1.7, overexposure: float = 0.5, width: in
 
 
 def fog_color(fog_tex: np.ndarray, direction) -> np.ndarray:
-    """Bilinear lookup of the fog texture in world directions (DESIGN's equirect mapping).
+    """Bilinear lookup of the fog texture in world directions (ARCHITECTURE's equirect mapping).
 
     Texel ``(i, j)`` of a ``W×H`` texture has its centre at ``u = (i + 0.5) / W``,
     ``v = (j + 0.5) / H`` (:func:`uwmr.analysis.equirect.direction_to_uv`); the lookup
@@ -227,7 +227,7 @@ def fog_color(fog_tex: np.ndarray, direction) -> np.ndarray:
 
 
 def apply_fog(color, fog_rgb, distance, start: float, end: float) -> np.ndarray:
-    """Linear fog towards the image-based fog colour (DESIGN item 6).
+    """Linear fog towards the image-based fog colour (ARCHITECTURE item 6).
 
     ``f = clamp((distance - start) / (end - start), 0, 1)`` and
     ``out = (1 - f) color + f fog_rgb``: the object colour exactly up to ``start`` and exactly the

@@ -1,4 +1,4 @@
-"""Per-frame lighting analysis: one call per video frame (DESIGN "Per-frame pipeline", item 2).
+"""Per-frame lighting analysis: one call per video frame (ARCHITECTURE "Per-frame pipeline", item 2).
 
 From one equirect frame (typically a small 256x128 or 512x256 RGBA copy the GPU made of the video
 frame) this computes, as in MR360 [29] and the underwater paper §3.1:

@@ -8,7 +8,7 @@ represented by 9 real spherical-harmonic coefficients (bands 0..2) after Ramamoo
 SH basis (order and constants)
 ------------------------------
 Index ``i`` of every ``(9, 3)`` array here follows this order, with ``x, y, z`` the components of
-a unit direction in DESIGN's world axes (+Y up, -Z the frame centre, +X to its right)::
+a unit direction in ARCHITECTURE's world axes (+Y up, -Z the frame centre, +X to its right)::
 
     i  Y_lm   polynomial P_i(x,y,z)   c_i (R&H 2001)       band l   A_l
     0  Y00    1                      0.282095             0        pi

@@ -161,7 +161,7 @@ def top_half_weights(height: int, blend_deg: float = 5.0) -> np.ndarray:
     numpy.ndarray
         ``(height,)`` ``float32`` in [0, 1]; 1 where the row is fully expanded.
     """
-    lat = 180.0 * (0.5 - (np.arange(height) + 0.5) / height)  # DESIGN: theta = pi (0.5 - v)
+    lat = 180.0 * (0.5 - (np.arange(height) + 0.5) / height)  # ARCHITECTURE: theta = pi (0.5 - v)
     if blend_deg == 0:
         return (lat > 0).astype(np.float32)
     t = np.clip((lat + blend_deg) / (2.0 * blend_deg), 0.0, 1.0)

@@ -14,7 +14,7 @@ white diffuse sphere without self-occlusion (a convex object sees the whole hemi
 normal), so it stands in for one; the brute-force sum of an area-averaged copy differs from the
 full-resolution sum by well under 0.5 % because the clamped cosine is smooth.
 
-The sphere is seen orthographically by the camera at the origin looking along -Z (DESIGN), so its
+The sphere is seen orthographically by the camera at the origin looking along -Z (ARCHITECTURE), so its
 visible normals are ``(x, y, sqrt(1 - x^2 - y^2))`` on a pixel grid (:func:`sphere_normals`).
 Turning the camera by ``yaw`` shows other normals; :func:`yaw_panorama` turns the panorama the
 other way instead, which is the same thing for the sphere.
@@ -69,7 +69,7 @@ __all__ = [
 
 
 def direction(elevation_deg: float, azimuth_deg: float) -> np.ndarray:
-    """DESIGN's unit direction for an elevation and azimuth in degrees."""
+    """ARCHITECTURE's unit direction for an elevation and azimuth in degrees."""
     e, a = math.radians(elevation_deg), math.radians(azimuth_deg)
     return np.array([math.sin(a) * math.cos(e), math.sin(e), -math.cos(a) * math.cos(e)])
 

@@ -117,7 +117,7 @@ def _lookup(img: np.ndarray, pts: np.ndarray):
     h, w = img.shape[:2]
     d = np.stack([pts[:, 0], -np.ones(len(pts)), pts[:, 1]], axis=1)
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    # DESIGN's equirect mapping: u = 0.5 + atan2(x, -z) / 2pi, v = 0.5 - asin(y) / pi.
+    # ARCHITECTURE's equirect mapping: u = 0.5 + atan2(x, -z) / 2pi, v = 0.5 - asin(y) / pi.
     u = 0.5 + np.arctan2(d[:, 0], -d[:, 2]) / (2 * np.pi)
     v = 0.5 - np.arcsin(np.clip(d[:, 1], -1, 1)) / np.pi
     px = np.clip((u * w).astype(int), 0, w - 1)

@@ -2,7 +2,7 @@ r"""Detection of the one dominant light (the sun) in an equirect HDR frame, and 
 
 The underwater paper (§3.1) adapts MR360 [29]: "instead of detecting many high frequency lights,
 assuming the main light source underwater is the sun and only detecting one light source". Per
-DESIGN ("Per-frame pipeline", item 2):
+ARCHITECTURE ("Per-frame pipeline", item 2):
 
 1. The frame is brought to linear HDR: 8-bit sRGB input is decoded with the exact sRGB curve,
    area-averaged to at most ``work_width x work_width/2`` and its near-saturated regions of the
@@ -100,9 +100,9 @@ class SunEstimate:
     found : bool
         Whether a distinct light was found.
     direction : tuple of float
-        Unit vector towards the light in DESIGN's world axes; ``(0, 1, 0)`` when not found.
+        Unit vector towards the light in ARCHITECTURE's world axes; ``(0, 1, 0)`` when not found.
     elevation_deg, azimuth_deg : float
-        Latitude and longitude of ``direction`` in degrees (DESIGN's equirect mapping).
+        Latitude and longitude of ``direction`` in degrees (ARCHITECTURE's equirect mapping).
     color : tuple of float
         Linear RGB normalised to luminance 1; ``(1, 1, 1)`` when not found.
     intensity : float
@@ -414,7 +414,7 @@ def _core_direction(hdr: np.ndarray, yd: np.ndarray, region: np.ndarray,
     white = low >= (1.0 - tol) * high
     core = white & (high >= frac * float(high.max()))
     # A region white throughout (a grey sun, a grey-clipped frame) says nothing by its colour about
-    # where it clipped: it keeps its luminance-weighted centroid (DESIGN).
+    # where it clipped: it keeps its luminance-weighted centroid (ARCHITECTURE).
     cored = bool(core.any()) and white.mean() <= 1.0 - CORE_COLOURED
     if not cored:
         core = np.ones_like(low, dtype=bool)
@@ -501,7 +501,7 @@ def detect_sun(
     work_width : int
         Analysis width; larger frames are area-averaged down first.
     sigma_k : float
-        Threshold ``mu + sigma_k sigma`` on luminance (DESIGN: 2).
+        Threshold ``mu + sigma_k sigma`` on luminance (ARCHITECTURE: 2).
     min_contrast : float
         The sun region's mean luminance must be at least this many times the sphere's median
         luminance (see the module docstring, "No-sun criterion").

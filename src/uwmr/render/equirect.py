@@ -1,4 +1,4 @@
-"""Equirectangular (360°) output, mono or stereo (issue 5; DESIGN item 10).
+"""Equirectangular (360°) output, mono or stereo (issue 5; ARCHITECTURE item 10).
 
 The virtual layers (objects, particles) are rendered into the six faces of a cube around the eye,
 laid out 3×2 in one atlas (the schedule's camera passes, one camera per face); the composite pass

@@ -1,4 +1,4 @@
-"""God rays (paper §3.2, Fig. 4; DESIGN item 9), rendered at ``godrays.scale`` of the output."""
+"""God rays (paper §3.2, Fig. 4; ARCHITECTURE item 9), rendered at ``godrays.scale`` of the output."""
 
 from __future__ import annotations
 

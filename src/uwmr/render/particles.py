@@ -1,7 +1,7 @@
 """Floating particulates: a few slowly drifting specks that fade in and out (paper §3.2).
 
 The paper (Thompson et al., §3.2 "Particulates") adds "a few slowly moving particles" that "fade in
-and out over time", "rendered using additive blending and are lit using IBL"; DESIGN pipeline
+and out over time", "rendered using additive blending and are lit using IBL"; ARCHITECTURE pipeline
 item 8 adds that they are depth-tested, so they pass in front of and behind the objects.
 
 Model
@@ -18,12 +18,12 @@ offset so that they do not all blink together::
 
 ``U`` is an integer hash of ``(seed, i, cycle, key)`` mapped to ``[0, 1)``; a particle is reborn at
 a fresh random place each cycle, at alpha 0, so the jump is invisible. Everything is a function of
-``(seed, i, t)`` only (DESIGN: time is injected), and the hash (``lowbias32``, Chris Wellons'
+``(seed, i, t)`` only (ARCHITECTURE: time is injected), and the hash (``lowbias32``, Chris Wellons'
 "hash prospector") is written identically here in ``np.uint32`` arithmetic (which wraps) and in
 ``shaders/particles.vert`` in GLSL ``uint``, so the GPU reproduces :func:`particle_state`.
 
 Every particle drifts at exactly ``speed``; it stays within ``R + speed * lifetime`` of the camera
-on each axis. The camera sits at the world origin and only turns (DESIGN), so the box is fixed in
+on each axis. The camera sits at the world origin and only turns (ARCHITECTURE), so the box is fixed in
 the world and the particles do not swim along with a turning head.
 
 Lighting
@@ -220,7 +220,7 @@ class ParticlePass:
         cycle_base, phase = particle_clock(frame.t, p.lifetime)
         width, height = self.ctx.viewport[2:]
         set_uniform(prog, "u_view_proj", frame.camera.view_proj())
-        set_uniform(prog, "u_cam_pos", (0.0, 0.0, 0.0))  # the camera is at the origin (DESIGN)
+        set_uniform(prog, "u_cam_pos", (0.0, 0.0, 0.0))  # the camera is at the origin (ARCHITECTURE)
         prog["u_seed"].value = int(frame.scene.output.seed) & 0xFFFFFFFF
         prog["u_cycle_base"].value = cycle_base
         set_uniform(prog, "u_phase", float(phase))

@@ -1,4 +1,4 @@
-"""The per-frame pipeline (DESIGN "Per-frame pipeline"): one video frame in, one image out.
+"""The per-frame pipeline (ARCHITECTURE "Per-frame pipeline"): one video frame in, one image out.
 
 frame upload -> analysis (ITM, IBL, sun, fog texture) -> water surface -> caustic map -> shadow map
 -> background with ground shadows -> objects (caustics, fog) -> particles -> god rays -> output.

@@ -1,4 +1,4 @@
-"""The frame's one pass list and the loop every view runs it through (DESIGN "Style we follow").
+"""The frame's one pass list and the loop every view runs it through (ARCHITECTURE "Style we follow").
 
 :data:`PASSES` names the order, once: the per-frame passes (water, caustic map, shadow map) run
 once in :meth:`Schedule.prepare`; the others run in :meth:`Schedule.draw` for each surface of a

@@ -1,4 +1,4 @@
-// God rays (paper §3.2, Fig. 4; DESIGN item 9): at reduced resolution, march a short distance from
+// God rays (paper §3.2, Fig. 4; ARCHITECTURE item 9): at reduced resolution, march a short distance from
 // the camera along each view ray, sampling the caustic map through the same projection as the
 // caustics on the objects, and weight the sum with the Henyey-Greenstein phase function between the
 // view ray and the detected sun. The ray stops at the objects (depth-aware).

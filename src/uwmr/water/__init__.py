@@ -1,6 +1,6 @@
 """The water surface: Gerstner waves (paper §3.2, eq. 1) and the god-ray phase function.
 
-numpy references that the GPU passes are tested against (DESIGN, "Style we follow").
+numpy references that the GPU passes are tested against (ARCHITECTURE, "Style we follow").
 """
 
 from .gerstner import (

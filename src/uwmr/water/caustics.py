@@ -10,7 +10,7 @@ gathered at each point relative to flat water: flat water gives 1 everywhere and
 conserve the light only to 1-3 %).
 
 **One mapping from world to caustic uv**, shared by the map, the objects and the god rays
-(DESIGN items 4, 6, 9): the map's coordinate of a point is where the *unrefracted* ray through it
+(ARCHITECTURE items 4, 6, 9): the map's coordinate of a point is where the *unrefracted* ray through it
 enters the surface, i.e. the point moved along the light direction ``l`` (towards the light) up to
 the surface plane ``y = water.depth``, divided by ``water.tile_size``::
 
@@ -24,7 +24,7 @@ normal, ``t0 = -l``: the direction through flat water, ``h``: the surface height
 **Light direction.** The detected sun is seen *under water*, so it is already the refracted
 direction through flat water. The direction in air is found by inverting Snell's law; a sun lower
 than the critical angle (48.6° from the zenith under water) has no direction in air, so the light
-of the caustics is limited to :data:`MAX_ZENITH` from the zenith (DESIGN: "the light travels
+of the caustics is limited to :data:`MAX_ZENITH` from the zenith (ARCHITECTURE: "the light travels
 downward along the detected sun direction").
 """
 

@@ -1,6 +1,6 @@
-"""Gerstner waves: the numpy reference of the water surface (paper §3.2, eq. 1; DESIGN item 3).
+"""Gerstner waves: the numpy reference of the water surface (paper §3.2, eq. 1; ARCHITECTURE item 3).
 
-Axes follow DESIGN: the water surface is horizontal, spanned by world **x** and **z**, and the
+Axes follow ARCHITECTURE: the water surface is horizontal, spanned by world **x** and **z**, and the
 wave height is world **y** (added to the plane ``y = water.depth``). The paper writes eq. 1 with
 the surface in (x, y) and the height as the third row; here it reads, for rest position
 ``(x, z)`` on the plane and time ``t``::
@@ -345,7 +345,7 @@ def _crossfade(a: np.ndarray, res: int, band: int, axis: int) -> np.ndarray:
 
 def height_field(waves, size_m: float, resolution: int, t: float = 0.0, tile_fraction: float = 0.9,
                  sampling: str = "world", normal_model: str = "exact"):
-    """Seamlessly tiling height and normal texture of the water surface (§3.2, DESIGN item 3).
+    """Seamlessly tiling height and normal texture of the water surface (§3.2, ARCHITECTURE item 3).
 
     Tiling (the paper: "up-scaling the texture to only use 90 % of the pixels. The unused pixels
     are wrapped to the opposite side of the texture and blended using linear interpolation"),

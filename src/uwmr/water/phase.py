@@ -1,8 +1,8 @@
-"""Henyey-Greenstein phase function for the god rays (paper §3.2 "God Rays", ref. [9]; DESIGN item 9).
+"""Henyey-Greenstein phase function for the god rays (paper §3.2 "God Rays", ref. [9]; ARCHITECTURE item 9).
 
 Convention for ``cos_theta``: ``theta`` is the scattering angle, between the direction the light
 travels before scattering and the direction it travels after scattering (towards the eye).
-In uwmr the sun vector points **towards** the sun (DESIGN's ``sun_direction``/detected
+In uwmr the sun vector points **towards** the sun (ARCHITECTURE's ``sun_direction``/detected
 ``direction``), so sunlight travels along ``-sun``; light reaching the eye along a view ray that
 leaves the camera in direction ``view`` travels along ``-view``. Hence
 
@@ -65,7 +65,7 @@ def henyey_greenstein(cos_theta, g):
 
 
 def sun_phase(view_dir, sun_dir, g):
-    """Henyey-Greenstein weight of sunlight scattered into a view ray (DESIGN item 9).
+    """Henyey-Greenstein weight of sunlight scattered into a view ray (ARCHITECTURE item 9).
 
     Parameters
     ----------

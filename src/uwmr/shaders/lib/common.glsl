@@ -1,4 +1,4 @@
-// Shared constants and conversions. Conventions from DESIGN.md: +Y up, -Z is the centre of the
+// Shared constants and conversions. Conventions from docs/ARCHITECTURE.md: +Y up, -Z is the centre of the
 // equirectangular frame, +X to its right; u = 0.5 + phi / 2pi, v = 0.5 - theta / pi (v from the top).
 const float PI = 3.14159265358979;
 

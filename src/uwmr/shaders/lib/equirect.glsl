@@ -1,4 +1,4 @@
-// Equirectangular output (DESIGN conventions): u = 0.5 + phi / 2pi, v = 0.5 - theta / pi from the top,
+// Equirectangular output (ARCHITECTURE conventions): u = 0.5 + phi / 2pi, v = 0.5 - theta / pi from the top,
 // d = (sin phi cos theta, sin theta, -cos phi cos theta); stereo packs two such images.
 uniform int u_stereo;  // 0 mono, 1 top-bottom (left eye on top), 2 left-right (left eye on the left)
 

@@ -1,4 +1,4 @@
-// Linear blend skinning (uwmr.model.rig, DESIGN "Style we follow"): the object's matrix palette in
+// Linear blend skinning (uwmr.model.rig, ARCHITECTURE "Style we follow"): the object's matrix palette in
 // an RGBA32F texture, one row per matrix holding its top three rows as three texels (PlayCanvas
 // packs a 4x3 matrix the same way; the bottom row of an affine matrix is 0 0 0 1); four
 // influences per vertex, those of weight 0 skipped. Morph targets are blended on the CPU before.
