@@ -222,3 +222,16 @@ def test_the_checks_catch_what_they_forbid(tmp_path):
     assert private_imports(modules, edges) == ["uwmr.api:1 imports _helper from uwmr.render.pipeline",
                                                "uwmr.render.pipeline:3 uses uwmr.api._x"]
     assert third_party_violations(modules, edges, packages) == ["uwmr.api:2 imports ray"]
+
+
+def test_architecture_doc_names_every_shader_and_every_pass():
+    """docs/ARCHITECTURE.md lists each shader file (by its path under shaders/) and each pass of
+    the one schedule, so a newcomer finds where a shader or pass belongs."""
+    from uwmr.render.schedule import PASSES
+
+    doc = (SRC.parent / "docs" / "ARCHITECTURE.md").read_text(encoding="utf-8")
+    shaders = SRC / "uwmr" / "shaders"
+    missing = [str(p.relative_to(shaders)) for p in sorted(shaders.rglob("*"))
+               if p.is_file() and p.suffix in (".vert", ".frag", ".glsl") and str(p.relative_to(shaders)) not in doc]
+    missing += [f"pass {name}" for name in PASSES if f"`{name}`" not in doc]
+    assert not missing, "docs/ARCHITECTURE.md does not name: " + ", ".join(missing)
