@@ -5,7 +5,7 @@ from importlib import resources
 import pytest
 
 from uwmr.gl.utils import set_uniform, strict_uniforms
-from uwmr.render import shaders
+from uwmr.gl import shaders
 
 
 def test_the_suite_runs_with_strict_uniforms():
