@@ -34,7 +34,7 @@ from uwmr.analysis.reference import (
     shape_and_level,
     yaw_panorama,
 )
-from uwmr.analysis.sun import _label_sphere
+from uwmr.analysis.sphere_regions import label_sphere
 
 W, H = 256, 128
 PCS = (95.0, 98.0, 99.5)
@@ -47,7 +47,7 @@ def cues(small: np.ndarray, sun=None) -> dict | None:
     sat = (mx - mn) / np.maximum(mx, 1e-6)
     clipped = y > 0.9
     clipped[H // 2:] = False
-    lab, n = _label_sphere(clipped)
+    lab, n = label_sphere(clipped)
     if n == 0:
         return None
     areas = np.bincount(lab.ravel(), dw.ravel())[1:]

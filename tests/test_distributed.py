@@ -64,7 +64,8 @@ def test_chunk_ranges_cover_the_render_in_order():
 
 
 def test_windowed_sun_is_the_tracker_over_the_last_frames_and_close_to_the_unbounded_average():
-    from uwmr.analysis.sun import SunEstimate, SunTracker
+    from uwmr.analysis.sun_estimate import SunEstimate
+    from uwmr.analysis.sun_tracker import SunTracker
     from uwmr.analysis.sun_window import WINDOW_TOLERANCE, WindowedSunTracker, window_frames
     assert window_frames(0.0) == 1
     assert 0.8 ** window_frames(0.8) <= WINDOW_TOLERANCE < 0.8 ** (window_frames(0.8) - 1)

@@ -5,6 +5,8 @@ Every mistake a user can make (a missing file, a bad parameter, an unreadable vi
 The CLI prints the message and exits non-zero, never with a traceback.
 """
 
+import math
+
 
 def first_line(exc: BaseException) -> str:
     """The first line of an exception's message (its type's name when empty), at most 200 characters:
@@ -51,3 +53,20 @@ class InputWarning(UserWarning):
     def __init__(self, message: str, path=None, count: int = 0, kind: str = ""):
         super().__init__(message)
         self.path, self.count, self.kind = path, count, kind
+
+
+def check_float(name: str, value, lo: float | None = None, hi: float | None = None) -> float:
+    """``value`` as a finite float in ``[lo, hi]`` (a missing bound is open).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``name`` when ``value`` is not a number, not finite or out of range.
+    """
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise ParameterError(f"{name} must be in [{lo}, {hi}], got {value!r}")
+    return v

@@ -20,7 +20,9 @@ from .ibl import (
     sh9_shader_constants,
 )
 from .itm import inverse_tone_map
-from .sun import SunEstimate, SunTracker, detect_sun
+from .sun import detect_sun
+from .sun_estimate import SunEstimate
+from .sun_tracker import SunTracker
 
 __all__ = [
     "detect_sun",

@@ -44,7 +44,9 @@ from scipy import ndimage
 from .color import luminance
 from .equirect import equirect_directions, solid_angles
 from .ibl import radiance_map, sh9_project, sh9_shader_constants
-from .sun import SunDetection, SunEstimate, SunTracker, detect_region
+from .sun import SunDetection, detect_region
+from .sun_estimate import SunEstimate
+from .sun_tracker import SunTracker
 
 #: Removal level ``mu + REMOVAL_K sigma`` down to which the sun's region leaves the IBL.
 REMOVAL_K = 0.25

@@ -72,6 +72,7 @@ import numpy as np
 
 from ..errors import InputError, ParameterError
 from .color import luminance
+from .sphere_regions import label_sphere
 
 __all__ = [
     "inverse_tone_map",
@@ -365,9 +366,6 @@ def sun_like_regions(linear_rgb: np.ndarray, clipped: np.ndarray, rows: int | No
     numpy.ndarray
         ``(rows, W)`` ``float32`` 0/1 weights.
     """
-
-    from .sun import _label_sphere
-
     a = np.clip(np.asarray(linear_rgb, dtype=np.float32)[..., :3], 0.0, 1.0)
     h, w = a.shape[:2]
     rows = h if rows is None else int(rows)
@@ -381,7 +379,7 @@ def sun_like_regions(linear_rgb: np.ndarray, clipped: np.ndarray, rows: int | No
     free &= ~full
     if free.any() and float(np.median(sat[free])) >= SUN_SKY_SATURATION:
         return full[:rows].astype(np.float32)
-    lab, n = _label_sphere(full)
+    lab, n = label_sphere(full)
     if n == 0:
         return np.zeros((rows, w), np.float32)
     # Every region's ring at once: the largest label within ring_deg rows and columns, |dy| + |dx|

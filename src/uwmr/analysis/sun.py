@@ -1,4 +1,7 @@
-r"""Detection of the one dominant light (the sun) in an equirect HDR frame, and its smoothing.
+r"""Detection of the one dominant light (the sun) in an equirect HDR frame.
+
+The result is a :class:`~uwmr.analysis.sun_estimate.SunEstimate`; its smoothing over frames is
+:class:`~uwmr.analysis.sun_tracker.SunTracker`.
 
 The underwater paper (§3.1) adapts MR360 [29]: "instead of detecting many high frequency lights,
 assuming the main light source underwater is the sun and only detecting one light source". Per
@@ -74,121 +77,18 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
-from ..errors import InputError, ParameterError
+from ..errors import InputError, ParameterError, check_float
 from .color import luminance, srgb_to_linear
 from .equirect import downsample_area, downsample_equirect, equirect_directions, solid_angles
 from .itm import expand_highlights
+from .sphere_regions import label_sphere, ring_contrast
+from .sun_estimate import SunEstimate
 
-__all__ = ["SunEstimate", "SunTracker", "detect_sun", "prepare_hdr"]
-
-_STRUCT8 = np.ones((3, 3), dtype=bool)
-
-
-@dataclass(frozen=True)
-class SunEstimate:
-    """One detected (or absent) sun.
-
-    Attributes
-    ----------
-    found : bool
-        Whether a distinct light was found.
-    direction : tuple of float
-        Unit vector towards the light in ARCHITECTURE's world axes; ``(0, 1, 0)`` when not found.
-    elevation_deg, azimuth_deg : float
-        Latitude and longitude of ``direction`` in degrees (ARCHITECTURE's equirect mapping).
-    color : tuple of float
-        Linear RGB normalised to luminance 1; ``(1, 1, 1)`` when not found.
-    intensity : float
-        Irradiance of the region, ``sum Y dOmega`` (0 when not found).
-    solid_angle : float
-        Steradians covered by the region (0 when not found).
-    """
-
-    found: bool
-    direction: tuple[float, float, float] = (0.0, 1.0, 0.0)
-    elevation_deg: float = 90.0
-    azimuth_deg: float = 0.0
-    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    intensity: float = 0.0
-    solid_angle: float = 0.0
-
-    @classmethod
-    def none(cls) -> "SunEstimate":
-        """The "no sun" estimate."""
-        return cls(found=False)
-
-    @classmethod
-    def from_direction(
-        cls,
-        direction,
-        color=(1.0, 1.0, 1.0),
-        intensity: float = 0.0,
-        solid_angle: float = 0.0,
-        found: bool = True,
-    ) -> "SunEstimate":
-        """Build an estimate from a direction, filling elevation and azimuth.
-
-        Parameters
-        ----------
-        direction : array_like
-            Vector towards the light (normalised here).
-        color : array_like
-            Linear RGB (normalised here to luminance 1).
-        intensity, solid_angle : float
-            As the attributes.
-        found : bool
-            As the attribute.
-
-        Returns
-        -------
-        SunEstimate
-        """
-        d = np.asarray(direction, dtype=np.float64)
-        n = float(np.linalg.norm(d))
-        d = d / n if n > 0 else np.array([0.0, 1.0, 0.0])
-        c = np.asarray(color, dtype=np.float64)
-        y = float(luminance(c))
-        c = c / y if y > 0 else np.ones(3)
-        elev = math.degrees(math.asin(float(np.clip(d[1], -1.0, 1.0))))
-        azim = math.degrees(math.atan2(d[0], -d[2]))
-        return cls(
-            found=bool(found),
-            direction=tuple(float(v) for v in d),
-            elevation_deg=float(elev),
-            azimuth_deg=float(azim),
-            color=tuple(float(v) for v in c),
-            intensity=float(intensity),
-            solid_angle=float(solid_angle),
-        )
-
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary (lists instead of tuples).
-
-        Returns
-        -------
-        dict
-        """
-        d = asdict(self)
-        d["direction"] = list(self.direction)
-        d["color"] = list(self.color)
-        return d
-
-
-def _check_float(name: str, value, lo: float | None = None, hi: float | None = None) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise ParameterError(f"{name} must be in [{lo}, {hi}], got {value!r}")
-    return v
+__all__ = ["SunDetection", "detect_region", "detect_sun", "prepare_hdr"]
 
 
 def prepare_hdr(
@@ -261,50 +161,6 @@ def _weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
     return float(v[min(i, v.size - 1)])
 
 
-def _label_sphere(mask: np.ndarray) -> tuple[np.ndarray, int]:
-    """Label 8-connected regions of an equirect mask, merged across the seam and the poles."""
-    lab, n = ndimage.label(mask, structure=_STRUCT8)
-    if n <= 1:
-        return lab, n
-    left, right = lab[:, 0], lab[:, -1]
-    pairs = [np.stack([left, right], 1)]
-    pairs.append(np.stack([left[1:], right[:-1]], 1))  # diagonal neighbours across the seam
-    pairs.append(np.stack([left[:-1], right[1:]], 1))
-    # Every pixel of the top (bottom) row lies within one row-height of the pole, so regions
-    # touching it meet there.
-    for row in (lab[0], lab[-1]):
-        ids = np.unique(row[row > 0])
-        if ids.size > 1:
-            pairs.append(np.stack([np.full(ids.size - 1, ids[0]), ids[1:]], 1))
-    p = np.concatenate(pairs)
-    p = p[(p[:, 0] > 0) & (p[:, 1] > 0) & (p[:, 0] != p[:, 1])]
-    if p.size == 0:
-        return lab, n
-    graph = coo_matrix((np.ones(len(p)), (p[:, 0], p[:, 1])), shape=(n + 1, n + 1))
-    ncomp, comp = connected_components(graph, directed=False)
-    # Cyclic shift of the component ids so the background (label 0) stays 0; the merged
-    # regions are then numbered 1..ncomp-1.
-    remap = ((comp - comp[0]) % ncomp).astype(lab.dtype)
-    return remap[lab], int(ncomp - 1)
-
-
-def _ring_contrast(
-    y: np.ndarray, dw: np.ndarray, region: np.ndarray, region_mean: float, ring_deg: float
-) -> float:
-    """Region mean luminance over the mean of the ring of width ``ring_deg`` around it."""
-    h, w = region.shape
-    r = max(1, int(round(ring_deg * h / 180.0)))
-    # Work on the rows the dilated region can reach; longitude wraps, latitude does not.
-    rows = np.nonzero(region.any(axis=1))[0]
-    r0, r1 = max(rows[0] - r, 0), min(rows[-1] + r + 1, h)
-    sub = region[r0:r1]
-    dil = ndimage.maximum_filter(sub, size=(2 * r + 1, 2 * r + 1), mode=("nearest", "wrap"))
-    ring = dil & ~sub
-    wr = dw[r0:r1][ring]
-    if wr.size == 0:
-        return math.inf
-    ring_mean = float((y[r0:r1][ring] * wr).sum(dtype=np.float64) / wr.sum(dtype=np.float64))
-    return region_mean / max(ring_mean, 1e-12)
 
 
 @dataclass(frozen=True)
@@ -351,7 +207,7 @@ def _detect_hdr(
     mask = y > thr
     if not mask.any():
         return none("no pixel above threshold")
-    lab, n = _label_sphere(mask)
+    lab, n = label_sphere(mask)
     energy = np.bincount(lab.ravel(), weights=yd.ravel(), minlength=n + 1)
     energy[0] = -1.0
     best = int(np.argmax(energy))
@@ -372,7 +228,7 @@ def _detect_hdr(
         if contrast < min_contrast:
             reject = f"brightest region only {contrast:.2f}x the median luminance"
         else:
-            local = _ring_contrast(y, dw, region, e / omega, ring_deg)
+            local = ring_contrast(y, dw, region, e / omega, ring_deg)
             if local < min_local_contrast:
                 reject = f"brightest region only {local:.2f}x its surroundings"
     if reject is not None:
@@ -434,13 +290,13 @@ def _small_sun(hdr, y, dw, thr, ring_deg, min_peak_contrast, max_area=0.01):
     """
     h, w = y.shape
     peak = np.unravel_index(int(np.argmax(y)), y.shape)
-    lab, _ = _label_sphere(y > max(thr, 0.25 * float(y[peak])))
+    lab, _ = label_sphere(y > max(thr, 0.25 * float(y[peak])))
     core = lab == lab[peak]
     omega = float(dw[core].sum(dtype=np.float64))
     if not core.any() or omega > max_area * 4.0 * math.pi:
         return None
     e = float((y * dw)[core].sum(dtype=np.float64))
-    local = _ring_contrast(y, dw, core, e / omega, ring_deg)
+    local = ring_contrast(y, dw, core, e / omega, ring_deg)
     if local < min_peak_contrast:
         return None
     ring_mean = (e / omega) / local
@@ -462,10 +318,10 @@ def detect_region(
     max_area: float = 0.1,
 ) -> SunDetection:
     """:func:`detect_sun` with the winning region, threshold and analysed HDR image kept."""
-    sigma_k = _check_float("sigma_k", sigma_k, 0.0, 100.0)
-    min_contrast = _check_float("min_contrast", min_contrast, 0.0, 1e9)
-    min_local_contrast = _check_float("min_local_contrast", min_local_contrast, 0.0, 1e9)
-    max_area = _check_float("max_area", max_area, 0.0, 1.0)
+    sigma_k = check_float("sigma_k", sigma_k, 0.0, 100.0)
+    min_contrast = check_float("min_contrast", min_contrast, 0.0, 1e9)
+    min_local_contrast = check_float("min_local_contrast", min_local_contrast, 0.0, 1e9)
+    max_area = check_float("max_area", max_area, 0.0, 1.0)
     hdr = prepare_hdr(image, itm=itm, max_luminance=max_luminance, work_width=work_width)
     return _detect_hdr(
         hdr,
@@ -525,82 +381,3 @@ def detect_sun(
         min_local_contrast=min_local_contrast,
         max_area=max_area,
     ).estimate
-
-
-class SunTracker:
-    """Temporal smoothing of per-frame sun estimates so the light does not jitter.
-
-    Direction is smoothed by normalised lerp (an exponential moving average on the sphere),
-    colour, intensity and solid angle by an exponential moving average:
-    ``state = smoothing * state + (1 - smoothing) * new``. A found sun after a not-found one,
-    or a jump larger than ``snap_deg`` (a cut in the video), is adopted at once. After a miss the
-    last sun is kept for ``hold_frames`` frames, then "not found" is reported.
-
-    Parameters
-    ----------
-    smoothing : float
-        Weight of the previous state, in [0, 1); 0 disables smoothing.
-    hold_frames : int
-        Number of consecutive misses that still report the last sun.
-    snap_deg : float
-        Jumps of more than this many degrees are adopted without smoothing.
-    """
-
-    def __init__(self, smoothing: float = 0.8, hold_frames: int = 5, snap_deg: float = 45.0):
-        self.smoothing = _check_float("smoothing", smoothing, 0.0, 0.999999)
-        if not isinstance(hold_frames, (int, np.integer)) or hold_frames < 0:
-            raise ParameterError(f"hold_frames must be an integer >= 0, got {hold_frames!r}")
-        self.hold_frames = int(hold_frames)
-        self.snap_deg = _check_float("snap_deg", snap_deg, 0.0, 180.0)
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget the history."""
-        self._state: SunEstimate | None = None
-        self._misses = 0
-
-    @property
-    def current(self) -> SunEstimate:
-        """The last reported estimate (not found before any sun was seen)."""
-        return self._state if self._state is not None else SunEstimate.none()
-
-    def update(self, estimate: SunEstimate) -> SunEstimate:
-        """Feed one frame's estimate and get the smoothed one.
-
-        Parameters
-        ----------
-        estimate : SunEstimate
-            This frame's detection.
-
-        Returns
-        -------
-        SunEstimate
-            The smoothed estimate.
-        """
-        if not isinstance(estimate, SunEstimate):
-            raise ParameterError(f"SunTracker.update needs a SunEstimate, got {type(estimate).__name__}")
-        if not estimate.found:
-            self._misses += 1
-            if self._state is not None and self._misses <= self.hold_frames:
-                return self._state
-            self._state = None
-            return SunEstimate.none()
-        self._misses = 0
-        prev = self._state
-        new_d = np.asarray(estimate.direction, dtype=np.float64)
-        if prev is None:
-            self._state = SunEstimate.from_direction(
-                new_d, estimate.color, estimate.intensity, estimate.solid_angle
-            )
-            return self._state
-        old_d = np.asarray(prev.direction, dtype=np.float64)
-        angle = math.degrees(math.acos(float(np.clip(np.dot(old_d, new_d), -1.0, 1.0))))
-        s = 0.0 if angle > self.snap_deg else self.smoothing
-        d = s * old_d + (1.0 - s) * new_d
-        if np.linalg.norm(d) < 1e-9:  # opposite directions: take the new one
-            d = new_d
-        col = s * np.asarray(prev.color) + (1.0 - s) * np.asarray(estimate.color)
-        inten = s * prev.intensity + (1.0 - s) * estimate.intensity
-        omega = s * prev.solid_angle + (1.0 - s) * estimate.solid_angle
-        self._state = SunEstimate.from_direction(d, col, inten, omega)
-        return self._state

@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .sun import SunEstimate, SunTracker
+from .sun_estimate import SunEstimate
+from .sun_tracker import SunTracker
 
 #: Weight below which the frames before the window are left out (one 8-bit level).
 WINDOW_TOLERANCE = 1.0 / 256.0
