@@ -99,7 +99,7 @@ def _codec_note(scene) -> str:
     """Which encoder (and, for a video source, decoder) a render uses and why, for the progress
     output: ``encode: HEVC 8-bit, libx265 (software): no working NVENC (...)``."""
     from .export import decoder_for, encoding_for
-    from .video.reader import STILL_EXTENSIONS
+    from .video.file_kinds import STILL_EXTENSIONS
     text = f"encode: {encoding_for(scene).describe()}"
     if scene.video.path and Path(scene.video.path).suffix.lower() not in STILL_EXTENSIONS:
         decoder, why = decoder_for(scene)

@@ -67,7 +67,7 @@ def open_video(scene: Scene, packed: bool = False):
         raise ParameterError(f"{scene.where('video.path')}: the scene has no video; pass --video or set "
                              "video.path")
     try:
-        from .video.reader import STILL_EXTENSIONS
+        from .video.file_kinds import STILL_EXTENSIONS
         # A still is read once, in software: video.decode is for videos.
         still = Path(scene.video.path).suffix.lower() in STILL_EXTENSIONS
         decode = "software" if still else decoder_for(scene)[0]

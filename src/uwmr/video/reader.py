@@ -1,9 +1,7 @@
 """Reading 360° video files and still images as frames addressed by time.
 
-Videos are decoded with PyAV. Still images are one-frame sources: JPEG and 8-bit PNG through Pillow,
-16-bit PNG, Radiance ``.hdr`` and OpenEXR ``.exr`` through FFmpeg's own image decoders (imageio has
-no float ``.hdr`` reader without the FreeImage plugin; FFmpeg's ``hdr`` and ``exr`` decoders give
-exact float32 values).
+Videos are decoded with PyAV here; still images are one-frame sources read by
+:mod:`uwmr.video.still_image`, and every path is checked first by :mod:`uwmr.video.file_kinds`.
 
 Bad input, and what happens to it (the messages are one line and start with the path):
 
@@ -25,7 +23,7 @@ Bad input, and what happens to it (the messages are one line and start with the 
   the previous good frame stays on screen; they are counted in `VideoSource.replaced_frames` and
   reported by one :class:`InputWarning` when the source is closed.
 - NaN and Inf in an HDR still: handled, NaN and -Inf become 0, +Inf the largest finite value (at
-  most `HDR_MAX`); counted in `VideoSource.non_finite_values` and reported by one
+  most `uwmr.video.still_image.HDR_MAX`); counted in `VideoSource.non_finite_values` and reported by one
   :class:`InputWarning`. Then every value is clamped to [0, `HDR_MAX`] (1e9: the GPU's linear textures are 32-bit
   floats, which hold a real sun, e.g. quarry_01_1k.hdr's 86528, beyond a half float's 65504; the
   clamp keeps RGBE's 1e38 from overflowing the analysis; negative light is 0), counted in
@@ -34,60 +32,27 @@ Bad input, and what happens to it (the messages are one line and start with the 
 
 from __future__ import annotations
 
-import queue
-import threading
 import warnings
 from pathlib import Path
 
 import av
 import numpy as np
-from PIL import Image, ImageOps
 
 from uwmr.errors import InputError, InputWarning
+from uwmr.video.file_kinds import HDR_EXTENSIONS, STILL_EXTENSIONS, check_file, decoder_reason
 from uwmr.video.spherical import STEREO_MODES
+from uwmr.video.still_image import read_still
 
-STILL_EXTENSIONS = {".jpg", ".jpeg", ".png", ".hdr", ".exr"}
-VIDEO_EXTENSIONS = {".mp4", ".mov", ".mkv", ".webm", ".m4v", ".avi"}
-HDR_EXTENSIONS = {".hdr", ".exr"}
+__all__ = ["EYES", "LAYOUTS", "MIN_HEIGHT", "MIN_WIDTH", "VideoSource"]
+
 LAYOUTS = STEREO_MODES  # the stereo packings a source can have (the st3d box's modes)
 EYES = ("left", "right")
 
 #: The smallest frame (one eye, pixels) that is rendered; below it a source is refused.
 MIN_WIDTH, MIN_HEIGHT = 16, 8
-#: The largest value of a linear HDR still: the largest finite half float (the GPU texture format).
-HDR_MAX = 1.0e9  # far above any sun in file units; its squares stay finite in float32 sums
-
-# What the first bytes say a file is, and the extensions for each kind.
-_KIND_NAMES = {"image": "a JPEG or PNG image", "hdr": "a Radiance HDR image", "exr": "an OpenEXR image",
-               "video": "a video"}
-_KIND_SUFFIX = {"image": ".jpg or .png", "hdr": ".hdr", "exr": ".exr", "video": ".mp4 (or .mov/.mkv/.webm)"}
-_SUFFIX_KIND = {".jpg": "image", ".jpeg": "image", ".png": "image", ".hdr": "hdr", ".exr": "exr",
-                **{s: "video" for s in VIDEO_EXTENSIONS}}
-_QUICKTIME_ATOMS = (b"ftyp", b"moov", b"mdat", b"wide", b"free", b"skip", b"pnot")
-
-
-def sniff(head: bytes):
-    """The kind of file its first bytes show: "image" (JPEG, PNG), "hdr", "exr", "video" or None."""
-    if head.startswith(b"\xff\xd8\xff") or head.startswith(b"\x89PNG\r\n\x1a\n"):
-        return "image"
-    if head.startswith((b"#?RADIANCE", b"#?RGBE")):
-        return "hdr"
-    if head.startswith(b"\x76\x2f\x31\x01"):
-        return "exr"
-    if head[4:8] in _QUICKTIME_ATOMS or head.startswith(b"\x1a\x45\xdf\xa3") or \
-            (head.startswith(b"RIFF") and head[8:12] == b"AVI "):
-        return "video"
-    return None
-
 
 # Decoding forward through this many seconds is cheaper than a seek to a keyframe and decoding from there.
 _MAX_FORWARD_DECODE_S = 2.0
-
-
-def decoder_reason(exc: BaseException) -> str:
-    """A short, one-line reason from a decoder exception."""
-    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
-    return " ".join(str(text).split())
 
 
 class VideoSource:
@@ -172,11 +137,15 @@ class VideoSource:
         self.truncated_at = None
         self._pending = None    # a warning about the still, issued when it has passed the checks
 
-        suffix = self._check_file()
+        suffix, head = check_file(self.path)
         self.is_still = suffix in STILL_EXTENSIONS
         self.is_linear = suffix in HDR_EXTENSIONS
         if self.is_still:
-            frame = self._read_still(suffix)
+            still = read_still(self.path, suffix, png=head.startswith(b"\x89PNG"))
+            self.non_finite_values, self.clamped_values = still.non_finite_values, still.clamped_values
+            self._pending = still.warning
+            frame = self._still = self._select_eye(still.rgba)
+            self._still.flags.writeable = False
             self.fps, self.duration, self.frame_count = 30.0, 0.0, 1
         else:
             frame = self._open_video()
@@ -198,112 +167,6 @@ class VideoSource:
             warnings.warn(self._pending, stacklevel=2)
 
     # ----------------------------------------------------------------------------------- opening
-    def _check_file(self) -> str:
-        """Check that the path is a non-empty file of a known type; return its lower-case suffix."""
-        if not self.path.exists():
-            raise InputError(f"{self.path}: no such file")
-        if self.path.is_dir():
-            raise InputError(f"{self.path}: is a folder, expected a video file or still image")
-        suffix = self.path.suffix.lower()
-        try:
-            with open(self.path, "rb") as f:
-                head = f.read(16)
-        except OSError as exc:
-            raise InputError(f"{self.path}: cannot be opened: {decoder_reason(exc)}") from None
-        kind = sniff(head)
-        if suffix not in STILL_EXTENSIONS | VIDEO_EXTENSIONS:
-            supported = " ".join(sorted(STILL_EXTENSIONS | VIDEO_EXTENSIONS))
-            hint = f"; the content looks like {_KIND_NAMES[kind]}: rename it to {_KIND_SUFFIX[kind]}" if kind else ""
-            raise InputError(f"{self.path}: unsupported file type {suffix or '(none)'!r}, expected one of "
-                             f"{supported}{hint}")
-        if not head:
-            raise InputError(f"{self.path}: file is empty (0 bytes)")
-        expected = _SUFFIX_KIND[suffix]
-        if kind is not None and kind != expected:
-            raise InputError(f"{self.path}: the content is {_KIND_NAMES[kind]}, but the name ends in {suffix}, "
-                             f"which is for {_KIND_NAMES[expected].split(' ', 1)[1]}s; "
-                             f"rename it to {_KIND_SUFFIX[kind]}")
-        self._png = head.startswith(b"\x89PNG")
-        return suffix
-
-    def _read_still(self, suffix: str) -> np.ndarray:
-        if suffix in HDR_EXTENSIONS or (self._png and self._png_bit_depth() == 16):
-            frame = self._read_still_ffmpeg()
-        else:
-            try:
-                # A 16K panorama is a photo, not a decompression bomb: no warning below Pillow's limit.
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-                    with Image.open(self.path) as image:
-                        frame = np.array(ImageOps.exif_transpose(image).convert("RGBA"))
-            except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
-                raise InputError(f"{self.path}: cannot be read as an image: {decoder_reason(exc)}") from None
-            frame[..., 3] = 255
-        self._still = self._select_eye(frame)
-        self._still.flags.writeable = False
-        return self._still
-
-    def _png_bit_depth(self) -> int:
-        # The IHDR chunk always comes first: 8-byte signature, length, type, width, height, bit depth.
-        try:
-            with open(self.path, "rb") as f:
-                header = f.read(25)
-        except OSError:
-            return 8  # Pillow then reports why the file cannot be read
-        return header[24] if len(header) == 25 and header[12:16] == b"IHDR" else 8
-
-    def _read_still_ffmpeg(self) -> np.ndarray:
-        """Decode a float HDR image or a 16-bit PNG with FFmpeg's image decoders."""
-        what = "an HDR image" if self.is_linear else "a 16-bit PNG"
-        try:
-            with av.open(str(self.path)) as container:
-                frame = next(container.decode(video=0), None)
-                if frame is None:
-                    raise InputError(f"{self.path}: cannot be read as {what}: it holds no image")
-                if not self.is_linear:
-                    rgba16 = frame.to_ndarray(format="rgba64le").astype(np.uint32)
-                    # Round to the nearest 8-bit value (x * 255 / 65535) rather than dropping the low byte.
-                    rgba = ((rgba16 * 255 + 32767) // 65535).astype(np.uint8)
-                    rgba[..., 3] = 255
-                    return rgba
-                # The native float layout: swscale clamps float grey to [0, 1] when converting.
-                pixels = frame.to_ndarray()
-        except (av.FFmpegError, OSError, ValueError, IndexError) as exc:
-            if self.path.suffix.lower() != ".hdr":
-                raise InputError(f"{self.path}: cannot be read as {what}: {decoder_reason(exc)}") from None
-            from .rgbe import read_rgbe  # FFmpeg refuses some valid RGBE files (Poly Haven's)
-
-            try:
-                pixels = read_rgbe(self.path)
-            except InputError:  # not RGBE either: FFmpeg's reason, as before
-                raise InputError(f"{self.path}: cannot be read as {what}: {decoder_reason(exc)}") from None
-        if pixels.dtype.kind != "f":
-            raise InputError(f"{self.path}: expected float pixels in an HDR image, got {frame.format.name}")
-        if pixels.ndim == 2:
-            pixels = pixels[..., None]  # grey: broadcast to R, G and B below
-        rgba = np.ones((*pixels.shape[:2], 4), np.float32)
-        rgba[..., :3] = pixels[..., :3]
-        return self._replace_non_finite(rgba)
-
-    def _replace_non_finite(self, rgba: np.ndarray) -> np.ndarray:
-        """Replace NaN and -Inf by 0 and +Inf by the largest finite value (warning once), then clamp
-        to [0, `HDR_MAX`] (silently)."""
-        rgb = rgba[..., :3]
-        bad = ~np.isfinite(rgb)
-        self.non_finite_values = int(np.count_nonzero(bad))
-        if self.non_finite_values:
-            finite = rgb[~bad]
-            peak = min(float(finite.max()), HDR_MAX) if finite.size else 0.0
-            np.nan_to_num(rgb, copy=False, nan=0.0, posinf=peak, neginf=0.0)
-            self._pending = InputWarning(  # issued once the frame has passed the checks
-                f"{self.path}: {self.non_finite_values} NaN/Inf values replaced (NaN and -Inf by 0, +Inf by {peak:g})",
-                self.path, self.non_finite_values, "non_finite")
-        del bad
-        self.clamped_values = int(np.count_nonzero((rgb < 0.0) | (rgb > HDR_MAX)))
-        if self.clamped_values:
-            np.clip(rgb, 0.0, HDR_MAX, out=rgb)
-        return rgba
-
     def _hwaccel(self):
         """PyAV's CUDA hwaccel for ``decode = "cuda"`` (frames come back in system memory), else None."""
         if self.decode != "cuda":
@@ -555,84 +418,3 @@ class VideoSource:
         kind = "still" if self.is_still else f"{self.fps:.3f} fps, {self.duration:.3f} s"
         return f"VideoSource({str(self.path)!r}, {self.width}x{self.height}, {kind}, layout={self.layout!r})"
 
-
-class _Failure:
-    """An exception raised on the prefetch thread, carried to the consumer."""
-
-    def __init__(self, exc: BaseException):
-        self.exc = exc
-
-
-_DONE = object()
-
-
-class FramePrefetcher:
-    """Decodes frames for a known list of times on a background thread so decoding overlaps rendering.
-
-    Parameters
-    ----------
-    source : VideoSource
-        The source to read; do not call its `frame_at` from elsewhere while the prefetcher runs.
-    times : sequence of float
-        The times to decode, in the order they will be consumed.
-    depth : int
-        How many decoded frames may wait in the queue.
-
-    Examples
-    --------
-    >>> with FramePrefetcher(source, [i / 30 for i in range(300)]) as frames:  # doctest: +SKIP
-    ...     for t, frame in frames:
-    ...         render(t, frame)
-    """
-
-    def __init__(self, source: VideoSource, times, depth: int = 4):
-        self._source = source
-        self._queue: queue.Queue = queue.Queue(maxsize=max(1, depth))
-        self._stop = threading.Event()
-        self._thread = threading.Thread(
-            target=self._run, args=(list(times),), name="uwmr-frame-prefetch", daemon=True
-        )
-        self._thread.start()
-
-    def _run(self, times) -> None:
-        try:
-            for t in times:
-                if not self._put((t, self._source.frame_at(t))):
-                    return
-            self._put(_DONE)
-        except BaseException as exc:  # re-raised in the consumer
-            self._put(_Failure(exc))
-
-    def _put(self, item) -> bool:
-        """Queue an item, giving up when the prefetcher is closed; return whether it was queued."""
-        while not self._stop.is_set():
-            try:
-                self._queue.put(item, timeout=0.05)
-                return True
-            except queue.Full:
-                pass
-        return False
-
-    def __iter__(self):
-        """Yield (t, frame) in the order of `times`; re-raise any error the thread hit."""
-        try:
-            while not self._stop.is_set():
-                item = self._queue.get()
-                if item is _DONE:
-                    return
-                if isinstance(item, _Failure):
-                    raise item.exc
-                yield item
-        finally:
-            self.close()
-
-    def close(self) -> None:
-        """Stop the thread and wait for it; safe to call at any time and more than once."""
-        self._stop.set()
-        self._thread.join()
-
-    def __enter__(self) -> FramePrefetcher:
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        self.close()

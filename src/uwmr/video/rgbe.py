@@ -1,7 +1,7 @@
 """A Radiance RGBE (.hdr) decoder for the files FFmpeg's decoder refuses.
 
 FFmpeg's ``hdr`` decoder rejects some valid files (three of the Poly Haven panoramas of the test
-data: "Invalid argument"), so :class:`uwmr.video.reader.VideoSource` falls back to this one.
+data: "Invalid argument"), so :func:`uwmr.video.still_image.read_still` falls back to this one.
 Format: Greg Ward, "Real Pixels" (Graphics Gems II, 1991) and the Radiance file-format notes: a
 text header ending in an empty line, a resolution line ``-Y H +X W``, then scanlines, each flat
 ``RGBE`` quadruples or, for ``8 <= W < 32768``, "new" run-length encoded: ``2 2 W_hi W_lo`` then

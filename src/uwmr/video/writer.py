@@ -16,7 +16,7 @@ import numpy as np
 from av.video.reformatter import VideoReformatter
 
 from uwmr.errors import InputError, ParameterError
-from uwmr.video.reader import decoder_reason
+from uwmr.video.file_kinds import decoder_reason
 from uwmr.video.spherical import STEREO_MODES, inject_spherical
 
 # Audio codecs that MP4 players play, copied as they are. Anything else is transcoded to AAC: MP4
