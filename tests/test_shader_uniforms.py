@@ -4,8 +4,8 @@ from importlib import resources
 
 import pytest
 
-from uwmr.gl.utils import set_uniform, strict_uniforms
 from uwmr.gl import shaders
+from uwmr.gl.utils import set_uniform, strict_uniforms
 
 
 def test_the_suite_runs_with_strict_uniforms():
