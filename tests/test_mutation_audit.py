@@ -169,7 +169,8 @@ def test_expansion_gain_in_the_horizon_band_is_scaled_by_the_latitude_weight():
     lat = 90.0 - (np.arange(h) + 0.5) * 180.0 / h
     img = np.full((h, w, 3), 0.2, np.float32)
     img[(lat > -12) & (lat < 20)] = 1.0
-    g = brightness_enhancement(img, max_gain=8.0, sigma_deg=1.0, blend_deg=5.0)
+    g = brightness_enhancement(img, max_gain=8.0, sigma_deg=1.0, blend_deg=5.0,
+                              evidence=False)  # the latitude weight alone, not the sun-or-not evidence
     band = np.abs(lat) < 6
     s = np.clip((lat[band] + 5.0) / 10.0, 0.0, 1.0)
     want = 1.0 + 7.0 * s * s * (3 - 2 * s)
