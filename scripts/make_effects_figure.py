@@ -1,5 +1,6 @@
 """Regenerate docs/effects.png: one frame of the demo with no underwater effects (MR360), each effect
-alone, and all together (the paper's Figure 1), plus the caustics under a sun behind the camera.
+alone, and all together (the paper's Figure 1), plus the caustics under a sun behind the camera,
+and a crop close to a fish with camera matching off and on (issue 19).
 
 Run from the repository root: ``.venv/bin/python scripts/make_effects_figure.py [--time T] [--size WxH]``.
 """
@@ -33,6 +34,13 @@ PANELS = [("MR360 (no underwater effects)", "mr360", (), []),
           ("caustics, manual sun behind the camera", "underwater", ("caustics",), SUN_BEHIND)]
 
 
+def labelled(tile, label: str):
+    draw = ImageDraw.Draw(tile)
+    draw.rectangle((0, 0, 8 + 7 * len(label), 18), fill=(0, 0, 0))
+    draw.text((4, 3), label, fill=(255, 255, 255))
+    return tile
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--time", type=float, default=1.0, help="demo time in seconds (default 1)")
@@ -43,26 +51,36 @@ def main() -> int:
     parser.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "effects.png")
     args = parser.parse_args()
     ctx = create_context()
-    tiles = []
-    for label, mode, only, extra in PANELS:
-        scene = api.build_scene(size=args.size, mode=mode, overrides=args.overrides + extra)
+
+    def render(size, mode, overrides, only):
+        scene = api.build_scene(size=size, mode=mode, overrides=args.overrides + overrides)
         for e in EFFECTS:
             apply_override(scene, f"{e}.enabled={str(e in only).lower()}")
         with api.open_video(scene) as src:
             renderer = Renderer(ctx, scene)
             try:
-                img = renderer.render(src.frame_at(args.time), args.time)[..., :3]
+                return renderer.render(src.frame_at(args.time), args.time)[..., :3]
             finally:
                 renderer.release()
-        tile = Image.fromarray(np.ascontiguousarray(img))
-        draw = ImageDraw.Draw(tile)
-        draw.rectangle((0, 0, 8 + 7 * len(label), 18), fill=(0, 0, 0))
-        draw.text((4, 3), label, fill=(255, 255, 255))
-        tiles.append(tile)
+
+    tiles = [labelled(Image.fromarray(np.ascontiguousarray(render(args.size, mode, extra, only))), label)
+             for label, mode, only, extra in PANELS]
     w, h = tiles[0].size
-    sheet = Image.new("RGB", (4 * w, 2 * h))
-    for i, tile in enumerate(tiles):
+    # Camera matching (issue 19): the whole look at twice the panel size, off and on, a w x h/2 crop
+    # around the fish the matching changed most (the median of its changed pixels), shown at 2x.
+    big = f"{2 * w}x{2 * h}"
+    off, on = (render(big, "underwater", [f"camera_match.mode={m}"], EFFECTS) for m in ("off", "auto"))
+    ys, xs = np.nonzero(np.abs(on.astype(int) - off.astype(int)).max(axis=2) > 8)
+    y0 = int(np.clip(np.median(ys) - h // 4, 0, 2 * h - h // 2))
+    x0 = int(np.clip(np.median(xs) - w // 2, 0, 2 * w - w))
+    for img, label in ((off, "camera matching off (crop, 4x)"), (on, "camera matching on: the footage's blur and grain")):
+        crop = Image.fromarray(np.ascontiguousarray(img[y0:y0 + h // 2, x0:x0 + w])).resize((2 * w, h), Image.NEAREST)
+        tiles.append(labelled(crop, label))
+    sheet = Image.new("RGB", (4 * w, 3 * h))
+    for i, tile in enumerate(tiles[:8]):
         sheet.paste(tile, ((i % 4) * w, (i // 4) * h))
+    sheet.paste(tiles[8], (0, 2 * h))
+    sheet.paste(tiles[9], (2 * w, 2 * h))
     sheet.save(args.output, optimize=True)
     print(f"wrote {args.output}")
     return 0
