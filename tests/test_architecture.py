@@ -19,7 +19,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: The layers, bottom first. A unit imports only units of lower layers.
 LAYERS = [
     ["uwmr.errors"],
-    ["uwmr", "uwmr.procinfo"],                               # the package root: version, UwmrError
+    ["uwmr", "uwmr.procinfo", "uwmr.atomic"],                # the package root; whole-or-nothing files
     ["uwmr.scene"],                                          # the parameter schema, TOML in and out
     ["uwmr.animation", "uwmr.gl", "uwmr.video", "uwmr.model"],
     ["uwmr.analysis", "uwmr.placement", "uwmr.interaction"],  # light from the frame; models laid out; feed, grab

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import write_atomically
 from .errors import InputError, ParameterError
 from .export import (
     check_output,
@@ -267,14 +268,7 @@ def write_textures(scene: Scene, out_dir, t: float = 0.0, ctx=None) -> dict:
     written = {}
 
     def put(path: Path, write) -> None:
-        tmp = path.with_name(f".{path.name}.part")
-        try:
-            write(tmp)
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-        written[path.name] = path
+        written[path.name] = write_atomically(path, write)
 
     for name, a in textures.items():
         if name == "sun":

@@ -186,21 +186,25 @@ def cmd_demo(args) -> int:
     return 0
 
 
-#: The parameters detect-sun reads (the rest of a scene does not change what it finds).
-def cmd_detect_sun(args) -> int:
-    from .analysis import detect_sun
+def _frame_of(args, command: str, keys: tuple):
+    """(scene, RGB frame at --time) of a one-frame command on a video (detect-sun, camera): only
+    the ``keys`` may be --set; --layout is an alias of --set video.layout=... (as for still)."""
     from .api import build_scene, check_time, open_video
     _check_time("--time", args.time)
     for text in args.overrides:
-        if text.split("=", 1)[0].strip() not in DETECT_SUN_KEYS:
-            raise ParameterError(f"--set {text.split('=', 1)[0].strip()}: detect-sun reads only "
-                                 f"{', '.join(DETECT_SUN_KEYS)}")
-    # The same scene rules as still: --layout is an alias of --set video.layout=...
+        if text.split("=", 1)[0].strip() not in keys:
+            raise ParameterError(f"--set {text.split('=', 1)[0].strip()}: {command} reads only "
+                                 f"{', '.join(keys)}")
     layout = [f"video.layout={args.layout}"] if args.layout else []
     scene = build_scene(None, video=args.input, overrides=layout + args.overrides)
     with open_video(scene) as source:
         check_time(scene, source, args.time)
-        image = source.frame_at(scene.video.start + args.time)[..., :3]
+        return scene, source.frame_at(scene.video.start + args.time)[..., :3]
+
+
+def cmd_detect_sun(args) -> int:
+    from .analysis import detect_sun
+    scene, image = _frame_of(args, "detect-sun", DETECT_SUN_KEYS)
     L = scene.lighting
     sun = detect_sun(image, itm=L.itm and not args.no_itm, max_luminance=L.itm_max_luminance,
                      sigma_k=L.sun_threshold_sigma)
@@ -227,17 +231,7 @@ def cmd_detect_sun(args) -> int:
 def cmd_camera(args) -> int:
     """The footage's grain and blur (issue 19), as camera matching estimates them."""
     from .analysis.camera_match import estimate_camera
-    from .api import build_scene, check_time, open_video
-    _check_time("--time", args.time)
-    for text in args.overrides:
-        if text.split("=", 1)[0].strip() not in CAMERA_KEYS:
-            raise ParameterError(f"--set {text.split('=', 1)[0].strip()}: camera reads only "
-                                 f"{', '.join(CAMERA_KEYS)}")
-    layout = [f"video.layout={args.layout}"] if args.layout else []
-    scene = build_scene(None, video=args.input, overrides=layout + args.overrides)
-    with open_video(scene) as source:
-        check_time(scene, source, args.time)
-        image = source.frame_at(scene.video.start + args.time)[..., :3]
+    _, image = _frame_of(args, "camera", CAMERA_KEYS)
     est = estimate_camera(image)
     levels = (64.0, 128.0, 192.0)
     if args.json:

@@ -9,6 +9,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, get_type_hints
 
+from ..atomic import write_atomically
 from ..errors import InputError, ParameterError
 from .schema import EQUIRECT_ASPECT, SECTIONS, ObjectParams, Scene
 
@@ -221,13 +222,7 @@ def save_scene(scene: Scene, path) -> None:
     renamed); its file paths are rewritten so that they resolve from the new file's folder."""
     path = Path(path)
     text = dump_scene(relocated(scene, path.resolve().parent))
-    tmp = path.with_name(f".{path.name}.part")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def apply_override(scene: Scene, text: str, check: bool = True) -> None:

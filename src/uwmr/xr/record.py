@@ -15,6 +15,7 @@ import json
 import os
 from pathlib import Path
 
+from ..atomic import write_atomically
 from ..errors import InputError
 
 EYE_NAMES = ("left", "right")
@@ -34,16 +35,6 @@ def check_record_dir(path) -> Path:
     return path
 
 
-def _atomic(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.part{path.suffix}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 class Recorder:
     """Writes one recorded frame at a time into ``folder``."""
 
@@ -58,10 +49,12 @@ class Recorder:
         from PIL import Image
         stem = f"frame_{self.count:05d}"
         for name, image in zip(EYE_NAMES, images):
-            _atomic(self.folder / f"{stem}_{name}.png",
-                    lambda tmp, image=image: Image.fromarray(image).save(tmp, format="PNG"))
+            write_atomically(self.folder / f"{stem}_{name}.png",
+                             lambda tmp, image=image: Image.fromarray(image).save(tmp, format="PNG"),
+                             keep_suffix=True)
         meta = {"display_time": int(display_time), "video_time": float(video_time),
                 "views": [dict(eye=name, **eye.to_dict()) for name, eye in zip(EYE_NAMES, eyes)],
                 "hands": [hand.to_dict() for hand in hands]}
-        _atomic(self.folder / f"{stem}.json", lambda tmp: tmp.write_text(json.dumps(meta, indent=1)))
+        write_atomically(self.folder / f"{stem}.json", lambda tmp: tmp.write_text(json.dumps(meta, indent=1)),
+                         keep_suffix=True)
         self.count += 1
