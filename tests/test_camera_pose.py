@@ -113,6 +113,7 @@ def test_half_a_frustum_draws_half_the_view_through_every_pass(ctx, godrays):
     marched at a fifth of the resolution, on a grid that the half view shifts: within a few levels)."""
     scene = api.build_scene(mode="underwater", size="320x180")
     scene.godrays.enabled = godrays
+    scene.camera_match.mode = "off"  # its blur and grain are tested per view in test_camera_match_views
     c = scene.camera
     full = Camera(c.yaw, c.pitch, c.fov, 320 / 180)
     tx, ty = full.tan_half()

@@ -318,11 +318,16 @@ def textures(ctx, scene, t=0.0):
 
 
 def test_itm_maps_an_8bit_white_to_itm_max_luminance_above_the_horizon(ctx, assets):
-    env = env_png(assets["root"] / "white_sky.png", lambda d: np.where(d[..., 1:2] > 0, 255, 100) * np.ones(3))
+    # A clipped sky above 10° over a band of clear blue (what tells the expansion it is a sun and
+    # not an overcast, issue 18), a grey floor.
+    blue = np.array([40.0, 110.0, 255.0])
+    env = env_png(assets["root"] / "white_sky.png",
+                  lambda d: np.where(d[..., 1:2] > np.sin(np.radians(10.0)), 255.0 * np.ones(3),
+                                     np.where(d[..., 1:2] > 0, blue, 100.0 * np.ones(3))))
     scene = {**assets, "sky": env}
     grey = srgb_to_linear(np.array([100], np.uint8))[0]
     rows = np.degrees(np.pi * (0.5 - (np.arange(32) + 0.5) / 32))  # latitude of the 32 IBL rows
-    sky, ground = rows > 10, rows < -10  # clear of the ±5° blend and the area averaging
+    sky, ground = rows > 16, rows < -10  # clear of the blue band, the ±5° blend and the area averaging
     for itm, lmax, want in ((False, 20.0, 1.0), (True, 20.0, 20.0), (True, 5.0, 5.0)):
         ibl = textures(ctx, scene_over(scene, "sky", size=(96, 54), **{"lighting.itm": str(itm).lower(),
                                                                        "lighting.itm_max_luminance": lmax}))

@@ -99,7 +99,8 @@ def colour_masks(img, names):
                                    ("red", "green", "blue", "yellow", "magenta")])
 def test_models_given_with_model_do_not_overlap_in_the_still(ctx, models, names, tmp_path):
     scene = api.build_scene(video=str(models["grey"]), models=[models[n] for n in names], size="320x180",
-                            overrides=['lighting.mode="mr360"', "lighting.shadows=false", "lighting.itm=false"])
+                            overrides=['lighting.mode="mr360"', "lighting.shadows=false", "lighting.itm=false",
+                                       "camera_match.mode=off"])  # the silhouettes as drawn
     times = (0.0, 0.5, 1.0)  # the strip at rest, half and fully grown
     spans = {n: [np.inf, -np.inf] for n in names}
     for t in times:

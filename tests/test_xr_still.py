@@ -23,7 +23,8 @@ Q = (0.08, -0.25, 0.05, 0.96)                  # turned left, tilted a little
 def eye_scene(photo, fov=FOV, q=Q, position=(0.0, 0.0, 0.0), layout="mono", eye="left", model=True):
     sets = [f"camera.fov_angles={list(fov)}", f"camera.orientation={list(q)}",
             f"camera.position={list(position)}", "lighting.mode=mr360", "lighting.shadows=false",
-            f"video.layout={layout}", f"video.eye={eye}"]
+            f"video.layout={layout}", f"video.eye={eye}",
+            "camera_match.mode=off"]  # the geometry as drawn; camera matching has its own tests
     if model:  # 1.2 m ahead of the eye's frustum centre, a little left and down
         d = EyeView(position, q, fov).directions(5, 5)[3, 1]
         sets.append(f"objects.0.position={[round(float(v), 4) for v in np.asarray(position) + 1.2 * d]}")
