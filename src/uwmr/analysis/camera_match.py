@@ -46,6 +46,8 @@ a few clean, straight edges for its blur.
 
 from __future__ import annotations
 
+import copy
+import hashlib
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -332,8 +334,24 @@ def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000):
     return blur, _median(sig[top]), _median(sig[~top]), [int(top.sum()), int((~top).sum())]
 
 
+#: The last few estimates by the frame's content: a still (and every render, preview and chunk of
+#: a scene over it) is estimated once per process, not once per renderer.
+_ESTIMATES: dict = {}
+_KEEP = 8
+
+
 def estimate_camera(image: np.ndarray) -> CameraEstimate:
     """Grain and blur of one frame (uint8 sRGB or float linear, (h, w, 3 or 4)) at its resolution."""
+    a = np.ascontiguousarray(image)
+    key = (a.shape, a.dtype.str, hashlib.blake2b(a.data, digest_size=16).digest())
+    if key not in _ESTIMATES:
+        if len(_ESTIMATES) >= _KEEP:
+            _ESTIMATES.pop(next(iter(_ESTIMATES)))
+        _ESTIMATES[key] = _estimate(a)
+    return copy.deepcopy(_ESTIMATES[key])
+
+
+def _estimate(image: np.ndarray) -> CameraEstimate:
     img = code_values(image)
     levels, sigma, sigma_luma, corr = estimate_noise(img)
     ok = np.isfinite(sigma_luma)
