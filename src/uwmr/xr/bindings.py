@@ -124,6 +124,10 @@ def egl_binding() -> GLBinding:
     surface = EGL.eglCreatePbufferSurface(display, config, [EGL.EGL_WIDTH, 1, EGL.EGL_HEIGHT, 1,
                                                             EGL.EGL_NONE])
     EGL.eglBindAPI(EGL.EGL_OPENGL_API)
+    # The context current before the session (a caller's own renderer in this thread) is made
+    # current again when the session's is released.
+    before = (EGL.eglGetCurrentDisplay(), EGL.eglGetCurrentSurface(EGL.EGL_DRAW),
+              EGL.eglGetCurrentSurface(EGL.EGL_READ), EGL.eglGetCurrentContext())
     # A core profile, as the rest of uwmr renders with (moderngl requires 4.3).
     core = [0x3098, 4, 0x30FB, 5, 0x30FD, 0x1, EGL.EGL_NONE]  # MAJOR, MINOR, PROFILE_MASK = CORE
     context = EGL.eglCreateContext(display, config, EGL.EGL_NO_CONTEXT, core)
@@ -140,6 +144,8 @@ def egl_binding() -> GLBinding:
         EGL.eglMakeCurrent(display, EGL.EGL_NO_SURFACE, EGL.EGL_NO_SURFACE, EGL.EGL_NO_CONTEXT)
         EGL.eglDestroySurface(display, surface)
         EGL.eglDestroyContext(display, context)
+        if before[3] != EGL.EGL_NO_CONTEXT and before[0] != EGL.EGL_NO_DISPLAY:
+            EGL.eglMakeCurrent(*before)
 
     return GLBinding("egl", ctx, ctypes.cast(ctypes.pointer(binding), ctypes.c_void_p),
                      [binding, display, config, context, surface], release)
