@@ -28,8 +28,20 @@ def test_camera_prints_noise_and_blur(noisy_png):
     assert set(d["noise_at"]) == {"64", "128", "192"}
     assert abs(d["noise_at"]["128"]["rgb"][1] / 5.0 - 1) < 0.2
     assert abs(d["blur"] / 1.0 - 1) < 0.2 and d["blur_top"] and d["blur_bottom"]
+    assert d["blur_from"] in ("top", "bottom") and "both halves have evidence" in d["blur_why"]
     code, out, _ = run_cli("camera", noisy_png)
     assert code == 0 and "noise (luma σ" in out and "blur (Gaussian σ" in out and "top half" in out
+    assert f"blur from: {d['blur_from']} (both halves have evidence" in out
+
+
+def test_camera_on_the_coral_photo_says_which_half_and_why(shared_data):
+    """The coral photo's top eye: the line says which half's blur is used and why (the reef's few
+    edges agree on a small σ; the hazy cave rim above reads softer from hundreds)."""
+    code, out, err = run_cli("camera", shared_data / "panoramas" / "coral.jpg", "--set", "video.layout=top-bottom")
+    assert code == 0, err
+    line = next(x for x in out.splitlines() if x.startswith("blur from:"))
+    assert line.startswith("blur from: bottom (both halves have evidence; the sharper kept: bottom half"), line
+    assert "over top half" in line and "edges" in line
 
 
 @pytest.mark.parametrize("args, message", [

@@ -10,7 +10,7 @@ import pytest
 
 from uwmr.analysis.camera_match import LUMA, estimate_camera
 
-from .camera_footage import footage, noise_sigma, sharp_scene
+from .camera_footage import SS, footage, noise_sigma, sharp_scene
 
 H, W = 288, 384
 
@@ -72,6 +72,56 @@ def test_blur_differs_between_halves():
     assert abs(est.blur_bottom / 1.8 - 1) < 0.25, est.blur_bottom
 
 
+@pytest.mark.parametrize("sharp_top", [True, False], ids=["sharp-top", "sharp-bottom"])
+def test_both_halves_with_evidence_keep_the_sharper(sharp_top):
+    """Halves blurred 0.6 and 1.8 px, both full of edges: the frame's blur is the sharper half's,
+    whichever half that is, and the estimate says which and why."""
+    sc = _scene(1)
+    a, b = (0.6, 1.8) if sharp_top else (1.8, 0.6)
+    img = np.concatenate([footage(H, W, a, 3.0, False, 1, scene=sc)[: H // 2],
+                          footage(H, W, b, 3.0, False, 1, scene=sc)[H // 2:]])
+    est = estimate_camera(img)
+    assert min(est.edges) >= 100
+    assert est.blur_from == ("top" if sharp_top else "bottom")
+    assert abs(est.blur / 0.6 - 1) < 0.2, est.blur
+    assert est.blur_why.startswith("both halves have evidence; the sharper kept")
+
+
+def _smooth_top(squares, half):
+    """The scene with its top half (and 10 rows below it) smooth but for a few squares of side
+    2·``half`` px centred at ``squares`` (x, y)."""
+    sc = _scene(1).copy()
+    yy, xx = np.mgrid[0:H * SS, 0:W * SS] / SS
+    ground = 90 + 40 * xx / W + 20 * yy / H
+    inside = np.zeros(ground.shape, bool)
+    for x, y in squares:
+        inside |= (np.abs(xx - x) < half) & (np.abs(yy - y) < half)
+    rows = (H // 2 + 10) * SS
+    for c in range(3):
+        sc[:rows, :, c] = np.where(inside, 200.0, ground + 10 * c)[:rows]
+    return sc
+
+
+@pytest.mark.parametrize("case", ["one-edge", "scattered"])
+def test_a_half_without_evidence_does_not_win_by_being_sharper(case):
+    """The bottom half blurred 1.8 px with hundreds of edges; the top half nearly empty: one small
+    square blurred 0.6 px (a single edge), or four squares, two blurred 0.6 and two 3.0 px (edges
+    that disagree: their median's error is over 15 %). Either way the top half has no evidence,
+    and the bottom half's σ is the frame's although the top reads sharper (issue 27)."""
+    if case == "one-edge":
+        sc = _smooth_top([(200, 60)], 5)
+        top = footage(H, W, 0.6, 3.0, False, 1, scene=sc)[: H // 2]
+    else:
+        sc = _smooth_top([(60, 50), (140, 60), (250, 50), (330, 60)], 7)
+        sharp, soft = footage(H, W, 0.6, 3.0, False, 1, scene=sc), footage(H, W, 3.0, 3.0, False, 1, scene=sc)
+        top = np.concatenate([sharp[: H // 2, : W // 2], soft[: H // 2, W // 2:]], axis=1)
+    est = estimate_camera(np.concatenate([top, footage(H, W, 1.8, 3.0, False, 1, scene=sc)[H // 2:]]))
+    assert est.edges[0] >= 1 and est.edges[1] >= 100, est.edges
+    assert est.blur_top < 1.8 * 0.9, est.blur_top  # the top reads sharper ...
+    assert est.blur_from == "bottom" and abs(est.blur / 1.8 - 1) < 0.1, (est.blur, est.blur_why)
+    assert est.blur_why.startswith("only the bottom half has evidence")
+
+
 def test_linear_float_frames_are_encoded_first():
     img = footage(H, W, 1.0, 5.0, False, 0, scene=_scene(0))
     from uwmr.analysis.color import srgb_to_linear
@@ -89,3 +139,7 @@ def test_real_footage_estimates_are_stated(shared_data):
             est = estimate_camera(src.frame_at(0.0))
         assert 0.1 < est.noise_at(128.0) < 10.0
         assert 0.2 < est.blur < 5.0
+        if name == "coral.jpg":
+            # The reef's few edges agree on 0.57 px: evidence, and sharper than the hazy rim above.
+            assert est.blur_from == "bottom" and est.edges[0] > 100 and est.edges[1] >= 3, est.blur_why
+            assert est.blur_why.startswith("both halves have evidence; the sharper kept: bottom half")

@@ -245,6 +245,7 @@ def cmd_camera(args) -> int:
         print(f"noise (luma σ, 8-bit levels): {noise}")
         print(f"blur (Gaussian σ, source px): {est.blur:.2f} (top half {est.blur_top:.2f}, bottom half "
               f"{est.blur_bottom:.2f}; {est.edges[0]} + {est.edges[1]} edges)")
+        print(f"blur from: {est.blur_from} ({est.blur_why})")
     return 0
 
 

@@ -33,11 +33,20 @@ across and along the edge are placed by their signed distance to the edge line; 
 fitted (Gauss–Newton) with a Gaussian-blurred step ``a + b Φ((d − δ0 − δ1 t) / σ)`` (``δ1`` takes
 up the error of the edge's direction). Pixels at many sub-pixel distances make the fit exact for a
 Gaussian PSF even at σ = 0.5 px. Fits that converge with a residual close to the noise and a
-contrast well above it are kept; each half of the frame (top, bottom) gets their median σ, and
-the frame's blur is the sharper half's (one with at least ``MIN_EDGES`` edges): soft content
-(clouds, light shafts) only widens edges. On the coral photo the cloudy top reads 2.3 px and the
-reef 0.5 px. (Within a half the plain median, not that of the sharper edges: the sharper half of
-the fits read 0.44 for 0.5 px on the generated footage, their scatter making the sharp tail.)
+contrast well above it are kept; each half of the frame (top, bottom) gets their median σ.
+Evidence decides which half's σ is the frame's: a half *has evidence* when at least ``MIN_EDGES``
+edges passed the fit (whose residual and contrast already say the fit is good) and their median is
+known to ``EVIDENCE_SE`` (the standard error of a median, 1.2533 · 1.4826 · MAD / √n, relative to
+it). When both halves have evidence the sharper one is kept: no edge can be sharper than the
+camera's blur, while soft content (clouds, haze, light shafts) only ever widens edges, so a few
+edges that agree on a small σ outweigh many soft ones. When one half has evidence, that one; when
+neither, the half with more edges. On the coral photo's top eye the reef below reads 0.57 px from 5
+edges that agree to ±11 %, the cave's rim against the hazy water above 2.25 px from 304: the reef's
+σ is kept. Rendered both ways, fish blurred by 2.25 px are plainly softer than the reef beside
+them, and fish at 0.57 px match it (issue 27's note).
+(Within a half the plain median, not that of the sharper
+edges: the sharper half of the fits read 0.44 for 0.5 px on the generated footage, their scatter
+making the sharp tail.)
 
 Limits: compressed video has little high-frequency grain in flat regions (its σ there is what the
 estimate reads), a bin of brightness with few flat blocks is noisy, and a half of the frame needs
@@ -58,8 +67,10 @@ from scipy.special import ndtr
 NLF_BINS = 8
 #: Fewest flat blocks a bin needs for an estimate.
 MIN_BLOCKS = 12
-#: Fewest fitted edges a half of the frame needs for its blur to count.
+#: Fewest fitted edges a half of the frame needs to have evidence ...
 MIN_EDGES = 3
+#: ... with the standard error of their median σ at most this fraction of it.
+EVIDENCE_SE = 0.15
 BLOCK = 8
 #: Immerkær's mask, normalised so that white noise of σ gives a residual of σ.
 IMMERKAER = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], float) / 6.0
@@ -78,7 +89,9 @@ class CameraEstimate:
     brightness: :meth:`noise_at` interpolates and holds the ends); ``correlation`` the channels'
     3×3 noise correlation; ``blur_top`` / ``blur_bottom`` / ``blur`` the equivalent Gaussian σ
     in source pixels of the top half, the bottom half and all of it (NaN: no edge found);
-    ``edges`` the edges fitted per half; ``size`` the frame's (width, height).
+    ``edges`` the edges fitted per half; ``blur_from`` which half's σ ``blur`` is (``"top"``,
+    ``"bottom"``, ``"all"`` or ``"none"``) and ``blur_why`` why, in words; ``size`` the frame's
+    (width, height).
     """
 
     levels: list
@@ -90,6 +103,8 @@ class CameraEstimate:
     blur_bottom: float
     edges: list = field(default_factory=lambda: [0, 0])
     size: tuple = (0, 0)
+    blur_from: str = "none"
+    blur_why: str = ""
 
     def noise_at(self, level, channel: int | None = None) -> np.ndarray:
         """σ (code values) at brightness ``level`` (code values) of ``channel`` (0-2), or of luma."""
@@ -312,8 +327,42 @@ def _median(sig: np.ndarray) -> float:
     return float(np.median(sig)) if len(sig) else float("nan")
 
 
+def _median_error(sig: np.ndarray) -> float:
+    """Standard error of the median of ``sig`` (normal scatter from its MAD), relative to it."""
+    m = _median(sig)
+    if len(sig) < 2 or not m > 0:
+        return float("inf")
+    return 1.2533 * 1.4826 * float(np.median(np.abs(sig - m))) / np.sqrt(len(sig)) / m
+
+
+def choose_half(sig_top: np.ndarray, sig_bottom: np.ndarray) -> tuple[str, str]:
+    """Which half's median σ is the frame's blur, and why (module docstring: evidence decides)."""
+    halves = {"top": np.asarray(sig_top, float), "bottom": np.asarray(sig_bottom, float)}
+    def state(name):
+        s = halves[name]
+        if not len(s):
+            return f"{name} half: no edge"
+        return f"{name} half {_median(s):.2f} px from {len(s)} edges (±{100 * min(_median_error(s), 9.99):.0f} %)"
+    have = [k for k, s in halves.items() if len(s) >= MIN_EDGES and _median_error(s) <= EVIDENCE_SE]
+    if len(have) == 2:
+        k = min(have, key=lambda k: _median(halves[k]))
+        other = "bottom" if k == "top" else "top"
+        return k, f"both halves have evidence; the sharper kept: {state(k)} over {state(other)}"
+    if len(have) == 1:
+        k = have[0]
+        other = "bottom" if k == "top" else "top"
+        return k, (f"only the {k} half has evidence ({MIN_EDGES}+ edges, median to "
+                   f"{100 * EVIDENCE_SE:.0f} %): {state(k)}; {state(other)}")
+    some = [k for k, s in halves.items() if len(s)]
+    if some:
+        k = max(some, key=lambda k: len(halves[k]))
+        return k, f"neither half has evidence; the one with more edges: {state(k)}"
+    return "none", "no edge fitted"
+
+
 def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000):
-    """Equivalent Gaussian σ (source px) of an (h, w, 3) code-value image: (all, top, bottom, counts)."""
+    """Equivalent Gaussian σ (source px) of an (h, w, 3) code-value image:
+    (all, top, bottom, counts, which half, why)."""
     h = img.shape[0]
     sig_all, top_all = [], []
     tiles = _tiles(*img.shape[:2])
@@ -327,11 +376,10 @@ def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000):
         top_all.append((rows[ok] + ys.start) < h / 2)
     sig = np.concatenate(sig_all) if sig_all else np.zeros(0)
     top = np.concatenate(top_all) if top_all else np.zeros(0, bool)
-    halves = [_median(sig[m]) for m in (top, ~top) if m.sum() >= MIN_EDGES]
-    # Soft content (clouds, light shafts) only ever widens an edge: the sharper half's σ is the
-    # camera's (the coral photo: 2.2 px over its cloudy top, 0.5 px over the reef below).
-    blur = min(halves) if halves else _median(sig)
-    return blur, _median(sig[top]), _median(sig[~top]), [int(top.sum()), int((~top).sum())]
+    which, why = choose_half(sig[top], sig[~top])
+    blur = {"top": _median(sig[top]), "bottom": _median(sig[~top])}.get(which, _median(sig))
+    return (blur, _median(sig[top]), _median(sig[~top]), [int(top.sum()), int((~top).sum())],
+            which, why)
 
 
 #: The last few estimates by the frame's content: a still (and every render, preview and chunk of
@@ -356,7 +404,7 @@ def _estimate(image: np.ndarray) -> CameraEstimate:
     levels, sigma, sigma_luma, corr = estimate_noise(img)
     ok = np.isfinite(sigma_luma)
     noise = float(np.median(sigma_luma[ok])) if ok.any() else 1.0
-    blur, top, bottom, counts = estimate_blur(img, noise)
+    blur, top, bottom, counts, which, why = estimate_blur(img, noise)
     return CameraEstimate(levels=levels.tolist(), sigma=sigma.tolist(), sigma_luma=sigma_luma.tolist(),
                           correlation=corr.tolist(), blur=blur, blur_top=top, blur_bottom=bottom,
-                          edges=counts, size=(img.shape[1], img.shape[0]))
+                          edges=counts, size=(img.shape[1], img.shape[0]), blur_from=which, blur_why=why)

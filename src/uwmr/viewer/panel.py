@@ -105,7 +105,8 @@ def camera_match_lines(renderer) -> list:
         return ["camera matching off (or nothing to match)"]
     noise = ", ".join(f"{est.noise_at(v):.2f}@{int(v)}" for v in (64.0, 128.0, 192.0))
     return [f"noise (luma sigma, 8-bit): {noise}",
-            f"blur sigma: {est.blur:.2f} src px (top {est.blur_top:.2f}, bottom {est.blur_bottom:.2f})"]
+            f"blur sigma: {est.blur:.2f} src px (top {est.blur_top:.2f}, bottom {est.blur_bottom:.2f}; "
+            f"from the {est.blur_from} half)"]
 
 
 class Panel:
