@@ -48,11 +48,11 @@ def _cube(path):
     return path
 
 
-def _scene(tmp_path, projection, **sets):
+def _scene(tmp_path, projection, size=None, **sets):
     video = tmp_path / "footage.png"
     if not video.exists():
         Image.fromarray(_frame()).save(video)
-    size = {"equirect": (SRC_W, SRC_H), "perspective": (320, 240)}[projection]
+    size = size or {"equirect": (SRC_W, SRC_H), "perspective": (320, 240)}[projection]
     # Naive lighting: a flat grey (0.5 linear, 188 in 8 bits), no fog, particles or god rays.
     scene = scene_from_dict({"video": {"path": str(video)}, "output": {"width": size[0], "height": size[1]},
                              "lighting": {"mode": "naive", "naive_ambient": 0.5},
@@ -165,9 +165,9 @@ def test_split_render_keeps_the_grain_of_one_process(ctx, tmp_path):
     assert max_difference(one, joined) <= 1
 
 
-def _object_mask(ctx, tmp_path, projection="equirect"):
-    off, _ = _render(ctx, _scene(tmp_path, projection, camera_match__mode="off"))
-    empty, _ = _render(ctx, _scene(tmp_path, projection, objects__0__visible="false"))
+def _object_mask(ctx, tmp_path, projection="equirect", **sets):
+    off, _ = _render(ctx, _scene(tmp_path, projection, camera_match__mode="off", **sets))
+    empty, _ = _render(ctx, _scene(tmp_path, projection, objects__0__visible="false", **sets))
     return np.abs(off - empty).max(axis=2) > 20, off
 
 
@@ -185,17 +185,24 @@ def test_manual_noise_and_strength_set_the_grain(ctx, tmp_path):
         assert abs(measured / (noise * strength) - 1) < 0.12, (noise, strength, measured)
 
 
-def test_manual_blur_sets_the_silhouette_width(ctx, tmp_path):
-    """Manual mode: the silhouette's 10-90 % width is 2.563 σ (equirect, one output px per source px)."""
-    obj, _ = _object_mask(ctx, tmp_path)
+@pytest.mark.parametrize("blur, strength, scale", [(1.0, 1.0, 1.0), (2.5, 1.0, 1.0), (2.5, 0.5, 1.0), (2.5, 1.0, 0.5)],
+                         ids=["1px", "2.5px", "2.5px-strength-half", "2.5px-output-half-size"])
+def test_manual_blur_sets_the_silhouette_width(ctx, tmp_path, blur, strength, scale):
+    """Manual mode: the silhouette's 10-90 % width is 2.563 σ output px, σ = blur × strength × the
+    output's scale of the source (equirect: its width over the source's), plus the background's
+    resampling (a mip level's 1/4 px² when the output is smaller: camera_match_common.glsl)."""
+    size = {"size": (int(SRC_W * scale), int(SRC_H * scale))}
+    obj, _ = _object_mask(ctx, tmp_path, **size)
     rows = np.flatnonzero(obj[:, obj.shape[1] // 2])
     rows = rows[len(rows) // 4: 3 * len(rows) // 4]
     edge = int(np.flatnonzero(obj[rows[len(rows) // 2]])[-1])
-    for blur in (1.0, 2.5):
-        img, _ = _render(ctx, _scene(tmp_path, "equirect", camera_match__mode="manual",
-                                     camera_match__noise=0, camera_match__blur=blur))
-        width = _edge_width(img, rows, edge, half=14)
-        assert abs(width / (2.563 * blur) - 1) < 0.2, (blur, width)
+    img, _ = _render(ctx, _scene(tmp_path, "equirect", camera_match__mode="manual", camera_match__noise=0,
+                                 camera_match__blur=blur, camera_match__strength=strength, **size))
+    width = _edge_width(img, rows, edge, half=int(14 * scale))
+    sigma = blur * strength * scale
+    if scale < 1.0:
+        sigma = np.sqrt(sigma ** 2 + 0.25)
+    assert abs(width / (2.563 * sigma) - 1) < 0.2, (blur, strength, scale, width, 2.563 * sigma)
 
 
 def test_refresh_sets_how_often_auto_re_estimates(monkeypatch):

@@ -54,6 +54,24 @@ def test_stereo_eyes_get_independent_grain(ctx):
     assert abs(np.corrcoef(top[both], bottom[both])[0, 1]) < 0.2
 
 
+def test_perspective_stereo_eyes_get_independent_grain(ctx):
+    """A perspective stereo pair (the headset's eyes, the side-by-side preview): each eye is its own
+    target with the same pixel grid, and its grain is its own (keyed by the eye), not the other
+    eye's pattern again. With the eyes 0 m apart both see the same directions at the same pixels,
+    so only the eye's key can tell their grain apart (the same pattern correlates 1.0)."""
+    sets = VIEWS["perspective_lr"] + ["lighting.mode=mr360", "output.width=640", "output.height=180",
+                                      "camera.ipd=0", "camera_match.mode=manual", "camera_match.blur=0"]
+    # The baseline is camera matching without grain: the layer's compositing is the same in both.
+    clean = _render(ctx, _scene(sets + ["camera_match.noise=0"])).astype(float)
+    on = _render(ctx, _scene(sets + ["camera_match.noise=6"])).astype(float)
+    g = (on - clean).mean(axis=2)
+    w = g.shape[1] // 2
+    left, right = g[:, :w], g[:, w:]
+    both = (np.abs(left) > 0) & (np.abs(right) > 0)
+    assert both.sum() > 200
+    assert abs(np.corrcoef(left[both], right[both])[0, 1]) < 0.2
+
+
 @pytest.mark.parametrize("view", ["equirect_tb", "perspective_lr"])
 def test_the_objects_rectangle_loses_nothing(ctx, monkeypatch, view):
     """The passes run only over the objects' bounding rectangle: the same image as over the whole eye."""
