@@ -95,8 +95,10 @@ def colour_masks(img, names):
     return masks
 
 
-@pytest.mark.parametrize("names", [("red", "magenta"), ("green", "white", "blue"),
-                                   ("red", "green", "blue", "yellow", "magenta")])
+# The growing strip first and in the middle of its row: it grows to the right, into the next model,
+# so a layout by its rest box would overlap (last in a row, nothing is there to overlap).
+@pytest.mark.parametrize("names", [("magenta", "red"), ("green", "white", "blue"),
+                                   ("red", "green", "magenta", "blue", "yellow")])
 def test_models_given_with_model_do_not_overlap_in_the_still(ctx, models, names, tmp_path):
     scene = api.build_scene(video=str(models["grey"]), models=[models[n] for n in names], size="320x180",
                             overrides=['lighting.mode="mr360"', "lighting.shadows=false", "lighting.itm=false",
@@ -117,6 +119,31 @@ def test_models_given_with_model_do_not_overlap_in_the_still(ctx, models, names,
     assert order == list(names), spans
     for a, b in zip(order, order[1:]):
         assert spans[a][1] + 2 < spans[b][0], (a, b, spans)
+
+
+def test_neighbours_are_one_gap_apart_on_the_image(models):
+    """Side by side, each box starts exactly ``GAP`` m (as seen from the row's distance) right of
+    the previous one's widest corner, in tan-space (x / depth), for boxes long, deep, tall, flat
+    and growing, and for a row pushed back to fit the view."""
+    from uwmr.model import load_model
+    from uwmr.placement import GAP, arrange, object_box
+    from uwmr.render.camera import scene_camera
+    from uwmr.scene import ObjectParams
+    names = ["red", "green", "magenta", "blue", "white", "yellow"]
+    loaded = [load_model(models[n]) for n in names]
+    scene = api.build_scene(video=str(models["grey"]), size="320x180")
+    cam = scene_camera(scene.camera, 320 / 180)
+    for distance, count in ((2.0, 3), (2.0, 6), (3.5, 2)):
+        objs = [ObjectParams(model=str(models[n])) for n in names[:count]]
+        arrange(objs, loaded[:count], cam, distance=distance)
+        spans = []
+        for o, m in zip(objs, loaded[:count]):
+            box = object_box(o, m) + np.asarray(o.position, float) - np.asarray(cam.position, float)
+            s = (box @ cam.right) / (box @ cam.forward)
+            spans.append((s.min(), s.max()))
+        gaps = [b[0] - a[1] for a, b in zip(spans, spans[1:])]
+        # positions are rounded to 0.1 mm
+        np.testing.assert_allclose(gaps, GAP / distance, rtol=2e-3, err_msg=f"{distance} m, {count} models")
 
 
 def test_positions_given_with_set_stay(models):

@@ -53,6 +53,15 @@ def test_video_time_loops_and_holds_at_the_end():
     assert hold.video_time(t0 + 1_250_000_000) == 1.0
 
 
+def test_a_looping_video_that_starts_late_loops_over_what_is_left():
+    """``video.start`` 2.5 s into a 4 s video: the headset plays 2.5 → 4 s, then 2.5 s again — the
+    loop is the 1.5 s after the start, not the video's whole 4 s (issue 27)."""
+    clock = VideoClock(start=2.5, duration=4.0, loop=True)
+    t0 = 10**12
+    got = [clock.video_time(t0 + int(dt * 1e9)) for dt in (0.0, 1.0, 1.49, 1.5, 2.0, 3.2, 4.6)]
+    np.testing.assert_allclose(got, [2.5, 3.5, 3.99, 2.5, 3.0, 2.7, 2.6], atol=1e-6)
+
+
 def test_video_time_picks_the_video_frame_for_the_display_time(tmp_path):
     """A generated 10 fps video whose frame k is grey level 20k: the frame shown for each display
     time is the one at its video time, through a runtime clock that skips periods."""
