@@ -528,3 +528,31 @@ def test_debug_view_draws_the_pairs():
     assert np.all(out[shadow_px[:, 1], shadow_px[:, 0], :3] == (255, 0, 0))
     green = np.all(out[..., :3] == (0, 255, 0), axis=-1)
     assert green[lit_px[:, 1], lit_px[:, 0]].sum() >= len(lit_px) // 2  # unless also a shadow pixel
+
+
+@pytest.mark.parametrize("width", [512, 1024, 2048], ids=["2-taps", "4-taps", "8-taps"])
+@pytest.mark.parametrize("el", [30, 85])
+def test_gpu_texel_taps_of_an_hdr_frame_are_the_solid_angle_average(ctx, width, el):
+    """The GPU's analysis input from a linear HDR frame (one tap per texel, each weighing its solid
+    angle) is the numpy solid-angle weighted area average, at 2, 4 and 8 texels per output pixel,
+    for a sun high and near the zenith: pixel by pixel, and the sphere's sum L dΩ (issue 27)."""
+    from uwmr.analysis.equirect import downsample_equirect
+    from uwmr.render.passes import AnalysisPass
+
+    sky = analytic_sky(SkySpec("t", el, 150, 0.27, 8e4, 4000, 2.5), width, supersample=1)
+    h, w = sky.shape[:2]
+    rgba = np.concatenate([sky, np.ones((h, w, 1))], axis=2).astype(np.float32)
+    tex = ctx.texture((w, h), 4, data=rgba.tobytes(), dtype="f4")
+    tex.repeat_x, tex.repeat_y = True, False
+    analysis = AnalysisPass(ctx, 256, 128)
+    try:
+        got = analysis.render(tex, mipmapped=False, texel_taps=True)
+    finally:
+        analysis.release()
+        tex.release()
+    want = downsample_equirect(sky, 256, 128)
+    def energy(img):
+        return float((luminance(img) * solid_angles(256, 128)).sum())
+    assert energy(got) == pytest.approx(energy(want), rel=2e-3)
+    scale = np.abs(want).max()
+    np.testing.assert_allclose(got, want, atol=2e-3 * scale, rtol=1e-3)

@@ -20,6 +20,21 @@ VIEWS = {  # sets, then the render calls expected per pass (None: not run)
 }
 
 
+# The order of the design (ARCHITECTURE.md "A frame, pass by pass"), written out: the frame's
+# passes once, then per surface its eyes' cameras (the six cube faces of an equirect eye), the eye's
+# passes, the surface's. Perspective surfaces have a background pass; an equirect eye's composite
+# draws the video instead.
+FRAME = ["water", "caustics", "shadow"]
+PERSPECTIVE_SURFACE = ["background", "objects", "particles", "camera_match", "godrays", "output"]
+EQUIRECT_EYE = ["objects", "particles"] * 6 + ["composite", "camera_match"]
+SEQUENCES = {
+    "perspective": FRAME + PERSPECTIVE_SURFACE,
+    "perspective left-right": FRAME + PERSPECTIVE_SURFACE * 2,
+    "equirect mono": FRAME + EQUIRECT_EYE + ["godrays", "output"],
+    "equirect top-bottom": FRAME + EQUIRECT_EYE * 2 + ["godrays", "output"],
+}
+
+
 @pytest.mark.parametrize("name", sorted(VIEWS))
 def test_every_view_runs_the_one_pass_list_in_order(ctx, name):
     sets, want = VIEWS[name]
@@ -42,3 +57,4 @@ def test_every_view_runs_the_one_pass_list_in_order(ctx, name):
     assert calls.count("water") == calls.count("caustics") == 1  # the first frame draws the water
     first = sorted(set(calls), key=calls.index)
     assert first == [p for p in PASSES if p in first], first
+    assert calls == SEQUENCES[name]  # the order itself, not only PASSES' own

@@ -163,7 +163,9 @@ def test_default_waves_move_light_without_creating_it_and_tile(water, caustics):
     for t in (0.0, 1.3, 2.9, 4.4):
         for sun in ((0, 1, 0), (0.4, 0.67, -0.62)):
             m = caustic_map(water, caustics, t=t, sun=sun)
-            assert abs(m.mean() - 1.0) <= 0.03, (t, sun, m.mean())
+            # Divided by its own mean (the top mip level): 1 up to float rounding, so the
+            # division is seen apart from the triangles' own 1-3 % (checked raw below).
+            assert abs(m.mean() - 1.0) <= 1e-3, (t, sun, m.mean())
             assert m.min() >= 0.0
             assert m.std() / m.mean() >= 0.2
             s, i = seam_and_inner_steps(m)
