@@ -1,5 +1,5 @@
-"""The hand-mutation audit of issue 20: each one-line bug, applied alone to the source, must make
-its test fail (then the file is restored, also on Ctrl-C).
+"""The hand-mutation audits of issues 20 and 27: each one-line bug, applied alone to the source, must
+make its test fail (then the file is restored, also on Ctrl-C).
 
 Run from the repository root: ``PYTHONPATH=$PWD/src .venv/bin/python scripts/mutation_audit.py
 [M1 M7 ...]`` (default: all). Prints KILLED or SURVIVED per mutation; exit code 1 if any survived.
@@ -12,6 +12,11 @@ import sys
 # (name, file, the code as it is, the bug, the test that must catch it)
 A = "tests/test_mutation_audit.py::"
 D = "tests/test_distributed.py::"
+CV = "tests/test_camera_match_views.py::"
+CO = "tests/test_camera_match_output.py::"
+CE = "tests/test_camera_match_estimate.py::"
+AW = "tests/test_atomic_writes.py::"
+LR = "tests/test_lighting_reference.py::"
 M = [
     ('M1 slerp long arc', 'src/uwmr/model/sampling.py',
      '    if d < 0.0:\n        q1, d = -q1, -d\n',
@@ -65,6 +70,63 @@ M = [
      'level = min(det.mu + removal_k * det.sigma, det.threshold)',
      'level = det.threshold',
      A + 'test_sun_region_is_cut_down_to_the_removal_level'),
+    # Issue 27: the behaviours the second audit found unchecked, one mutation per new test.
+    ('M14 headset loop period from 0', 'src/uwmr/xr/clock.py',
+     '% max(self.duration - self.start, 1e-9)',
+     '% max(self.duration, 1e-9)',
+     'tests/test_xr_units.py::test_a_looping_video_that_starts_late_loops_over_what_is_left'),
+    ('M15 perspective eyes share grain', 'src/uwmr/shaders/camera_match.frag',
+     '    int eye = u_eye;',
+     '    int eye = 0;',
+     CV + 'test_perspective_stereo_eyes_get_independent_grain'),
+    ('M16 strength not on the blur', 'src/uwmr/render/camera_match.py',
+     'MatchSettings(cm.strength * blur,',
+     'MatchSettings(blur,',
+     CO + 'test_manual_blur_sets_the_silhouette_width[2.5px-strength-half]'),
+    ('M17 blur at the output scale dropped', 'src/uwmr/shaders/lib/camera_match_common.glsl',
+     'return sqrt(max((u_blur_src * k) * (u_blur_src * k) + resample - u_own, 0.0));',
+     'return sqrt(max(u_blur_src * u_blur_src + resample - u_own, 0.0));',
+     CO + 'test_manual_blur_sets_the_silhouette_width[2.5px-output-half-size]'),
+    ('M18 any half counts as evidence', 'src/uwmr/analysis/camera_match.py',
+     'if len(s) >= MIN_EDGES and _median_error(s) <= EVIDENCE_SE]',
+     'if len(s)]',
+     CE + 'test_a_half_without_evidence_does_not_win_by_being_sharper'),
+    ('M19 the blurrier half kept', 'src/uwmr/analysis/camera_match.py',
+     'k = min(have, key=lambda k: _median(halves[k]))',
+     'k = max(have, key=lambda k: _median(halves[k]))',
+     CE + 'test_both_halves_with_evidence_keep_the_sharper'),
+    ('M20 gap doubled', 'src/uwmr/placement.py',
+     '_row(boxes, cam, depth, gap / distance, start)',
+     '_row(boxes, cam, depth, 2 * gap / distance, start)',
+     'tests/test_placement.py::test_neighbours_are_one_gap_apart_on_the_image'),
+    ('M21 rest-pose box', 'src/uwmr/placement.py',
+     'b = np.asarray(model.clip_bounds(clip), float)',
+     'b = np.asarray(model.clip_bounds(None), float)',
+     'tests/test_placement.py::test_models_given_with_model_do_not_overlap_in_the_still'),
+    ('M22 part file left by the writer', 'src/uwmr/atomic.py',
+     '        if tmp.exists():\n            tmp.unlink()\n',
+     '        pass\n',
+     AW + 'test_recorded_headset_frame_failing_part_way_leaves_no_part_file'),
+    ('M23 part file left by a still', 'src/uwmr/api.py',
+     '            if os.path.exists(tmp):\n                os.unlink(tmp)\n',
+     '            pass\n',
+     AW + 'test_still_failing_part_way_leaves_no_part_file'),
+    ('M24 caustic map not divided by its mean', 'src/uwmr/shaders/water/caustic_normalize.frag',
+     '0).r / max(mean, 1e-6);',
+     '0).r;',
+     'tests/test_water_gpu.py::test_default_waves_move_light_without_creating_it_and_tile'),
+    ('M25 particles before objects', 'src/uwmr/render/schedule.py',
+     '"background", "objects", "particles",',
+     '"background", "particles", "objects",',
+     'tests/test_schedule.py::test_every_view_runs_the_one_pass_list_in_order'),
+    ('M26 HDR taps unweighted', 'src/uwmr/shaders/downsample.frag',
+     'float wt = cos(PI * (0.5 - (t.y - u_src_region.y) / u_src_region.w));',
+     'float wt = 1.0;',
+     LR + 'test_gpu_texel_taps_of_an_hdr_frame_are_the_solid_angle_average'),
+    ('M27 HDR taps every other texel', 'src/uwmr/render/passes.py',
+     'taps = int(min(16, max(1, math.ceil(w / self.size[0]))))',
+     'taps = int(min(16, max(1, math.ceil(w / self.size[0] / 2.0))))',
+     LR + 'test_gpu_texel_taps_of_an_hdr_frame_are_the_solid_angle_average'),
 ]
 sel = sys.argv[1:]
 survived = 0
