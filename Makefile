@@ -10,11 +10,12 @@ EGL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
 TEST_PACKAGES := xvfb libgl1 libglx-mesa0 ffmpeg
 DEMO_OUT ?= out/uwmr-demo.mp4
 
-.PHONY: demo test system-deps test-deps xr-runtime clean help
+.PHONY: demo test check system-deps test-deps xr-runtime clean help
 
 help:
 	@echo "make demo   - set up and render the built-in demo scene to $(DEMO_OUT)"
 	@echo "make test   - set up and run the whole test suite"
+	@echo "make check  - the quick tier (under 2 minutes): no window, Ray, headset runtime or long encodes"
 	@echo "make xr-runtime - build the simulated OpenXR runtime (Monado) into .cache/xr-runtime/"
 	@echo "make clean  - remove the virtual environment and outputs"
 
@@ -74,6 +75,13 @@ test: system-deps test-deps $(STAMP)
 	$(BIN)/ruff check src tests scripts benchmarks
 	@sh scripts/xr_runtime.sh || echo "xr-runtime: not built; the headset tests will be skipped"
 	$(BIN)/python -m pytest -q
+
+# The quick tier a developer runs after every change (README "Development"): the tests not marked
+# slow, window, ray or xr (tests/conftest.py SLOW_TESTS names the slow ones by measured time).
+QUICK := not slow and not window and not ray and not xr
+check: system-deps $(STAMP)
+	$(BIN)/ruff check src tests scripts benchmarks
+	$(BIN)/python -m pytest -q -m "$(QUICK)"
 
 clean:
 	rm -rf $(VENV) out

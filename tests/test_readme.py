@@ -318,6 +318,7 @@ def test_view(tmp_path):
     assert not list(tmp_path.glob("*.ini"))  # hello_imgui's .ini is not left in the folder
 
 
+@pytest.mark.xr
 def test_xr(tmp_path, capsys):
     from .xr_util import run_xr, simulated_manifest
     simulated_manifest()

@@ -18,6 +18,8 @@ from uwmr.xr.views import EyeView
 
 from .xr_util import ROOT, ended_frames, equirect_lookup, run_xr, simulated_manifest, stereo_panorama, xr_env
 
+pytestmark = pytest.mark.xr  # the simulated runtime: not in `make check`
+
 FISH = ROOT / "src" / "uwmr" / "assets" / "quaternius" / "Clownfish.glb"
 FRAMES = 60
 # The fish 1 m ahead (a clear disparity); no shadows, so that outside the fish the eye shows the

@@ -8,6 +8,7 @@ import json
 import time
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from uwmr import api
@@ -15,6 +16,8 @@ from uwmr.viewer.headset import toml_value
 from uwmr.viewer.state import ViewerState
 
 from .xr_util import simulated_manifest
+
+pytestmark = pytest.mark.xr  # the simulated runtime: not in `make check`
 
 
 def wait(cond, timeout=120.0):
