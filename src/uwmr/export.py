@@ -211,6 +211,8 @@ def _lead_in(renderer, source, times: list, first: int) -> bool:
     cam = renderer.camera_lead_in(first, times)
     if cam is not None:  # the camera-match slot began before this chunk: its first frame
         renderer.prime_camera(source.frame_at(times[cam]), times[cam])
+    for i in renderer.particle_lead_in(first, times):  # the particle estimates' frames (issue 26)
+        renderer.prime_particles(source.frame_at(times[i]), times[i])
     uploaded = False
     with gl_errors():
         for i in range(warm, first):

@@ -128,6 +128,10 @@ class Frame:
     #: The footage's grain and blur the objects get (a CameraEstimate), None: camera matching off.
     camera_match: object = None
     grain_frame: int = 0             # the grain's frame index: a function of t (split renders)
+    #: Auto-mode particles matched to the footage (issue 26, particles.AutoParticles); None: manual.
+    particle_auto: object = None
+    #: The footage's particle estimate behind them (analysis.particles.ParticleEstimate), or None.
+    particle_estimate: object = None
 
 
 @dataclass

@@ -38,6 +38,7 @@ as the viewer turns. The sun is not added (the paper lights them by IBL only).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import moderngl
 import numpy as np
@@ -58,6 +59,33 @@ VERTICAL_DRIFT = 0.3
 #: drifting speck would twinkle. MAX bounds the fill cost of a speck right in front of the lens.
 MIN_SPRITE_PX = 2.0
 MAX_SPRITE_PX = 64.0
+
+#: Auto mode (issue 26): the shell particles are placed in (near, far radius, m), the fade's steepness
+#: (alpha = min(1, FADE sin(pi age))^2: full brightness over most of a life, so the footage's
+#: contrast is what shows) and the latitude a drifting particle stops at (deg).
+AUTO_RADII = (1.0, BOX_HALF_SIZE)
+AUTO_FADE = 4.0
+AUTO_MAX_LATITUDE = 89.0
+#: FWHM of the sprite profile (1 - r^2)^2 over its side: (1 - r^2)^2 = 1/2 at r^2 = 1 - 1/sqrt(2).
+SPRITE_FWHM = math.sqrt(1.0 - 1.0 / math.sqrt(2.0))
+
+
+@dataclass
+class AutoParticles:
+    """The virtual particles of ``particles.mode = auto`` (:mod:`uwmr.render.particle_match`).
+
+    ``count`` particles spread uniformly over directions (uniform in volume between the radii
+    :data:`AUTO_RADII`), each drawn ``angle`` radians across (its size in metres is ``angle`` times
+    its distance, so every one subtends the same angle), moving at ``drift`` [right, up] rad/s
+    along the sphere (right along its latitude circle) times ``1 + spread sqrt(3) (2U - 1)``, and
+    adding ``color`` (linear RGB) at its centre at full fade."""
+
+    count: int
+    angle: float
+    drift: tuple
+    spread: float
+    color: tuple
+
 
 #: Hash keys: which random number of a particle (the same values are in particles.vert).
 KEY_PHASE, KEY_X, KEY_Y, KEY_Z, KEY_HEADING, KEY_RISE = range(6)
@@ -113,7 +141,7 @@ def particle_clock(t: float, lifetime: float) -> tuple:
     return int(base), s - base
 
 
-def particle_state(params, seed: int, t: float, camera_pos=(0.0, 0.0, 0.0)) -> tuple:
+def particle_state(params, seed: int, t: float, camera_pos=(0.0, 0.0, 0.0), auto=None) -> tuple:
     """Positions and fade of every particle at time ``t`` (the reference for particles.vert).
 
     Parameters
@@ -126,6 +154,9 @@ def particle_state(params, seed: int, t: float, camera_pos=(0.0, 0.0, 0.0)) -> t
         Time in seconds.
     camera_pos : array_like
         Centre of the spawn box (the camera, the origin in the pipeline).
+    auto : AutoParticles, optional
+        Auto mode: ``auto.count`` particles on the sphere drifting in angle (``params.count``,
+        ``speed`` and ``current`` unused), faded by ``min(1, AUTO_FADE sin(pi age))^2``.
 
     Returns
     -------
@@ -134,7 +165,7 @@ def particle_state(params, seed: int, t: float, camera_pos=(0.0, 0.0, 0.0)) -> t
     alpha : numpy.ndarray
         ``(count,)`` ``float64`` fade in ``[0, 1]``: 0 at birth and death.
     """
-    n = int(params.count)
+    n = int(params.count if auto is None else auto.count)
     index = np.arange(n, dtype=np.int64)
     base, phase = particle_clock(t, params.lifetime)
     s = phase + hash_to_unit(particle_hash(seed, index, 0, KEY_PHASE))
@@ -145,15 +176,33 @@ def particle_state(params, seed: int, t: float, camera_pos=(0.0, 0.0, 0.0)) -> t
     def u(key):
         return hash_to_unit(particle_hash(seed, index, cycle, key))
 
+    if auto is not None:
+        return _auto_state(params, auto, age, u, camera_pos)
     spawn = BOX_HALF_SIZE * (2.0 * np.stack([u(KEY_X), u(KEY_Y), u(KEY_Z)], axis=-1) - 1.0)
     heading = 2.0 * np.pi * u(KEY_HEADING)
     direction = np.stack([np.cos(heading), VERTICAL_DRIFT * (2.0 * u(KEY_RISE) - 1.0),
                           np.sin(heading)], axis=-1)
     direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
     velocity = params.speed * direction
+    velocity = velocity + np.asarray(params.current, float)
     positions = np.asarray(camera_pos, float) + spawn + velocity * (age * params.lifetime)[:, None]
     alpha = np.sin(np.pi * age) ** 2
     return positions, alpha
+
+
+def _auto_state(params, auto: AutoParticles, age, u, camera_pos) -> tuple:
+    r0, r1 = AUTO_RADII
+    lon0 = 2.0 * np.pi * u(KEY_X) - np.pi
+    lat0 = np.arcsin(2.0 * u(KEY_Y) - 1.0)
+    r = np.cbrt(r0 ** 3 + u(KEY_Z) * (r1 ** 3 - r0 ** 3))
+    k = 1.0 + auto.spread * math.sqrt(3.0) * (2.0 * u(KEY_RISE) - 1.0)
+    tau = (age - 0.5) * params.lifetime              # the spawn direction is the mid-life one
+    lim = math.radians(AUTO_MAX_LATITUDE)
+    lat = np.clip(lat0 + auto.drift[1] * k * tau, -lim, lim)
+    lon = lon0 + auto.drift[0] * k * tau / np.cos(lat0)
+    d = np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), -np.cos(lon) * np.cos(lat)], axis=-1)
+    alpha = np.minimum(1.0, AUTO_FADE * np.sin(np.pi * age)) ** 2
+    return np.asarray(camera_pos, float) + r[:, None] * d, alpha
 
 
 def sprite_pixels(size: float, depth, tan_half_y: float, height: int) -> tuple:
@@ -203,7 +252,8 @@ class ParticlePass:
     #: Uniforms the program must keep; a missing one is a shader bug, not a silent no-op.
     UNIFORMS = ("u_view_proj", "u_cam_pos", "u_seed", "u_cycle_base", "u_phase", "u_lifetime",
                 "u_speed", "u_size", "u_box", "u_vertical", "u_tan_half_y", "u_viewport",
-                "u_sprite_px", "u_albedo", "u_sh", "u_ambient")
+                "u_sprite_px", "u_albedo", "u_sh", "u_ambient", "u_auto", "u_drift", "u_spread",
+                "u_color", "u_radii", "u_fade", "u_max_lat", "u_current", "u_tint")
 
     name, stage = "particles", CAMERA
 
@@ -234,6 +284,22 @@ class ParticlePass:
         set_uniform(prog, "u_sprite_px", (MIN_SPRITE_PX, MAX_SPRITE_PX))
         set_uniform(prog, "u_albedo", ALBEDO)
         set_uniform(prog, "u_ambient", float(frame.ambient))
+        auto = getattr(frame, "particle_auto", None)
+        prog["u_auto"].value = int(auto is not None)
+        set_uniform(prog, "u_current", tuple(float(v) for v in p.current))
+        set_uniform(prog, "u_tint", tuple(float(c) * float(p.brightness) for c in p.color))
+        set_uniform(prog, "u_radii", AUTO_RADII)
+        set_uniform(prog, "u_fade", AUTO_FADE)
+        set_uniform(prog, "u_max_lat", math.radians(AUTO_MAX_LATITUDE))
+        if auto is not None:
+            set_uniform(prog, "u_size", float(auto.angle))
+            set_uniform(prog, "u_drift", tuple(float(v) for v in auto.drift))
+            set_uniform(prog, "u_spread", float(auto.spread))
+            set_uniform(prog, "u_color", tuple(float(c) for c in auto.color))
+        else:
+            set_uniform(prog, "u_drift", (0.0, 0.0))
+            set_uniform(prog, "u_spread", 0.0)
+            set_uniform(prog, "u_color", (0.0, 0.0, 0.0))
         # Only u_sh[0] is read, so the linker may shrink the array: write as many rows as it kept.
         sh = prog["u_sh"]
         rows = np.asarray(frame.sh9, np.float32).reshape(9, 3)[: sh.array_length]
@@ -266,7 +332,9 @@ class ParticlePass:
             Index of the first particle drawn (tests draw them one at a time).
         """
         p = frame.scene.particles
-        n = (p.count if p.enabled else 0) if count is None else int(count)
+        auto = getattr(frame, "particle_auto", None)
+        total = p.count if auto is None else auto.count
+        n = (total if p.enabled else 0) if count is None else int(count)
         if n <= 0:
             return
         ctx, fbo = self.ctx, self.ctx.fbo

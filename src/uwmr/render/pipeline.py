@@ -25,6 +25,7 @@ from .camera_match import CameraMatch
 from .frame import Draw, Effects, Frame, FrameTargets, PassTimes, Prepared  # noqa: F401 (public names)
 from .frame_analysis import MIPMAP_MINIFICATION, FrameAnalysis  # noqa: F401
 from .models import ModelCache
+from .particle_match import ParticleMatch, auto_particles
 from .passes import ShadowPass
 from .schedule import Schedule
 from .view import Eye, View, ViewOptions, source_region
@@ -66,6 +67,8 @@ class Renderer:
         self.schedule = Schedule(ctx, scene)
         #: The footage's grain and blur (issue 19), estimated per camera_match.refresh slot.
         self.camera_match = CameraMatch()
+        #: The footage's particles (issue 26), estimated per particles.refresh slot.
+        self.particle_match = ParticleMatch()
         self._last_image = None
         #: Encode sRGB in the output target's store (True) or in the shader (False, the viewer).
         self.srgb_target = srgb_target
@@ -271,6 +274,23 @@ class Renderer:
             return None
         return self.camera_match.update(self.scene, t, self._first_eye(self._last_image))
 
+    def particle_lead_in(self, first: int, times) -> list:
+        """Output frames a chunk starting at ``first`` feeds :meth:`prime_particles` first."""
+        return ParticleMatch.lead_in(self.scene, first, times)
+
+    def prime_particles(self, image, t: float) -> None:
+        """Feed the particle estimate the frame ``image`` (a whole frame as uploaded) at ``t``."""
+        pm = self.particle_match
+        if pm.active(self.scene):
+            pm.feed(image, t, pm.slot_of(self.scene, t), self._first_eye)
+
+    def particle_estimate(self, t: float):
+        """The footage's particles for the frame at ``t`` (a ParticleEstimate; None: manual mode,
+        particles off, or the slot's first frames still being gathered)."""
+        if self._last_image is None:
+            return None
+        return self.particle_match.update(self.scene, t, self._last_image, self._first_eye)
+
     # -- a frame -----------------------------------------------------------------------------
     def render(self, image: np.ndarray, t: float, index: int = 0, readback: bool = True):
         """Render one output frame over video frame ``image`` at time ``t``; (h, w, 4) uint8 RGBA.
@@ -336,6 +356,9 @@ class Renderer:
         with timed("camera_estimate"):
             frame.camera_match = self.camera_estimate(t, draws)
             frame.grain_frame = int(round((t - scene.video.start) * scene.output.fps))
+        with timed("particle_estimate"):  # where the camera estimate runs (issue 23 moves both)
+            frame.particle_estimate = self.particle_estimate(t)
+            frame.particle_auto = auto_particles(frame.particle_estimate, scene)
         with timed("fog"):
             self.analysis.set_fog_input(linear_small, scene.fog.darken, scene.fog.overexposure,
                                         effects.fog)

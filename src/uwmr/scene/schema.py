@@ -97,9 +97,11 @@ MATCH_MANUAL = When(lambda s, o: s.camera_match.mode == "manual", 'camera_match.
                     "set camera_match.mode=manual to use {them}")
 MATCH_AUTO = When(lambda s, o: s.camera_match.mode == "auto", 'camera_match.mode = "{scene.camera_match.mode}"',
                   "only the auto mode re-estimates")
+PARTICLES_AUTO = When(lambda s, o: s.particles.mode == "auto", 'particles.mode = "{scene.particles.mode}"',
+                      "only the auto mode estimates the footage's particles")
 ORDER = (NOT_NAIVE, NAIVE, SUN_GIVEN, SUN_DETECTED, SHADOWS, ITM, NOT_MR360, FOG_ON, GODRAYS_ON, PARTICLES_ON,
          WATER_USED, CAUSTICS_ON, STEREO_SOURCE, STEREO_OUTPUT, MATCH_MANUAL, MATCH_AUTO, NOT_EQUIRECT, SWIMS,
-         CLIP_PLAYS)
+         CLIP_PLAYS, PARTICLES_AUTO)
 UNDERWATER = (NOT_NAIVE, NOT_MR360)
 
 
@@ -238,6 +240,19 @@ class ParticlesParams:
     size: float = param(0.02, "particle size", unit="m", lo=0.0001, hi=1.0)
     speed: float = param(0.05, "drift speed", unit="m/s", lo=0.0, hi=10.0)
     lifetime: float = param(6.0, "seconds from fade-in to fade-out", unit="s", lo=0.1, hi=600.0)
+    # Issue 26 (uwmr.analysis.particles): the footage's particles measured, and made to match.
+    mode: str = param("auto", "auto: density, angular size, brightness, colour and drift measured from "
+                      "the video (count, size, speed, color and current when it finds none: a still); "
+                      "manual: count, size, speed, color and current", choices=("auto", "manual"))
+    refresh: float = param(2.0, "auto mode: seconds of video between two estimates", unit="s", lo=0.1,
+                           hi=86400.0, when=UNDERWATER + (PARTICLES_ON, PARTICLES_AUTO))
+    brightness: float = param(1.0, "scale of the particles' light (auto: 1 = the footage's contrast; "
+                              "manual: 1 = lit by the IBL)", lo=0.0, hi=100.0)
+    color: list = param([1.0, 1.0, 1.0], "tint of the particles' light, linear RGB (manual mode, and auto "
+                        "when the footage shows none)", lo=0.0, hi=10.0, length=3)
+    current: list = param([0.0, 0.0, 0.0], "a common drift [x, y, z] added to every particle's own "
+                          "(manual mode, and auto when the footage shows none; auto: the footage's)",
+                          unit="m/s", lo=-10.0, hi=10.0, length=3)
 
 
 @dataclass

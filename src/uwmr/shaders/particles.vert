@@ -18,6 +18,16 @@ uniform float u_tan_half_y;  // tan(fov_y / 2)
 uniform vec2 u_viewport;     // pixels
 uniform vec2 u_sprite_px;    // drawn sprite side limits (min, max), pixels
 uniform float u_albedo;
+uniform vec3 u_current;      // manual: a common drift added to every particle's, m/s
+uniform vec3 u_tint;         // manual: particles.color x particles.brightness
+// Auto mode (issue 26, particles.AutoParticles): on a shell of radii u_radii, drifting in angle.
+uniform int u_auto;
+uniform vec2 u_drift;        // [right, up] rad/s
+uniform float u_spread;      // relative speed spread
+uniform vec3 u_color;        // linear RGB added at a particle's centre at full fade
+uniform vec2 u_radii;        // m
+uniform float u_fade;        // alpha = min(1, u_fade sin(pi age))^2
+uniform float u_max_lat;     // rad
 
 out vec2 v_corner;           // [-1, 1]^2 across the sprite
 flat out vec3 v_color;       // linear radiance x fade x coverage
@@ -55,16 +65,35 @@ void main() {
     float age = s - whole;
     uint cycle = uint(u_cycle_base + int(whole));  // bit pattern kept for negative cycles
 
-    // Reborn each cycle somewhere in the box around the camera, drifting slowly, mostly sideways.
-    vec3 spawn = u_box * (2.0 * vec3(unit_float(particle_hash(i, cycle, KEY_X)),
-                                     unit_float(particle_hash(i, cycle, KEY_Y)),
-                                     unit_float(particle_hash(i, cycle, KEY_Z))) - 1.0);
-    float heading = 2.0 * PI * unit_float(particle_hash(i, cycle, KEY_HEADING));
-    float rise = u_vertical * (2.0 * unit_float(particle_hash(i, cycle, KEY_RISE)) - 1.0);
-    vec3 velocity = u_speed * normalize(vec3(cos(heading), rise, sin(heading)));
-    vec3 pos = u_cam_pos + spawn + velocity * (age * u_lifetime);
-    float s_fade = sin(PI * age);
-    float alpha = s_fade * s_fade;  // 0 at birth and death: the rebirth jump is invisible
+    vec3 pos;
+    float alpha;
+    float size = u_size;
+    if (u_auto != 0) {
+        // particles._auto_state: uniform directions, uniform in volume, the same angle each.
+        float lon0 = 2.0 * PI * unit_float(particle_hash(i, cycle, KEY_X)) - PI;
+        float lat0 = asin(2.0 * unit_float(particle_hash(i, cycle, KEY_Y)) - 1.0);
+        float r03 = u_radii.x * u_radii.x * u_radii.x, r13 = u_radii.y * u_radii.y * u_radii.y;
+        float r = pow(r03 + unit_float(particle_hash(i, cycle, KEY_Z)) * (r13 - r03), 1.0 / 3.0);
+        float k = 1.0 + u_spread * sqrt(3.0) * (2.0 * unit_float(particle_hash(i, cycle, KEY_RISE)) - 1.0);
+        float tau = (age - 0.5) * u_lifetime;
+        float lat = clamp(lat0 + u_drift.y * k * tau, -u_max_lat, u_max_lat);
+        float lon = lon0 + u_drift.x * k * tau / cos(lat0);
+        pos = u_cam_pos + r * vec3(sin(lon) * cos(lat), sin(lat), -cos(lon) * cos(lat));
+        float f = min(1.0, u_fade * sin(PI * age));
+        alpha = f * f;
+        size = u_size * r;  // u_size is the sprite's angle (rad): every particle subtends it
+    } else {
+        // Reborn each cycle somewhere in the box around the camera, drifting slowly, mostly sideways.
+        vec3 spawn = u_box * (2.0 * vec3(unit_float(particle_hash(i, cycle, KEY_X)),
+                                         unit_float(particle_hash(i, cycle, KEY_Y)),
+                                         unit_float(particle_hash(i, cycle, KEY_Z))) - 1.0);
+        float heading = 2.0 * PI * unit_float(particle_hash(i, cycle, KEY_HEADING));
+        float rise = u_vertical * (2.0 * unit_float(particle_hash(i, cycle, KEY_RISE)) - 1.0);
+        vec3 velocity = u_speed * normalize(vec3(cos(heading), rise, sin(heading))) + u_current;
+        pos = u_cam_pos + spawn + velocity * (age * u_lifetime);
+        float s_fade = sin(PI * age);
+        alpha = s_fade * s_fade;  // 0 at birth and death: the rebirth jump is invisible
+    }
 
     vec4 clip = u_view_proj * vec4(pos, 1.0);
     if (alpha <= 0.0 || clip.w <= 0.0) {
@@ -74,13 +103,13 @@ void main() {
     }
 
     // Diameter in metres projected at the particle's depth; a sub-MIN sprite keeps its light.
-    float px = u_size * u_viewport.y / (2.0 * u_tan_half_y * clip.w);
+    float px = size * u_viewport.y / (2.0 * u_tan_half_y * clip.w);
     float drawn = clamp(px, u_sprite_px.x, u_sprite_px.y);
     float coverage = min(1.0, (px / drawn) * (px / drawn));
 
     // Lit by IBL only (paper §3.2): an isotropic speck sees the sphere-averaged irradiance, the L0
     // term u_sh[0]; Lambertian radiance = albedo / pi x E, scaled by lighting.ambient_intensity.
-    vec3 radiance = u_albedo / PI * max(u_sh[0], vec3(0.0)) * u_ambient;
+    vec3 radiance = u_auto != 0 ? u_color : u_albedo / PI * max(u_sh[0], vec3(0.0)) * u_ambient * u_tint;
     v_color = radiance * (alpha * coverage);
 
     // Half a sprite side in NDC is drawn / viewport (a pixel spans 2 / viewport); x w for clip.
