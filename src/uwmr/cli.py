@@ -248,6 +248,40 @@ def cmd_camera(args) -> int:
     return 0
 
 
+def cmd_particles(args) -> int:
+    """The footage's suspended particles (issue 26), as particles.mode = auto estimates them."""
+    from .analysis.particles import estimate_particles
+    from .api import build_scene, check_time, open_video
+    from .render.particle_match import FRAMES
+    _check_time("--time", args.time)
+    _check_time("--duration", args.duration, positive=True)
+    for text in args.overrides:
+        if text.split("=", 1)[0].strip() not in CAMERA_KEYS:
+            raise ParameterError(f"--set {text.split('=', 1)[0].strip()}: particles reads only "
+                                 f"{', '.join(CAMERA_KEYS)}")
+    layout = [f"video.layout={args.layout}"] if args.layout else []
+    scene = build_scene(None, video=args.input, overrides=layout + args.overrides)
+    with open_video(scene) as source:
+        check_time(scene, source, args.time)
+        t0 = scene.video.start + args.time
+        n = FRAMES if args.duration is None else max(FRAMES, int(round(args.duration * source.fps)))
+        end = source.duration if source.duration > 0 and not source.is_still else float("inf")
+        times = [t0 + k / source.fps for k in range(n) if t0 + k / source.fps < end - 1e-6]
+        frames = [source.frame_at(t)[..., :3] for t in times]
+    if source.is_still:  # one image, whatever the times: nothing moves
+        times = [t0] * len(frames)
+    est = estimate_particles(frames, times)
+    if args.json:
+        print(json.dumps(est.to_dict(), indent=2))
+    else:
+        print(est.summary())
+        if est.found:
+            c = est.color
+            print(f"colour above the background (8-bit levels): ({c[0]:.1f}, {c[1]:.1f}, {c[2]:.1f}); "
+                  f"estimate took {est.seconds * 1000:.0f} ms on a {est.size[0]}x{est.size[1]} eye")
+    return 0
+
+
 def _int_list(text: str, flag: str) -> list:
     try:
         values = [int(g) for g in text.split(",")]
@@ -387,6 +421,7 @@ def cmd_xr(args) -> int:
 def main(argv=None) -> int:
     parser = build_parser({"render": cmd_render, "still": cmd_still, "view": cmd_view, "textures": cmd_textures,
                            "detect_sun": cmd_detect_sun, "camera": cmd_camera, "demo": cmd_demo,
+                           "particles": cmd_particles,
                            "bench": cmd_bench, "xr": cmd_xr})
     args, unknown = parser.parse_known_args(argv)
     if unknown:

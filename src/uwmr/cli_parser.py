@@ -153,6 +153,24 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=commands["camera"], parser=p)
 
+    p = sub.add_parser("particles", help="estimate the footage's suspended particles (particles.mode = auto)",
+                       description="The footage's particles (marine snow, plankton, bubbles) from a few "
+                                   "consecutive frames of one eye: blobs that stand out of the background "
+                                   "and move together; their density (per steradian), diameter (FWHM, "
+                                   "degrees), contrast and colour (8-bit levels above the background) and "
+                                   "drift ([right, up] degrees per second, relative to the camera), as "
+                                   "particles.mode = auto makes the virtual ones. A still: none.")
+    p.add_argument("input", type=Path, metavar="VIDEO")
+    p.add_argument("--time", type=float, default=0.0, help="first frame's time, seconds (default 0)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="seconds of video read (default: the 6 frames of an estimate)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="as for still: " + ", ".join(CAMERA_KEYS))
+    p.add_argument("--layout", choices=meta("video.layout")["choices"],
+                   help="the same as --set video.layout=... (default mono)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=commands["particles"], parser=p)
+
     p = sub.add_parser("demo", help="render the built-in demo scene to a video",
                        description="Render the built-in demo (a real underwater 360° photo of a reef cave, "
                                    "four red-finned fish) to an MP4 and print where it is.")

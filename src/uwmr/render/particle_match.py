@@ -111,7 +111,8 @@ class ParticleMatch:
     def lead_in(scene, first: int, times) -> list:
         """Frames a chunk starting at output frame ``first`` feeds first (:meth:`feed`) so that its
         estimates are one process's: the first :data:`FRAMES` frames of the slot before ``first``'s
-        when ``first`` is among its own slot's first frames, and those of its own slot before it."""
+        when ``first`` comes before its own slot's estimate (made as the slot's FRAMES-th frame is
+        fed), and those of its own slot before ``first``."""
         if not (effect_on(scene, "particles") and scene.particles.mode == "auto"):
             return []
         m = ParticleMatch()
@@ -123,7 +124,7 @@ class ParticleMatch:
             return k
         out = []
         own = start(first)
-        if first - own < FRAMES and own > 0:
+        if first - own < FRAMES - 1 and own > 0:
             prev = start(own - 1)
             out += list(range(prev, min(prev + FRAMES, own)))
         out += list(range(own, min(own + FRAMES, first)))
