@@ -34,7 +34,9 @@ particle keeps ≥ 1 px and every angle below is converted with the working eye'
 Fewer than :data:`MIN_TRACKS` tracks: "no particles found" (``found = False``), nothing invented.
 Limits: particles slower than about their own diameter over the ``K`` frames read as static; a
 moving camera or moving caustics make "particles" of the texture; dense fields (spacing below
-~3 diameters) merge blobs and read fewer.
+~3 diameters) merge blobs and read fewer (corrected for, up to ×2); blobs wider than about
+3 working pixels FWHM read up to ~20 % narrow (the moments' window, :data:`WINDOW_PX`, truncates
+them; 1.2° at 0.35°/px read 0.95°).
 """
 
 from __future__ import annotations
@@ -73,7 +75,7 @@ class ParticleEstimate:
 
     ``density`` visible particles per steradian; ``diameter`` / ``diameter_spread`` their FWHM and
     its MAD spread, degrees; ``contrast`` luma above the local background and ``color`` [R, G, B]
-    above it, 8-bit levels; ``background`` the mean [R, G, B] levels round them (for the brightness
+    above it, 8-bit levels; ``background`` the mean [R, G, B] levels of the frames' per-pixel minimum at them (for the brightness
     a virtual speck must add); ``drift`` the median angular velocity [right, up] deg/s relative to
     the camera and ``speed_spread`` the spread of the tracks' speeds, deg/s; ``count`` the tracks,
     ``frames`` the frames read, ``size`` the working eye (w, h), ``seconds`` the time it took;
@@ -141,7 +143,8 @@ def _angles(x, y, w: int, h: int):
 def _detect(res: np.ndarray, low: np.ndarray, rgb_low: np.ndarray, band: np.ndarray, w: int, h: int):
     """Blobs of one frame's temporal difference: (x, y, lon, lat, sum, diameter deg, rgb (n, 3))."""
     sm = ndimage.gaussian_filter(res, SMOOTH_PX)
-    noise = 1.4826 * float(np.median(np.abs(sm[band] - np.median(sm[band]))))
+    sample = sm[band][::7]                                                  # the MAD on a sample
+    noise = 1.4826 * float(np.median(np.abs(sample - np.median(sample))))
     thr = max(MIN_CONTRAST, K_SIGMA * noise)
     peaks = band & (sm > thr) & (sm == ndimage.maximum_filter(sm, size=5))
     ys, xs = np.nonzero(peaks)
@@ -264,12 +267,14 @@ def estimate_particles(frames, times) -> ParticleEstimate:
     h, w = eyes[0].shape[:2]
     scale = src_w / w
     stack = np.stack(eyes)                                                  # (n, h, w, 3)
-    med = np.median(stack, axis=0)
     luma = LUMA.astype(np.float32)
-    res = (stack - med[None]) @ luma
+    ys_ = stack @ luma
+    res = ys_ - np.median(ys_, axis=0)[None]
+    del ys_
     # Measured against the per-pixel minimum: a moving particle leaves no trace in it (the median
     # keeps part of its path, which pushed the centroids of the first and last frames outwards).
-    low_rgb = stack - stack.min(axis=0)[None]
+    floor = stack.min(axis=0)
+    low_rgb = stack - floor[None]
     low = low_rgb @ luma
     lat_rows = 90.0 - (np.arange(h) + 0.5) / h * 180.0
     band = np.broadcast_to((np.abs(lat_rows) <= MAX_LATITUDE)[:, None], (h, w))
@@ -328,7 +333,7 @@ def estimate_particles(frames, times) -> ParticleEstimate:
     merge = max(2.5, 2.0 * float(np.median(sizes)) / FWHM)   # px: the 5x5 peak filter, two blobs' saddle
     density = _density([dets[k]["y"][counted[k]] for k in inner], lat_rows, w, h, merge)
     ys, xs = np.array(where).T
-    bg = med[ys, xs].mean(0)
+    bg = floor[ys, xs].mean(0)
     return ParticleEstimate(
         True, density=density, diameter=float(np.median(diam)),
         diameter_spread=float(1.4826 * np.median(np.abs(diam - np.median(diam)))),
