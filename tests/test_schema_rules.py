@@ -79,7 +79,7 @@ def test_rules_that_matter():
 
 
 def test_the_command_line_takes_its_choices_and_ranges_from_the_schema():
-    parser = build_parser(dict.fromkeys(["render", "still", "view", "textures", "detect_sun", "camera", "demo",
+    parser = build_parser(dict.fromkeys(["render", "still", "view", "textures", "detect_sun", "camera", "demo", "particles",
                                          "bench", "xr"]))
     subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
     opts = {(cmd, o): a for cmd, p in subs.items() for a in p._actions for o in a.option_strings}
