@@ -263,3 +263,12 @@ def test_manual_color_brightness_and_current(ctx):
     offset = P.hash_to_unit(P.particle_hash(1, np.arange(50), 0, P.KEY_PHASE))
     age = (3.0 / params.lifetime + offset) % 1.0
     np.testing.assert_allclose(a - b, np.outer(age * params.lifetime, [0.2, -0.1, 0.0]), atol=1e-9)
+
+
+def test_the_coral_still_says_none(capsys):
+    """A still (the demo's coral photo): no motion, "no particles found" (the demo keeps its manual
+    particles)."""
+    code, out, err = _cli(capsys, "particles", F.ASSETS / "coral_top.jpg", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["found"] is False and d["density"] == 0.0 and "still" in d["reason"]

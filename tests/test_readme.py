@@ -89,6 +89,7 @@ RUNS = {
     "detect-sun": [[CORAL, "--time", "0", "--json"], ["OUT.png", "--set", "video.layout=top-bottom", "--json"]],
     "demo": [["-o", "OUT.mp4", "--duration", "0.1", "-q"]],
     "camera": [[CORAL, "--time", "0", "--json"]],
+    "particles": [[CORAL, "--time", "0", "--duration", "0.2", "--json"]],
     "bench": [["--size", SMALL, "--frames", "1", "--models", "1", "--triangles", "1000", "--grids", "16",
                "--export", "--export-frames", "2", "--json"],
               ["--skinning", "--size", SMALL, "--frames", "1", "--models", "2", "--triangles", "1000", "--json"]],
