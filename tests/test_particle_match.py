@@ -272,3 +272,30 @@ def test_the_coral_still_says_none(capsys):
     assert code == 0, err
     d = json.loads(out)
     assert d["found"] is False and d["density"] == 0.0 and "still" in d["reason"]
+
+
+def test_panel_lines_and_debug_rings(footage):
+    from types import SimpleNamespace
+
+    from uwmr.viewer.debug import particle_view, ring_particles
+    from uwmr.viewer.panel import particle_lines
+    frames, times = footage["40-a"]
+    est = estimate_particles(frames[:FRAMES], times[:FRAMES])
+    auto = auto_particles(est, Scene())
+    frame = SimpleNamespace(particle_estimate=est, particle_auto=auto)
+    lines = particle_lines(SimpleNamespace(last_frame=frame))
+    assert "particles/sr" in lines[0] and f"drawn: {auto.count} particles" in lines[1]
+    none = SimpleNamespace(particle_estimate=estimate_particles(*footage["still"]), particle_auto=None)
+    assert "no particles found" in particle_lines(SimpleNamespace(last_frame=none))[0]
+    assert "not estimated" in particle_lines(SimpleNamespace(last_frame=None))[0]
+    # The rings sit round the detections: a ring pixel at radius 1.5 d (at least 2.5 px) from each.
+    img = np.zeros((20, 40, 3), np.uint8)
+    ringed = ring_particles(img, [(10.0, 10.0, 2.0)])
+    ys, xs = np.nonzero(ringed[..., 0])
+    np.testing.assert_allclose(np.hypot(xs - 10, ys - 10), 3.0, atol=0.75)
+    rgba = np.dstack([frames[FRAMES - 1], np.full(frames[0].shape[:2], 255, np.uint8)])
+    renderer = SimpleNamespace(last_frame=frame, uploaded_image=rgba, source_region=lambda eye: (0, 0, 1, 1))
+    view = particle_view(renderer)
+    assert view.shape == (128, 256, 4)
+    red = (view[..., 0] == 255) & (view[..., 1] == 64)
+    assert red.sum() > 5 * len(est.detections[-1])   # a ring for each particle of the last frame

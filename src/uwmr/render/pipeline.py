@@ -274,6 +274,11 @@ class Renderer:
             return None
         return self.camera_match.update(self.scene, t, self._first_eye(self._last_image))
 
+    @property
+    def uploaded_image(self):
+        """The last video frame uploaded (as given: ``(h, w, 4)`` uint8 or float), or None."""
+        return self._last_image
+
     def particle_lead_in(self, first: int, times) -> list:
         """Output frames a chunk starting at ``first`` feeds :meth:`prime_particles` first."""
         return ParticleMatch.lead_in(self.scene, first, times)

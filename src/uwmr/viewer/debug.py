@@ -18,7 +18,44 @@ VIEWS = {  # name: (size, mode)
     "fog texture": ((128, 64), 3),
     "frame and sun": ((256, 128), 5),
     "shadow pairs": ((256, 128), None),  # drawn on the CPU (draw_pairs)
+    "footage particles": ((256, 128), None),  # drawn on the CPU (ring_particles)
 }
+
+
+def ring_particles(rgb: np.ndarray, detections, color=(255, 64, 64), grow: float = 1.5,
+                   min_radius: float = 2.5) -> np.ndarray:
+    """A copy of ``rgb`` ((h, w, 3 or 4) ``uint8``) with a one-pixel ring round each detection
+    ``(x, y, diameter)`` (pixels of ``rgb``; radius ``grow`` x diameter, at least ``min_radius``)."""
+    img = np.array(rgb, np.uint8, copy=True)
+    h, w = img.shape[:2]
+    for x, y, d in detections:
+        r = max(min_radius, grow * d)
+        a = np.linspace(0.0, 2.0 * np.pi, max(12, int(2 * np.pi * r)), endpoint=False)
+        xs = np.round(x + r * np.cos(a)).astype(int) % w
+        ys = np.clip(np.round(y + r * np.sin(a)).astype(int), 0, h - 1)
+        img[ys, xs, :3] = color
+    return img
+
+
+def particle_view(renderer, size=(256, 128)) -> np.ndarray:
+    """The first eye of the last frame (sRGB, ``(h, w, 4)`` ``uint8`` at ``size``) with the footage's
+    particles of the last estimate ringed (its last frame's detections), or black with none."""
+    from ..analysis.equirect import downsample_area
+    frame = renderer.last_frame
+    est = getattr(frame, "particle_estimate", None)
+    image = renderer.uploaded_image
+    out = np.zeros((size[1], size[0], 4), np.uint8)
+    if image is None or image.dtype != np.uint8:
+        return out
+    x, y, sx, sy = renderer.source_region(0)
+    h, w = image.shape[:2]
+    eye = image[int(y * h):int((y + sy) * h), int(x * w):int((x + sx) * w)]
+    k = size[0] / eye.shape[1]
+    out[..., :3] = downsample_area(eye[..., :3].astype(np.float32), size[0], size[1]).astype(np.uint8)
+    out[..., 3] = 255
+    found = est is not None and est.found and est.detections
+    dets = [(px * k, py * k, d * k) for px, py, d in est.detections[-1]] if found else []
+    return ring_particles(out, dets)
 
 
 def draw_pairs(linear_rgb: np.ndarray, estimate) -> np.ndarray:
@@ -75,6 +112,7 @@ class DebugViews:
             from ..analysis.equirect import downsample_area
             pairs = downsample_area(pairs, tex.width, tex.height).astype(np.uint8)
         tex.write(np.ascontiguousarray(pairs).tobytes())
+        self.textures["footage particles"].write(np.ascontiguousarray(particle_view(renderer)).tobytes())
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         for name, (_, mode) in VIEWS.items():
             if mode is None:

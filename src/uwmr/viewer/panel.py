@@ -5,6 +5,7 @@ objects, debug views, presets, export and the preview with its mouse interaction
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 from imgui_bundle import imgui
@@ -108,6 +109,22 @@ def camera_match_lines(renderer) -> list:
             f"blur sigma: {est.blur:.2f} src px (top {est.blur_top:.2f}, bottom {est.blur_bottom:.2f})"]
 
 
+def particle_lines(renderer) -> list:
+    """The footage's particle estimate and what auto mode draws from it (under the Particles group)."""
+    frame = getattr(renderer, "last_frame", None)
+    est = getattr(frame, "particle_estimate", None)
+    if est is None:
+        return ["footage particles: not estimated (manual mode, or gathering the slot's frames)"]
+    lines = [f"footage: {est.summary()}"]
+    auto = getattr(frame, "particle_auto", None)
+    if auto is None:
+        lines.append("drawn: the manual particles (none found)")
+    else:
+        lines.append(f"drawn: {auto.count} particles, {math.degrees(auto.angle):.2f} deg sprites, drift "
+                     f"[{math.degrees(auto.drift[0]):+.2f}, {math.degrees(auto.drift[1]):+.2f}] deg/s")
+    return lines
+
+
 class Panel:
     """Draws the window each frame; holds only UI state (text fields, drag state)."""
 
@@ -207,6 +224,9 @@ class Panel:
                 _section(st, section)
                 if section == "camera_match":
                     for line in camera_match_lines(st.renderer):
+                        imgui.text(line)
+                if section == "particles":
+                    for line in particle_lines(st.renderer):
                         imgui.text(line)
                 imgui.pop_id()
 
