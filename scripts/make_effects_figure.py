@@ -1,6 +1,8 @@
 """Regenerate docs/effects.png: one frame of the demo with no underwater effects (MR360), each effect
 alone, and all together (the paper's Figure 1), plus the caustics under a sun behind the camera,
-and a crop close to a fish with camera matching off and on (issue 19).
+a crop close to a fish with camera matching off and on (issue 19), and particles matched to the
+footage (issue 26): generated footage of the coral panorama with particles, the ones the estimate
+found ringed, beside the clean panorama with the virtual particles auto mode made from them.
 
 Run from the repository root: ``.venv/bin/python scripts/make_effects_figure.py [--time T] [--size WxH]``.
 """
@@ -18,6 +20,7 @@ from uwmr.render.pipeline import Renderer
 from uwmr.scene import apply_override
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the tests' generated particle footage (tests/particle_footage.py)
 EFFECTS = ("caustics", "godrays", "fog", "particles")
 # The detected sun of the demo is ahead of the camera, so the fish are backlit and show caustics only
 # on their backs; the last two panels light the same frame with a manual sun behind the camera.
@@ -76,14 +79,48 @@ def main() -> int:
     for img, label in ((off, "camera matching off (crop, 4x)"), (on, "camera matching on: the footage's blur and grain")):
         crop = Image.fromarray(np.ascontiguousarray(img[y0:y0 + h // 2, x0:x0 + w])).resize((2 * w, h), Image.NEAREST)
         tiles.append(labelled(crop, label))
-    sheet = Image.new("RGB", (4 * w, 3 * h))
+    tiles += particle_tiles(ctx, w, h)
+    sheet = Image.new("RGB", (4 * w, 4 * h))
     for i, tile in enumerate(tiles[:8]):
         sheet.paste(tile, ((i % 4) * w, (i // 4) * h))
     sheet.paste(tiles[8], (0, 2 * h))
     sheet.paste(tiles[9], (2 * w, 2 * h))
+    sheet.paste(tiles[10], (0, 3 * h))
+    sheet.paste(tiles[11], (2 * w, 3 * h))
     sheet.save(args.output, optimize=True)
     print(f"wrote {args.output}")
     return 0
+
+
+def particle_tiles(ctx, w: int, h: int) -> list:
+    """Two 2w x h tiles (issue 26): the footage's particles ringed, and auto mode's virtual ones over
+    the clean panorama (both the central rows of a 2w x w equirect view)."""
+    from tests import particle_footage as F
+
+    from uwmr.scene import scene_from_dict
+    from uwmr.viewer.debug import ring_particles
+    ew, eh = 2 * w, w
+    frames = F.frames(w=ew, h=eh, n=7, density=60.0, diameter=1.2, contrast=45.0, drift=(6.0, -4.0))
+    clean = F.frames(w=ew, h=eh, n=1, still=True)[0]
+    scene = scene_from_dict({"output": {"width": ew, "height": eh, "fps": F.FPS},
+                             "camera": {"projection": "equirect"}, "fog": {"enabled": False},
+                             "godrays": {"enabled": False}, "caustics": {"enabled": False}})
+    renderer = Renderer(ctx, scene)
+    try:
+        for k, img in enumerate(frames[:-1]):
+            renderer.render(np.dstack([img, np.full(img.shape[:2], 255, np.uint8)]), k / F.FPS, k)
+        est = renderer.last_frame.particle_estimate
+        t = (len(frames) - 1) / F.FPS
+        virtual = renderer.render(np.dstack([clean, np.full(clean.shape[:2], 255, np.uint8)]), t, len(frames) - 1)
+    finally:
+        renderer.release()
+    ringed = ring_particles(frames[-2], est.detections[-1], color=(255, 70, 40))
+    y0 = (eh - h) // 2
+    return [labelled(Image.fromarray(np.ascontiguousarray(ringed[y0:y0 + h])),
+                     f"footage particles found (ringed): {est.density:.0f}/sr, {est.diameter:.1f} deg, "
+                     f"drift [{est.drift[0]:+.1f}, {est.drift[1]:+.1f}] deg/s"),
+            labelled(Image.fromarray(np.ascontiguousarray(virtual[y0:y0 + h, :, :3])),
+                     "particles.mode = auto: virtual particles made from them, over the clean panorama")]
 
 
 if __name__ == "__main__":

@@ -48,30 +48,48 @@ def frames(w=512, h=256, n=6, density=40.0, diameter=2.0, contrast=40.0, drift=(
     sigma = np.radians(diameter) / (2.0 * np.sqrt(2.0 * np.log(2.0)))
     lon_px = (np.arange(w) + 0.5) / w * 2 * np.pi - np.pi
     lat_px = np.pi / 2 - (np.arange(h) + 0.5) / h * np.pi
-    reach = 4.0 * sigma
     out = []
     for f in range(n):
         t = f / FPS
         lat = lat0 + drift[1] * k * t
         lon = lon0 + drift[0] * k * t / np.cos(np.radians(0.5 * (lat0 + lat)))
         lat_r, lon_r = np.radians(lat), np.radians(lon)
-        img = base.copy()
-        for la, lo in zip(lat_r, lon_r):
-            if abs(la) > np.radians(85.0):
-                continue
-            rows = np.flatnonzero(np.abs(lat_px - la) < reach)
-            dlo = (lon_px - lo + np.pi) % (2 * np.pi) - np.pi
-            cols = np.flatnonzero(np.abs(dlo) < reach / np.cos(abs(la) + reach))
-            if len(rows) == 0 or len(cols) == 0:
-                continue
-            cl = np.cos(lat_px[rows])[:, None]
-            cosd = (np.sin(la) * np.sin(lat_px[rows])[:, None] + np.cos(la) * cl * np.cos(dlo[cols])[None])
-            d = np.arccos(np.clip(cosd, -1.0, 1.0))
-            spot = contrast * np.exp(-0.5 * (d / sigma) ** 2)
-            img[np.ix_(rows, cols)] += spot[..., None] * np.asarray(color)
+        lum = np.zeros((h, w))
+        _splat(lum, lat_r, lon_r, lat_px, lon_px, sigma, contrast)
+        img = base + lum[..., None] * np.asarray(color)
         img += noise * rng.standard_normal(img.shape)
         out.append(np.clip(np.round(img), 0, 255).astype(np.uint8))
     return out
+
+
+def _splat(lum, lat, lon, lat_px, lon_px, sigma: float, contrast: float, band: float = 5.0) -> None:
+    """Add each particle's Gaussian spot (in angle) to ``lum``, particles grouped by latitude band so
+    that each group's windows are one array (|latitude| > 85° left out)."""
+    h, w = lum.shape
+    reach = 4.0 * sigma
+    dlat, dlon = np.pi / h, 2 * np.pi / w
+    keep = np.abs(lat) <= np.radians(85.0)
+    lat, lon = lat[keep], lon[keep]
+    group = np.floor(np.degrees(np.abs(lat)) / band).astype(int)
+    for g in np.unique(group):
+        sel = group == g
+        la, lo = lat[sel], lon[sel]
+        top = min(np.radians((g + 1) * band) + reach, np.radians(89.0))
+        R = int(np.ceil(reach / dlat)) + 1
+        C = int(np.ceil(reach / np.cos(top) / dlon)) + 1
+        cy = np.round((np.pi / 2 - la) / dlat - 0.5).astype(int)
+        cx = np.round((lo + np.pi) / dlon - 0.5).astype(int)
+        oy, ox = np.mgrid[-R:R + 1, -C:C + 1]
+        rows = cy[:, None, None] + oy[None]
+        cols = (cx[:, None, None] + ox[None]) % w
+        ok = (rows >= 0) & (rows < h)
+        rows = np.clip(rows, 0, h - 1)
+        lat_p, lon_p = lat_px[rows], lon_px[cols]
+        cosd = (np.sin(la)[:, None, None] * np.sin(lat_p)
+                + np.cos(la)[:, None, None] * np.cos(lat_p) * np.cos(lon_p - lo[:, None, None]))
+        d = np.arccos(np.clip(cosd, -1.0, 1.0))
+        spot = np.where(ok & (d < reach), contrast * np.exp(-0.5 * (d / sigma) ** 2), 0.0)
+        np.add.at(lum, (rows.ravel(), cols.ravel()), spot.ravel())
 
 
 def write_h264(path, images, fps: float = FPS) -> Path:
