@@ -35,6 +35,9 @@ def footage(tmp_path_factory):
         out[name] = F.read_frames(F.write_h264(root / f"{name}.mp4", imgs))
     for name, kw in (("none", dict(density=0.0)), ("still", dict(still=True))):
         out[name] = F.read_frames(F.write_h264(root / f"{name}.mp4", F.frames(n=FRAMES, **kw)))
+    # A top-bottom stereo source: the particles in the top (left) eye, the clean panorama below.
+    clean = F.frames(n=1, still=True)[0]
+    F.write_h264(root / "tb.mp4", [np.vstack([f, clean]) for f in out["40-a"][0][:FRAMES]])
     out["dir"] = root
     return out
 
@@ -299,3 +302,63 @@ def test_panel_lines_and_debug_rings(footage):
     assert view.shape == (128, 256, 4)
     red = (view[..., 0] == 255) & (view[..., 1] == 64)
     assert red.sum() > 5 * len(est.detections[-1])   # a ring for each particle of the last frame
+
+
+def test_stereo_source_estimates_one_eye(footage, capsys):
+    """A top-bottom source: the left (top) eye's particles are found, the right eye (clean) has none."""
+    path = footage["dir"] / "tb.mp4"
+    code, out, err = _cli(capsys, "particles", path, "--layout", "top-bottom", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["found"] and d["size"] == [512, 256] and abs(d["density"] / _true_density(40.0) - 1) < 0.25
+    code, out, err = _cli(capsys, "particles", path, "--layout", "top-bottom", "--set", "video.eye=right")
+    assert code == 0 and "no particles found" in out, err
+
+
+def test_auto_equirect_render_reads_back_as_the_footage(ctx, footage):
+    """Closed loop: the estimate of the auto particles rendered 360° over the clean panorama is the
+    footage's estimate (density 25 %, diameter 30 %, contrast 30 %, drift 20 %)."""
+    from uwmr.analysis.particles import estimate_particles as est_of
+    frames, times = footage["40-a"]
+    scene = scene_from_dict({"output": {"width": 512, "height": 256, "fps": 10.0, "quality": "full"},
+                             "camera": {"projection": "equirect"}, "fog": {"enabled": False},
+                             "godrays": {"enabled": False}, "caustics": {"enabled": False}})
+    clean = F.frames(n=1, still=True)[0]
+    rng = np.random.default_rng(5)
+    r = Renderer(ctx, scene)
+    try:
+        for k in range(FRAMES):
+            r.render(np.dstack([frames[k], np.full(clean.shape[:2], 255, np.uint8)]), times[k], k)
+        want = r.last_frame.particle_estimate
+        assert want.found and r.last_frame.particle_auto is not None
+        outs, ts = [], []
+        for k in range(FRAMES, 2 * FRAMES):   # the next slot's frames would re-estimate: refresh is 2 s
+            noisy = np.clip(clean + rng.normal(0.0, 1.0, clean.shape), 0, 255).astype(np.uint8)
+            outs.append(r.render(np.dstack([noisy, np.full(clean.shape[:2], 255, np.uint8)]), k / 10.0, k)[..., :3])
+            ts.append(k / 10.0)
+    finally:
+        r.release()
+    got = est_of(outs, ts)
+    assert got.found
+    assert abs(got.density / want.density - 1) < 0.25
+    assert abs(got.diameter / want.diameter - 1) < 0.30
+    assert abs(got.contrast / want.contrast - 1) < 0.30
+    assert np.linalg.norm(np.subtract(got.drift, want.drift)) < 0.2 * np.linalg.norm(want.drift)
+
+
+def test_auto_on_a_still_is_manual_exactly(ctx):
+    """On a still the estimate finds none: auto draws the manual particles, bit for bit."""
+    img = np.dstack([F.frames(n=1, still=True, w=256, h=128)[0], np.full((128, 256), 255, np.uint8)])
+    out = {}
+    for mode in ("auto", "manual"):
+        scene = _scene(True, mode=mode)
+        scene.output.width, scene.output.height = 160, 120
+        r = Renderer(ctx, scene)
+        try:
+            out[mode] = [r.render(img if k == 0 else None, k / 10.0, k) for k in range(3)]
+            if mode == "auto":
+                assert not r.last_frame.particle_estimate.found
+        finally:
+            r.release()
+    for a, b in zip(out["auto"], out["manual"]):
+        np.testing.assert_array_equal(a, b)
