@@ -14,7 +14,7 @@ from uwmr.analysis.particles import estimate_particles
 from uwmr.render import particles as P
 from uwmr.render.particle_match import FRAMES, ParticleMatch, auto_particles
 from uwmr.render.pipeline import Renderer
-from uwmr.scene import ParticlesParams, Scene, scene_from_dict
+from uwmr.scene import ParticlesParams, Scene, apply_override, scene_from_dict
 
 from . import particle_footage as F
 from . import particle_view as V
@@ -362,3 +362,32 @@ def test_auto_on_a_still_is_manual_exactly(ctx):
             r.release()
     for a, b in zip(out["auto"], out["manual"]):
         np.testing.assert_array_equal(a, b)
+
+
+def test_split_render_gives_the_frames_of_one_process(ctx, footage, tmp_path):
+    """Chunks starting inside a refresh slot, before and after its estimate: the lead-in feeds the
+    frames the estimates are made of, so the joined chunks are the one-process frames."""
+    from uwmr import api
+    from uwmr.distributed.chunk import render_chunk
+    from uwmr.distributed.join import join_chunks
+
+    from .distributed_util import max_difference
+    video = footage["dir"] / "40-a.mp4"
+    scene = api.build_scene(video=str(video), size="96x72", fps=10,
+                            overrides=["output.crf=0", "output.quality=fast", "particles.refresh=0.6",
+                                       "fog.enabled=false", "godrays.enabled=false", "caustics.enabled=false",
+                                       "video.loop=false"])
+    one = api.render_video(scene, tmp_path / "one.mp4", frames=8, ctx=ctx)
+    with api.open_video(scene) as source:
+        times = api.frame_times(scene, source, 8)
+    parts = []
+    # Slot 0 (frames 0-5) is estimated at frame 5, slot 1 (6-7) keeps it: chunks start before the
+    # estimate (3) and in the next slot (7, which must make slot 0's from its frames).
+    for k, (a, b) in enumerate([(0, 3), (3, 7), (7, 8)]):
+        parts.append(tmp_path / f"c{k}.mp4")
+        render_chunk(scene, times, a, b, parts[-1])
+    joined = join_chunks(parts, tmp_path / "joined.mp4", scene.output.fps)
+    assert max_difference(one, joined) <= 1
+    apply_override(scene, "particles.mode=manual")
+    manual = api.render_video(scene, tmp_path / "manual.mp4", frames=8, ctx=ctx)
+    assert max_difference(one, manual) > 20   # the auto particles are drawn

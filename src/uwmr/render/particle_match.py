@@ -89,7 +89,9 @@ class ParticleMatch:
         still = image is self._last
         self._last = image
         cslot, times, eyes = self._collect
-        if cslot != slot or (times and t <= times[-1]):
+        if cslot == slot and any(abs(t - u) < 1e-9 for u in times):
+            return  # fed already (a split render's lead-in primes, then draws, the same frames)
+        if cslot != slot or (times and t < times[-1]):
             cslot, times, eyes = slot, [], []
         if still and times:
             self._done(ParticleEstimate(False, frames=len(times) + 1, reason="a still: nothing moves"), slot)
