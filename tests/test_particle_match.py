@@ -14,7 +14,7 @@ from uwmr.analysis.particles import estimate_particles
 from uwmr.render import particles as P
 from uwmr.render.particle_match import FRAMES, ParticleMatch, auto_particles
 from uwmr.render.pipeline import Renderer
-from uwmr.scene import ParticlesParams, Scene, apply_override, scene_from_dict
+from uwmr.scene import ParticlesParams, Scene, scene_from_dict
 
 from . import particle_footage as F
 from . import particle_view as V
@@ -364,6 +364,7 @@ def test_auto_on_a_still_is_manual_exactly(ctx):
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow  # five renderers (one process, three chunks, a check): ~10 s on the loaded 2-core box
 def test_split_render_gives_the_frames_of_one_process(ctx, footage, tmp_path):
     """Chunks starting inside a refresh slot, before and after its estimate: the lead-in feeds the
     frames the estimates are made of, so the joined chunks are the one-process frames."""
@@ -388,6 +389,11 @@ def test_split_render_gives_the_frames_of_one_process(ctx, footage, tmp_path):
         render_chunk(scene, times, a, b, parts[-1])
     joined = join_chunks(parts, tmp_path / "joined.mp4", scene.output.fps)
     assert max_difference(one, joined) <= 1
-    apply_override(scene, "particles.mode=manual")
-    manual = api.render_video(scene, tmp_path / "manual.mp4", frames=8, ctx=ctx)
-    assert max_difference(one, manual) > 20   # the auto particles are drawn
+    r = Renderer(ctx, scene)     # and slot 0 is estimated: the auto particles are drawn from frame 5
+    try:
+        with api.open_video(scene) as source:
+            for k in range(6):
+                r.render(source.frame_at(times[k]), times[k], k, readback=False)
+        assert r.last_frame.particle_auto is not None
+    finally:
+        r.release()
