@@ -126,13 +126,21 @@ def _rounded(v):
 
 
 def working_eye(image) -> np.ndarray:
-    """(h, w, 3) float32 code values of one eye, block-averaged to at most :data:`WORK_WIDTH` wide."""
-    img = code_values(image)
-    f = int(np.ceil(img.shape[1] / WORK_WIDTH))
-    if f > 1:
-        h, w = img.shape[0] // f * f, img.shape[1] // f * f
-        img = img[:h, :w].reshape(h // f, f, w // f, f, 3).mean(axis=(1, 3), dtype=np.float32)
-    return img
+    """(h, w, 3) float32 code values of one eye, block-averaged to at most :data:`WORK_WIDTH` wide
+    (8-bit frames summed in integers before any conversion: a 4K eye costs tens of ms, not a second)."""
+    a = np.asarray(image)[..., :3]
+    f = int(np.ceil(a.shape[1] / WORK_WIDTH))
+    if f <= 1:
+        return code_values(a)
+    h, w = a.shape[0] // f * f, a.shape[1] // f * f
+    if a.dtype == np.uint8:
+        acc = np.zeros((h // f, w // f, 3), np.uint32)
+        for dy in range(f):
+            for dx in range(f):
+                acc += a[dy:h:f, dx:w:f]
+        return acc.astype(np.float32) * np.float32(1.0 / (f * f))
+    img = code_values(a)[:h, :w]
+    return img.reshape(h // f, f, w // f, f, 3).mean(axis=(1, 3), dtype=np.float32)
 
 
 def _angles(x, y, w: int, h: int):
