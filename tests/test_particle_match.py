@@ -397,3 +397,23 @@ def test_split_render_gives_the_frames_of_one_process(ctx, footage, tmp_path):
         assert r.last_frame.particle_auto is not None
     finally:
         r.release()
+
+
+def test_particle_parameters_rules():
+    from uwmr.errors import ParameterError
+    from uwmr.scene import apply_override, is_active, overridden
+    s = Scene()
+    assert s.particles.mode == "auto" and is_active(s, "particles.refresh")
+    apply_override(s, "particles.mode=manual")
+    apply_override(s, "particles.refresh=5")
+    s.given["particles.refresh"] = "command line"
+    assert any('particles.refresh has no effect while particles.mode = "manual"' in m for m in overridden(s))
+    apply_override(s, "lighting.mode=mr360")
+    assert not is_active(s, "particles.mode")
+    for text, message in (("particles.mode=sometimes", "particles.mode: 'sometimes' is not one of auto, manual"),
+                          ("particles.refresh=0", "particles.refresh"),
+                          ("particles.brightness=-1", "particles.brightness"),
+                          ("particles.color=[1,2]", "particles.color"),
+                          ("particles.current=[0,0,20]", "particles.current")):
+        with pytest.raises(ParameterError, match=message.replace(".", r"\.")):
+            apply_override(Scene(), text)
