@@ -32,6 +32,8 @@ particle keeps ≥ 1 px and every angle below is converted with the working eye'
    angle ``Σ cos θ Δφ Δθ`` (latitude-weighted): visible particles per steradian.
 
 Fewer than :data:`MIN_TRACKS` tracks: "no particles found" (``found = False``), nothing invented.
+The time of one estimate is bounded: the working eye's size, at most :data:`MAX_DETECTIONS` blobs a
+frame (the strongest), ``K`` frames (docs/PERFORMANCE.md has the measured cost).
 Limits: particles slower than about their own diameter over the ``K`` frames read as static; a
 moving camera or moving caustics make "particles" of the texture; dense fields (spacing below
 ~3 diameters) merge blobs and read fewer (corrected for, up to ×2); blobs wider than about
@@ -64,8 +66,9 @@ WINDOW_PX = 4
 MAX_SPEED, LINK_PX = 60.0, 1.6
 #: Shortest track (frames) and fewest tracks for "found".
 MIN_TRACK, MIN_TRACKS = 3, 8
-#: Fewest frames of an estimate.
+#: Fewest frames of an estimate; most blobs kept a frame (the strongest): bounds the time of one.
 MIN_FRAMES = 3
+MAX_DETECTIONS = 20000
 FWHM = 2.0 * np.sqrt(2.0 * np.log(2.0))
 
 
@@ -156,6 +159,9 @@ def _detect(res: np.ndarray, low: np.ndarray, rgb_low: np.ndarray, band: np.ndar
     thr = max(MIN_CONTRAST, K_SIGMA * noise)
     peaks = band & (sm > thr) & (sm == ndimage.maximum_filter(sm, size=5))
     ys, xs = np.nonzero(peaks)
+    if len(ys) > MAX_DETECTIONS:
+        keep = np.argsort(sm[ys, xs])[-MAX_DETECTIONS:]
+        ys, xs = ys[keep], xs[keep]
     r = WINDOW_PX
     ok = (xs >= r) & (xs < w - r) & (ys >= r) & (ys < h - r)
     ys, xs = ys[ok], xs[ok]
@@ -291,56 +297,68 @@ def estimate_particles(frames, times) -> ParticleEstimate:
     if any(d is None for d in dets):
         return ParticleEstimate(False, reason="nothing moving stands out of the background",
                                 seconds=time.perf_counter() - t0, **base)
-    # Chains of links: next[k][i] is the detection of frame k + 1 that detection i of frame k became.
-    nxt = []
+    # Chains of links: nxt[k][i] is the detection of frame k + 1 that detection i of frame k became,
+    # disp[k][i] its displacement [right, up] in degrees.
+    nxt, disp = [], []
     for k in range(n - 1):
         la, lb = _link(dets[k], dets[k + 1], times[k + 1] - times[k], w, h)
         m = np.full(len(dets[k]["x"]), -1)
         m[la] = lb
+        dk = np.zeros((len(m), 2))
+        if len(la):
+            dk[la] = _tangent(dets[k], dets[k + 1], la, lb)
         nxt.append(m)
+        disp.append(dk)
     has_prev = [np.zeros(len(d["x"]), bool) for d in dets]
     for k, m in enumerate(nxt):
         has_prev[k + 1][m[m >= 0]] = True
-    tracks, counted = [], [np.zeros(len(d["x"]), bool) for d in dets]
-    for k in range(n):
-        for i in np.flatnonzero(~has_prev[k]):
-            chain, kk, ii = [(k, i)], k, i
-            while kk < n - 1 and nxt[kk][ii] >= 0:
-                ii = nxt[kk][ii]
-                kk += 1
-                chain.append((kk, ii))
-            if len(chain) >= 2:       # linked along the common drift: counted as visible
-                for kc, ic in chain:
-                    counted[kc][ic] = True
-            if len(chain) >= MIN_TRACK:
-                tracks.append(chain)
+    # Every chain as a row of detection indices over the frames (-1: not in that frame).
+    rows = []
+    for k in range(n - 1):
+        start = np.flatnonzero(~has_prev[k] & (nxt[k] >= 0))
+        idx = np.full((len(start), n), -1)
+        idx[:, k] = start
+        for kk in range(k, n - 1):
+            cur = idx[:, kk]
+            ok = cur >= 0
+            idx[ok, kk + 1] = nxt[kk][cur[ok]]
+        rows.append(idx)
+    chains = np.vstack(rows) if rows else np.zeros((0, n), int)
+    length = (chains >= 0).sum(1)
+    counted = [np.zeros(len(d["x"]), bool) for d in dets]
+    for k in range(n):                 # linked along the common drift (>= 2 frames): visible
+        counted[k][chains[chains[:, k] >= 0, k]] = True
+    tracks = chains[length >= MIN_TRACK]
     if len(tracks) < MIN_TRACKS:
         return ParticleEstimate(False, count=len(tracks), seconds=time.perf_counter() - t0,
                                 reason=f"{len(tracks)} blob(s) moved consistently over {MIN_TRACK} frames "
                                        f"(at least {MIN_TRACKS} needed)", **base)
-    vel, diam, contrast, rgb, where, sizes = [], [], [], [], [], []
-    shown = [[] for _ in range(n)]
-    for chain in tracks:
-        ks = np.array([c[0] for c in chain])
-        steps = [_tangent(dets[ka], dets[kb], np.array([ia]), np.array([ib]))[0]
-                 for (ka, ia), (kb, ib) in zip(chain[:-1], chain[1:])]
-        pos = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
-        tt = times[ks] - times[ks].mean()
-        vel.append((tt[:, None] * (pos - pos.mean(0))).sum(0) / (tt ** 2).sum())
-        for k, i in chain:
-            d = dets[k]
-            diam.append(d["diameter"][i])
-            contrast.append(d["contrast"][i])
-            rgb.append(d["rgb"][i])
-            sizes.append(d["dpx"][i])
-            where.append((d["ys"][i], d["xs"][i]))
-            shown[k].append((float(d["x"][i] * scale), float(d["y"][i] * scale), float(d["dpx"][i] * scale)))
-    vel, diam = np.asarray(vel), np.asarray(diam)
+    # Positions along each track (cumulated displacements), and the least-squares slope over time.
+    inside = tracks >= 0
+    steps = np.zeros(tracks.shape + (2,))
+    for k in range(n - 1):
+        ok = inside[:, k] & inside[:, k + 1]
+        steps[ok, k + 1] = disp[k][tracks[ok, k]]
+    pos = np.cumsum(steps, axis=1)
+    wgt = inside.astype(float)
+    cnt = wgt.sum(1, keepdims=True)
+    tm = (wgt * times[None]).sum(1, keepdims=True) / cnt
+    pm = (wgt[..., None] * pos).sum(1) / cnt
+    dt_ = (times[None] - tm) * wgt
+    vel = (dt_[..., None] * (pos - pm[:, None])).sum(1) / (dt_ ** 2).sum(1, keepdims=True)
+    sel = [tracks[inside[:, k], k] for k in range(n)]
+    cat = lambda key: np.concatenate([dets[k][key][sel[k]] for k in range(n)])  # noqa: E731
+    diam, contrast, sizes = cat("diameter"), cat("contrast"), cat("dpx")
+    rgb = np.concatenate([dets[k]["rgb"][sel[k]] for k in range(n)])
+    where = np.stack([cat("ys"), cat("xs")], 1)
+    shown = [[(float(x * scale), float(y * scale), float(d * scale))
+              for x, y, d in zip(dets[k]["x"][sel[k]], dets[k]["y"][sel[k]], dets[k]["dpx"][sel[k]])]
+             for k in range(n)]
     speed = np.linalg.norm(vel, axis=1)
     inner = range(1, n - 1)
     merge = max(2.5, 2.0 * float(np.median(sizes)) / FWHM)   # px: the 5x5 peak filter, two blobs' saddle
     density = _density([dets[k]["y"][counted[k]] for k in inner], lat_rows, w, h, merge)
-    ys, xs = np.array(where).T
+    ys, xs = where.T
     bg = floor[ys, xs].mean(0)
     return ParticleEstimate(
         True, density=density, diameter=float(np.median(diam)),
