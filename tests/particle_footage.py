@@ -37,13 +37,17 @@ def particle_field(density: float, seed: int):
 
 
 def frames(w=512, h=256, n=6, density=40.0, diameter=2.0, contrast=40.0, drift=(8.0, -3.0),
-           spread=0.1, color=(1.0, 1.0, 0.9), noise=1.0, seed=0, still=False) -> list:
+           spread=0.1, color=(1.0, 1.0, 0.9), noise=1.0, seed=0, still=False, patch=None) -> list:
     """``n`` (h, w, 3) uint8 frames at :data:`FPS` (``density`` 0: no particles; ``still``: the
-    panorama repeated, no noise)."""
+    panorama repeated, no noise; ``patch`` (lon0, lon1, lat0, lat1) degrees: only the particles
+    there, a cluster like moving leaves)."""
     base = panorama(w, h)
     if still:
         return [np.clip(np.round(base), 0, 255).astype(np.uint8)] * n
     lon0, lat0, rng = particle_field(density, seed)
+    if patch is not None:
+        inside = (lon0 >= patch[0]) & (lon0 < patch[1]) & (lat0 >= patch[2]) & (lat0 < patch[3])
+        lon0, lat0 = lon0[inside], lat0[inside]
     k = 1.0 + spread * rng.uniform(-1.0, 1.0, len(lon0)) * np.sqrt(3.0)
     sigma = np.radians(diameter) / (2.0 * np.sqrt(2.0 * np.log(2.0)))
     lon_px = (np.arange(w) + 0.5) / w * 2 * np.pi - np.pi

@@ -74,6 +74,13 @@ def test_no_particles_and_a_repeated_still_give_none(footage, name):
     assert "no particles found" in est.summary()
 
 
+def test_moving_blobs_in_one_place_are_not_particles():
+    """Blobs moving together in one 40° patch (moving leaves, glints): not spread through the water."""
+    imgs = F.frames(n=FRAMES, density=400.0, patch=(-20.0, 20.0, -10.0, 30.0), seed=3)
+    est = estimate_particles(imgs, np.arange(FRAMES) / F.FPS)
+    assert not est.found and "cluster" in est.reason and est.count >= 8
+
+
 def test_too_few_frames_or_a_still_in_time_is_none():
     img = F.frames(n=1, density=40.0)[0]
     assert "at least" in estimate_particles([img, img], [0.0, 0.1]).reason

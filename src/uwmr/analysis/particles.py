@@ -28,7 +28,11 @@ particle keeps ≥ 1 px and every angle below is converted with the working eye'
    A track's velocity is the least-squares slope of its positions; ``drift`` the component-wise
    median over tracks (deg/s, relative to the camera), ``speed_spread`` the MAD spread of their
    speeds. Blobs that do not move the same way over three frames (noise, flicker) form no tracks.
-4. **Density.** The tracked detections per frame (mean over the inner frames) over the band's solid
+4. **Spread.** Particles fill the water: the ~10° cells the tracks fall in must be at least
+   :data:`MIN_SPREAD` of those as many random points fill (1.0 on the generated footage; the Bled
+   Lake 360° video's leaves blowing against the sky and glints on the lake read 0.30–0.48 in four
+   windows out of five, and are refused; a fifth, 28 tracks, reads 0.63 and passes: a false find).
+5. **Density.** The tracked detections per frame (mean over the inner frames) over the band's solid
    angle ``Σ cos θ Δφ Δθ`` (latitude-weighted): visible particles per steradian.
 
 Fewer than :data:`MIN_TRACKS` tracks: "no particles found" (``found = False``), nothing invented.
@@ -69,6 +73,9 @@ MIN_TRACK, MIN_TRACKS = 3, 8
 #: Fewest frames of an estimate; most blobs kept a frame (the strongest): bounds the time of one.
 MIN_FRAMES = 3
 MAX_DETECTIONS = 20000
+#: Particles fill the water: the cells (about 10°) the tracks fall in must be at least this part of
+#: what as many points spread at random would fill (moving leaves, glints, a boat cluster).
+MIN_SPREAD = 0.5
 FWHM = 2.0 * np.sqrt(2.0 * np.log(2.0))
 
 
@@ -264,6 +271,23 @@ def _density(ys_per_frame, lat_rows, w: int, h: int, merge: float, band_deg: flo
     return total_n / total_sr
 
 
+def _spread(dets, tracks, cell_deg: float = 10.0) -> float:
+    """Cells of about ``cell_deg`` (equal area over the band) holding a track (at its first frame),
+    over the cells as many uniformly random points would fill: ~1 for particles, small when clustered."""
+    first = np.argmax(tracks >= 0, axis=1)
+    lon = np.array([dets[k]["lon"][i] for k, i in zip(first, tracks[np.arange(len(tracks)), first])])
+    lat = np.array([dets[k]["lat"][i] for k, i in zip(first, tracks[np.arange(len(tracks)), first])])
+    edges = np.arange(-MAX_LATITUDE, MAX_LATITUDE + cell_deg, cell_deg)
+    cells, filled = 0, 0
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        n_lon = max(1, int(round(360.0 * np.cos(np.radians(0.5 * (lo + hi))) / cell_deg)))
+        cells += n_lon
+        sel = (lat >= lo) & (lat < hi)
+        filled += len(np.unique(np.floor((lon[sel] + 180.0) / 360.0 * n_lon).astype(int)))
+    expected = cells * (1.0 - np.exp(-len(lon) / cells))
+    return filled / expected
+
+
 def estimate_particles(frames, times) -> ParticleEstimate:
     """The particles of ``frames`` (one equirect eye each: uint8 sRGB or float linear, (h, w, 3|4))
     at ``times`` (seconds, increasing); see the module's docstring."""
@@ -333,6 +357,12 @@ def estimate_particles(frames, times) -> ParticleEstimate:
         return ParticleEstimate(False, count=len(tracks), seconds=time.perf_counter() - t0,
                                 reason=f"{len(tracks)} blob(s) moved consistently over {MIN_TRACK} frames "
                                        f"(at least {MIN_TRACKS} needed)", **base)
+    spread = _spread(dets, tracks)
+    if spread < MIN_SPREAD:
+        return ParticleEstimate(False, count=len(tracks), seconds=time.perf_counter() - t0,
+                                reason=f"the {len(tracks)} moving blobs cluster in a few places ({spread:.2f} "
+                                       f"of the cells random points fill; at least {MIN_SPREAD}): moving "
+                                       "leaves, glints or an object, not particles", **base)
     # Positions along each track (cumulated displacements), and the least-squares slope over time.
     inside = tracks >= 0
     steps = np.zeros(tracks.shape + (2,))
