@@ -184,6 +184,12 @@ def _detect(res: np.ndarray, low: np.ndarray, rgb_low: np.ndarray, band: np.ndar
     ped = np.median(lv[:, ring], axis=1)                                    # the min's noise offset
     v = np.maximum(lv - ped[:, None], 0.0)                                  # (n, taps)
     s = v.sum(1)
+    lit = s > 0                                  # nothing above the pedestal: not a blob after all
+    if not lit.all():
+        ys, xs, v, s = ys[lit], xs[lit], v[lit], s[lit]
+        taps = (ys[:, None] + oy, xs[:, None] + ox)
+        if len(xs) == 0:
+            return None
     cx = (v * ox).sum(1) / s
     cy = (v * oy).sum(1) / s
     vx = np.maximum((v * (ox - cx[:, None]) ** 2).sum(1) / s - 1.0 / 12.0, 0.05)
