@@ -15,11 +15,14 @@ particle keeps ≥ 1 px and every angle below is converted with the working eye'
    smoothed by a Gaussian of σ :data:`SMOOTH_PX`, above ``max(MIN_CONTRAST, K_SIGMA σ_n)`` (σ_n the
    MAD noise of the smoothed ``R_k``), in the latitude band ``|θ| ≤ MAX_LATITUDE`` (the poles of an
    equirect eye are stretched, and hold the tripod and the sun).
-2. **Shape.** In a window of radius :data:`WINDOW_PX` round each peak, the moments of the positive
-   ``R_k``: the sum ``S`` and the variances ``σx², σy²`` (less the 1/12 px² of a pixel's footprint);
-   ``contrast = S / (2π σx σy)`` (a Gaussian's peak above the local background, 8-bit levels),
-   the colour the same per channel, and ``diameter`` the FWHM ``2.3548 √(σx σy)`` in degrees
-   (σx scaled by ``cos θ``: equirect pixels are ``360/W · cos θ`` by ``180/H`` degrees).
+2. **Shape.** In a window of radius :data:`WINDOW_PX` round each peak, the moments of
+   ``L_k = Y_k − min_k Y_k`` (the per-pixel minimum over the frames: a moving particle leaves no
+   trace in it, where the median keeps part of its path and pushed the first and last frames'
+   centroids outwards) less the median of the window's rim (the minimum's noise offset), clipped
+   at 0: the sum ``S``, the centroid, the variances ``σx², σy²`` (less the 1/12 px² of a pixel's
+   footprint); ``contrast = S / (2π σx σy)`` (a Gaussian's peak above the local background,
+   8-bit levels), the colour the same per channel, and ``diameter`` the FWHM ``2.3548 √(σx σy)``
+   in degrees (σx scaled by ``cos θ``: equirect pixels are ``360/W · cos θ`` by ``180/H`` degrees).
 3. **Tracks.** Between consecutive frames every pair of detections closer than
    :data:`MAX_SPEED` · Δt gives a displacement ``[right, up]`` (degrees, ``right = Δφ cos θ``); a
    common drift makes a peak among them (random pairs are spread evenly), its mode the frame pair's
@@ -32,8 +35,10 @@ particle keeps ≥ 1 px and every angle below is converted with the working eye'
    :data:`MIN_SPREAD` of those as many random points fill (1.0 on the generated footage; the Bled
    Lake 360° video's leaves blowing against the sky and glints on the lake read 0.30–0.48 in four
    windows out of five, and are refused; a fifth, 28 tracks, reads 0.63 and passes: a false find).
-5. **Density.** The tracked detections per frame (mean over the inner frames) over the band's solid
-   angle ``Σ cos θ Δφ Δθ`` (latitude-weighted): visible particles per steradian.
+5. **Density.** The detections linked along the drift over at least two frames, per inner frame,
+   per 10° latitude band: their density per pixel corrected for blobs closer than the merge
+   distance read as one (Poisson), over the band's solid angle ``Σ cos θ Δφ Δθ``
+   (latitude-weighted): visible particles per steradian.
 
 Fewer than :data:`MIN_TRACKS` tracks: "no particles found" (``found = False``), nothing invented.
 The time of one estimate is bounded: the working eye's size, at most :data:`MAX_DETECTIONS` blobs a
