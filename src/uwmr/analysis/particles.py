@@ -397,7 +397,10 @@ def estimate_particles(frames, times) -> ParticleEstimate:
              for k in range(n)]
     speed = np.linalg.norm(vel, axis=1)
     inner = range(1, n - 1)
-    merge = max(2.5, 2.0 * float(np.median(sizes)) / FWHM)   # px: the 5x5 peak filter, two blobs' saddle
+    # Two blobs closer than 2 σ (of the smoothed image the peaks are found in) show one peak; the
+    # 5x5 peak filter merges those within 2.5 px.
+    sigma_px = float(np.median(sizes)) / FWHM
+    merge = max(2.5, 2.0 * float(np.hypot(sigma_px, SMOOTH_PX)))
     density = _density([dets[k]["y"][counted[k]] for k in inner], lat_rows, w, h, merge)
     ys, xs = where.T
     bg = floor[ys, xs].mean(0)
