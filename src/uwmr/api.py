@@ -179,11 +179,7 @@ def check_time(scene: Scene, source, t: float, flag: str = "--time") -> None:
 
 def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
     """One frame at ``scene.video.start + t``: (RGBA image, the frame's textures or None)."""
-    # A headset eye of a stereo source (camera.fov_angles) is drawn as `uwmr xr` draws it: the whole
-    # packed frame uploaded, the light from its left eye, the background from video.eye's half.
-    headset_eye = (any(scene.camera.fov_angles) and scene.video.layout != "mono"
-                   and scene.camera.projection == "perspective" and scene.camera.stereo == "mono")
-    with open_video(scene, packed=needs_packed_source(scene) or headset_eye) as source:
+    with open_video(scene, packed=needs_packed_source(scene)) as source:
         check_time(scene, source, t)
         ctx = ctx or _context()
         with gl_errors():
@@ -191,12 +187,7 @@ def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
         try:
             with gl_errors():
                 t = scene.video.start + t
-                if headset_eye:
-                    from .render.eyes import draw_eye
-                    image = draw_eye(renderer, source.frame_at(t), t, scene.video.layout,
-                                     ("left", "right").index(scene.video.eye))
-                else:
-                    image = renderer.render(source.frame_at(t), t)
+                image = renderer.render(source.frame_at(t), t)
                 return image, (renderer.textures() if textures else None)
         finally:
             renderer.release()

@@ -53,9 +53,15 @@ def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
 
 
 def needs_packed_source(scene: Scene) -> bool:
-    """A stereo equirect output from a stereo source: each eye's background from its own half."""
-    return (scene.camera.projection == "equirect" and scene.camera.stereo != "mono"
-            and scene.video.layout != "mono")
+    """The whole stereo-packed frame is uploaded: a stereo equirect output from a stereo source
+    (each eye's background from its own half), or a headset eye (``camera.fov_angles``) of a
+    stereo source, drawn as ``uwmr xr`` draws it (the light from the left eye, the background
+    from ``video.eye``'s half)."""
+    c = scene.camera
+    if scene.video.layout == "mono":
+        return False
+    headset_eye = any(c.fov_angles) and c.projection == "perspective" and c.stereo == "mono"
+    return (c.projection == "equirect" and c.stereo != "mono") or headset_eye
 
 
 def open_video(scene: Scene, packed: bool = False):
@@ -187,14 +193,14 @@ def export_frames(scene: Scene, source, ctx, times: list, out, first: int = 0, l
         o = scene.output
         try:
             with VideoWriter(Path(out), o.width, o.height, o.fps, **options) as writer:
-                for k, (t, image) in enumerate(prefetch):
-                    # A still is uploaded once; the renderer keeps its texture.
-                    still = source.is_still and (uploaded or k > 0)
-                    with gl_errors():
-                        frame = renderer.render(None if still else image, t, first + k)
-                    writer.write(frame)
-                    if progress is not None:
-                        progress(k + 1)
+                # Decode (the prefetch thread), render (here) and encode (its own thread) overlap.
+                with Encoder(writer, progress) as encoder:
+                    for k, (t, image) in enumerate(prefetch):
+                        # A still is uploaded once; the renderer keeps its texture.
+                        still = source.is_still and (uploaded or k > 0)
+                        with gl_errors():
+                            frame = renderer.render(None if still else image, t, first + k)
+                        encoder.put(frame)
         except OSError as exc:  # the disk filled up, the folder went away: the temp file is gone
             raise InputError(f"{out}: could not be written ({exc.strerror or exc}); nothing was written") from None
         finally:
@@ -202,6 +208,57 @@ def export_frames(scene: Scene, source, ctx, times: list, out, first: int = 0, l
     finally:
         renderer.release()
     return {"startup": t1 - t0, "warmup": t2 - t1, "render": time.perf_counter() - t2}
+
+
+class Encoder:
+    """Encodes frames on a thread of its own, in order, so that encoding overlaps rendering.
+
+    ``put(frame)`` queues an (h, w, 4) array (at most ``depth`` wait); the writer's error (a full
+    disk) is raised in the caller at the next ``put`` or at the end; ``progress(done)`` is called
+    from the encoding thread after each frame."""
+
+    def __init__(self, writer, progress=None, depth: int = 3):
+        import queue
+        import threading
+        self.writer, self.progress = writer, progress
+        self.queue = queue.Queue(maxsize=max(1, depth))
+        self.error = None
+        self.done = 0
+        self.thread = threading.Thread(target=self._run, name="uwmr-encode", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            frame = self.queue.get()
+            if frame is None:
+                return
+            if self.error is not None:
+                continue  # drain: the caller raises it
+            try:
+                self.writer.write(frame)
+                self.done += 1
+                if self.progress is not None:
+                    self.progress(self.done)
+            except BaseException as exc:  # re-raised in the caller
+                self.error = exc
+
+    def _raise(self) -> None:
+        if self.error is not None:
+            exc, self.error = self.error, None
+            raise exc
+
+    def put(self, frame) -> None:
+        self._raise()
+        self.queue.put(frame)
+
+    def __enter__(self) -> Encoder:
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        self.queue.put(None)
+        self.thread.join()
+        if kind is None:
+            self._raise()
 
 
 def _lead_in(renderer, source, times: list, first: int) -> bool:

@@ -86,6 +86,16 @@ class CameraMatch:
             self.set_from(image, slot)
         return self.estimate
 
+    def of(self, scene, estimate) -> CameraEstimate | None:
+        """What a frame applies: ``estimate`` (auto mode's, made by :meth:`update`, possibly on a
+        worker), manual mode's numbers, or None when camera matching is off."""
+        if not self.active(scene):
+            return None
+        cm = scene.camera_match
+        if cm.mode == "manual":
+            return manual_estimate(cm.noise, cm.blur)
+        return estimate
+
     def set_from(self, image, slot: int) -> None:
         """Estimate from ``image`` for ``slot`` (a chunk of a split render gives the slot's first frame)."""
         import time

@@ -99,16 +99,24 @@ class FrameAnalysis:
         return None if need >= source_width else need
 
     # -- analysis ----------------------------------------------------------------------------
-    def analysis_image(self, scene, region):
-        """The small linear analysis image of the uploaded frame: (as filmed, highlights expanded)."""
-        L = scene.lighting
+    def analysis_image(self, scene, region, later: bool = False):
+        """The small linear analysis image of the uploaded frame, as filmed (a blocking read); with
+        ``later`` the read is started into a pixel buffer and :meth:`collect` returns it (the next
+        display frame: no wait for the GPU)."""
         # HDR frames take the solid-angle weighted taps (mips average in uv, wrong at the poles).
-        linear_small = self.pass_.render(self.video_tex, region, self.video_mipmapped and not self.video_linear,
-                                         texel_taps=self.video_linear)
-        small = linear_small
+        return self.pass_.render(self.video_tex, region, self.video_mipmapped and not self.video_linear,
+                                 texel_taps=self.video_linear, later=later)
+
+    def collect(self):
+        """The analysis image a ``later`` :meth:`analysis_image` started (None when none is pending)."""
+        return self.pass_.collect()
+
+    def expand(self, scene, linear_small):
+        """The analysis image with its highlights expanded (inverse tone mapping, CPU)."""
+        L = scene.lighting
         if not self.video_linear and L.itm:
-            small = expand_highlights(small, max_gain=L.itm_max_luminance, top_half_only=True)
-        return linear_small, small
+            return expand_highlights(linear_small, max_gain=L.itm_max_luminance, top_half_only=True)
+        return linear_small
 
     def lighting_for(self, scene, hdr_small: np.ndarray, t: float):
         """IBL and sun for this frame from the small linear analysis image."""
@@ -131,12 +139,14 @@ class FrameAnalysis:
         build_mipmaps(self.specular_tex)
         return float(np.log2(max(w, h)))
 
-    def set_fog_input(self, linear_small, darken: float, overexposure: float, upload: bool) -> None:
-        """The fog texture's input (the frame as filmed); written to :attr:`fog_tex` when ``upload``."""
+    def set_fog_input(self, linear_small, darken: float, overexposure: float, upload: bool,
+                      fog=None) -> None:
+        """The fog texture's input (the frame as filmed); written to :attr:`fog_tex` when ``upload``
+        (``fog``: the texture already made from it, on a worker)."""
         # The fog colour comes from the frame as filmed (before inverse tone mapping): §3.2 eq. 2
         # with its over-exposure threshold reads display-referred [0, 1] values.
         self.fog_input = (linear_small, darken, overexposure)
-        self._fog = None
+        self._fog = fog
         if upload:
             self.fog_tex.write(np.ascontiguousarray(self.fog).tobytes())
 

@@ -76,11 +76,13 @@ class AnalysisPass:
         self.size = (width, height)
 
     def render(self, video_tex, region=(0.0, 0.0, 1.0, 1.0), mipmapped: bool = True,
-               texel_taps: bool = False) -> np.ndarray:
+               texel_taps: bool = False, later: bool = False) -> np.ndarray:
         """The frame (the ``region`` of it holding one eye) as an (h, w, 3) float32 linear image.
 
         With ``mipmapped`` the average comes from the mip level whose 2x2 texels cover an output
-        pixel; without, from a grid of bilinear taps at level 0 (no mip chain needed)."""
+        pixel; without, from a grid of bilinear taps at level 0 (no mip chain needed). With
+        ``later`` the image is copied into a pixel buffer without waiting and :meth:`collect`
+        returns it (None now)."""
         w = video_tex.width * region[2]
         lod = max(0.0, math.log2(w / self.size[0]) - 1.0)  # 2x2 taps at this level cover the footprint
         taps = 0 if mipmapped else int(min(8, max(1, math.ceil(w / self.size[0] / 2.0))))
@@ -95,12 +97,32 @@ class AnalysisPass:
         set_uniform(self.prog, "u_lod", lod)
         set_uniform(self.prog, "u_src_region", region)
         self.vao.render(vertices=3)
-        data = np.frombuffer(self.fbo.read(components=4, dtype="f4"), np.float32)
+        if later:
+            if self.pbo is None:
+                self.pbo = self.ctx.buffer(reserve=self.size[0] * self.size[1] * 16)
+            self.fbo.read_into(self.pbo, components=4, dtype="f4")  # a PBO: the copy is queued
+            self.pending = True
+            return None
+        return self._image(self.fbo.read(components=4, dtype="f4"))
+
+    def _image(self, data) -> np.ndarray:
+        data = np.frombuffer(data, np.float32)
         return data.reshape(self.size[1], self.size[0], 4)[..., :3].copy()
 
+    def collect(self):
+        """The image the last ``later`` render copied (a frame on: the GPU is done with it), or None."""
+        if not self.pending:
+            return None
+        self.pending = False
+        return self._image(self.pbo.read())
+
+    pbo = None
+    pending = False
+
     def release(self):
-        for o in (self.vao, self.prog, self.fbo, self.tex):
-            o.release()
+        for o in (self.vao, self.prog, self.fbo, self.tex, self.pbo):
+            if o is not None:
+                o.release()
 
 
 class ShadowPass:

@@ -19,11 +19,12 @@ class PerspectiveLayout:
     def surfaces(self, frame, view, options) -> list:
         self.match = frame.camera_match is not None
         plans = []
+        packed = view.packing(options)
         for i, eye in enumerate(view.eyes):
             x, y, w, h = (int(v) for v in eye.viewport)
             shot = Shot(eye.camera, (0, 0, w, h))
             plans.append(SurfacePlan(eye.camera, (w, h),
-                                     [EyePlan([shot], source_region(options.packed_source, eye.source_eye),
+                                     [EyePlan([shot], source_region(packed, eye.source_eye),
                                               index=i)],
                                      view.target, (x, y, w, h)))
         return plans

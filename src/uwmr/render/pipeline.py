@@ -16,6 +16,7 @@ import dataclasses
 
 import numpy as np
 
+from ..analysis.fog import fog_texture
 from ..gl.context import renderer_name
 from ..gl.utils import GL_SRGB8_ALPHA8
 from ..scene import Scene
@@ -67,6 +68,8 @@ class Renderer:
         #: The footage's grain and blur (issue 19), estimated per camera_match.refresh slot.
         self.camera_match = CameraMatch()
         self._last_image = None
+        self._light_used = self._fog_used = self._fog_uploaded = None
+        self._specular_lods = 0.0
         #: Encode sRGB in the output target's store (True) or in the shader (False, the viewer).
         self.srgb_target = srgb_target
         self.schedule["output"].srgb_store = srgb_target
@@ -182,7 +185,9 @@ class Renderer:
         ew, eh = self._eye_size(scene, self._size)
         cam = scene_camera(c, ew / eh)
         if c.stereo == "mono":
-            return View([Eye(cam, (0, 0, ew, eh))], self.out_fbo)
+            # A headset eye of a stereo source (the whole frame uploaded): video.eye's half.
+            source_eye = ("left", "right").index(scene.video.eye) if self.options.packed_source else 0
+            return View([Eye(cam, (0, 0, ew, eh), source_eye)], self.out_fbo)
         eyes = []
         for eye, sign in enumerate((-1.0, 1.0)):
             eye_cam = dataclasses.replace(cam, position=tuple(np.asarray(cam.right) * (sign * c.ipd / 2)))
@@ -191,13 +196,19 @@ class Renderer:
         return View(eyes, self.out_fbo)
 
     # -- the video ---------------------------------------------------------------------------
-    def upload(self, image: np.ndarray) -> None:
-        """Upload a video frame: (h, w, 4) uint8 sRGB, or float linear HDR."""
+    def upload(self, image: np.ndarray, view: View | None = None) -> None:
+        """Upload a video frame: (h, w, 4) uint8 sRGB, or float linear HDR (``view``: as
+        :meth:`prepare`'s, for the mip chain's choice)."""
         scene = self.effective_scene()
-        eye = self._eye_size(scene, self._output_size(scene))
+        packed, eye = self._view_source(scene, view)
         self._last_image = image
         self.analysis.upload(image, lambda tex: self.analysis.minification(
-            scene, tex.width, self.source_region(0), eye))
+            scene, tex.width, source_region(packed, 0), eye))
+
+    @property
+    def last_image(self):
+        """The video frame uploaded last (as given to :meth:`upload`)."""
+        return self._last_image
 
     @property
     def video_mipmapped(self) -> bool:
@@ -225,7 +236,7 @@ class Renderer:
         scene = self.effective_scene()
         if image is not None or self.video_tex is None:
             self.upload(image)
-        _, small = self.analysis.analysis_image(scene, self.source_region(0))
+        small = self.analysis.expand(scene, self.analysis.analysis_image(scene, self.source_region(0)))
         self.analysis.lighting_for(scene, small, t)
 
     @property
@@ -257,19 +268,20 @@ class Renderer:
 
     def prime_camera(self, image, t: float) -> None:
         """Estimate the camera from ``image`` (a whole frame as uploaded) for the slot of ``t``."""
-        self.camera_match.set_from(self._first_eye(image), self.camera_match.slot_of(self.scene, t))
+        self.camera_match.set_from(self.first_eye(image), self.camera_match.slot_of(self.scene, t))
 
-    def _first_eye(self, image):
-        x, y, sx, sy = self.source_region(0)
+    def first_eye(self, image, packed="renderer"):
+        """The first eye's part of a frame as uploaded (``packed``: its layout; default the renderer's)."""
+        x, y, sx, sy = source_region(self.options.packed_source if packed == "renderer" else packed, 0)
         h, w = image.shape[:2]
         return image[int(y * h):int((y + sy) * h), int(x * w):int((x + sx) * w)]
 
     def camera_estimate(self, t: float, draws) -> object:
         """The footage's grain and blur for the frame at ``t`` (None: camera matching off, or no
         object to match)."""
-        if not draws or self._last_image is None or not self.camera_match.active(self.scene):
+        if not self._wants_estimate(draws):
             return None
-        return self.camera_match.update(self.scene, t, self._first_eye(self._last_image))
+        return self.camera_match.update(self.scene, t, self.first_eye(self._last_image))
 
     # -- a frame -----------------------------------------------------------------------------
     def render(self, image: np.ndarray, t: float, index: int = 0, readback: bool = True):
@@ -282,10 +294,17 @@ class Renderer:
         self.draw(prepared, self.scene_view(prepared.frame.scene))
         return self.read() if readback else None
 
-    def prepare(self, image, t: float, index: int = 0) -> Prepared:
+    def prepare(self, image, t: float, index: int = 0, view: View | None = None, light=None) -> Prepared:
         """The per-frame work of output frame ``index`` at time ``t`` over video frame ``image``,
         done once whatever the views: upload, analysis (IBL, sun, fog), the objects' poses, water,
         caustic map and shadow map. ``image=None`` keeps the uploaded frame.
+
+        ``view``: the view the frame will be drawn into when it is not the scene's own (a headset's
+        eyes): its eyes' size and its stereo-packed source (``View.packed_source``) are used, and
+        the renderer's own output target is left alone. ``light``: the
+        :class:`~uwmr.render.playback.FrameLight` of the shown video frame, computed off this
+        thread (the headset, the window); ``None`` analyses the uploaded frame here, as an export
+        and a still do (the frame's own light).
 
         Returns
         -------
@@ -294,18 +313,26 @@ class Renderer:
         """
         scene = self.effective_scene()
         L = scene.lighting
-        self.resize(*self._output_size(scene))
+        packed, eye_size = self._view_source(scene, view)
+        if view is None:
+            self.resize(*self._output_size(scene))
         if self.options.profile:
             self.schedule.times = PassTimes()
         self.schedule.profile = self.options.profile
         timed = self.schedule.timed
         with timed("upload"):
             if image is not None or self.video_tex is None:
-                self.upload(image)
+                self.upload(image, view)
+        draws = self.cache.draws(scene, t, self.options.pose_hook)
         with timed("ibl"):
-            linear_small, small = self.analysis.analysis_image(scene, self.source_region(0))
-            lighting = self.analysis.lighting_for(scene, small, t)
-            specular_lods = self.analysis.specular(lighting.specular)  # the sun is the directional light
+            if light is None:
+                linear_small = self.analysis.analysis_image(scene, source_region(packed, 0))
+                eye = self.first_eye(self._last_image, packed) if self._wants_estimate(draws) else None
+                light = self.light_for(scene, linear_small, t, eye, fog=False)
+            if light is not self._light_used:   # once per video frame's light
+                self._light_used = light
+                self._specular_lods = self.analysis.specular(light.lighting.specular)
+            lighting, specular_lods = light.lighting, self._specular_lods
 
         naive = L.mode == "naive"
         sun = lighting.sun
@@ -319,13 +346,12 @@ class Renderer:
             irr = np.full(3, L.manual_sun_irradiance)
         irr = irr * np.asarray(L.sun_color) * L.sun_intensity * (not naive)
 
-        draws = self.cache.draws(scene, t, self.options.pose_hook)
         shadows = bool(L.shadows and not naive and draws and float(np.max(irr)) > 0)
         light_vp = np.eye(4)
         if shadows:
             center, radius = self.cache.shadow_bounds(draws)
             light_vp = ShadowPass.light_matrix(sun_dir, center, radius)
-        ew, eh = self._eye_size(scene, self._size)
+        ew, eh = eye_size
         cam = scene_camera(scene.camera, ew / eh)
         effects = Effects.of(scene, float(np.max(irr)) > 0)
         frame = Frame(scene, t, index, cam, self.video_tex, lighting.sh9, sun_dir, irr,
@@ -334,16 +360,44 @@ class Renderer:
                       video_mipmapped=self.video_mipmapped, soft_shadows=L.soft_shadows,
                       godrays_bilateral=scene.godrays.bilateral, draws=draws)
         with timed("camera_estimate"):
-            frame.camera_match = self.camera_estimate(t, draws)
+            frame.camera_match = self.camera_match.of(scene, light.camera) if draws else None
             frame.grain_frame = int(round((t - scene.video.start) * scene.output.fps))
         with timed("fog"):
-            self.analysis.set_fog_input(linear_small, scene.fog.darken, scene.fog.overexposure,
-                                        effects.fog)
+            if light is not self._fog_used or effects.fog != self._fog_uploaded:
+                self._fog_used, self._fog_uploaded = light, effects.fog
+                self.analysis.set_fog_input(light.linear_small, scene.fog.darken, scene.fog.overexposure,
+                                            effects.fog, fog=light.fog)
         if effects.water:
             frame.water_due, frame.water_t = self.analysis.water_due(scene, t)
         targets = FrameTargets(specular=self.analysis.specular_tex)
         self.schedule.prepare(frame, targets)
         return Prepared(frame, targets)
+
+    def _view_source(self, scene, view) -> tuple:
+        """(the packed layout of the uploaded frame, one eye's size) for ``view`` (None: the scene's)."""
+        if view is None or not view.eyes:
+            return self.options.packed_source, self._eye_size(scene, self._output_size(scene))
+        return view.packing(self.options), tuple(int(v) for v in view.eyes[0].viewport[2:])
+
+    def _wants_estimate(self, draws) -> bool:
+        return bool(draws) and self._last_image is not None and self.camera_match.active(self.scene)
+
+    def light_for(self, scene, linear_small, t: float, eye_image=None, fog: bool = True):
+        """The light of a video frame from its small linear analysis image: the inverse tone
+        mapping, IBL, SH and the smoothed sun (fed to the sun tracker), the camera estimate of
+        its slot from ``eye_image`` (one eye of the frame as uploaded; None: not estimated), and
+        with ``fog`` the fog texture. CPU only: the headset and the window run it on a worker
+        (:mod:`uwmr.render.playback`), an export here, in order."""
+        import time as _time
+        t0 = _time.thread_time()
+        small = self.analysis.expand(scene, linear_small)
+        lighting = self.analysis.lighting_for(scene, small, t)
+        camera = None
+        if eye_image is not None and self.camera_match.active(scene):
+            camera = self.camera_match.update(scene, t, eye_image)
+        fog_tex = fog_texture(linear_small, scene.fog.darken, scene.fog.overexposure) if fog else None
+        from .playback import FrameLight
+        return FrameLight(t, lighting, linear_small, camera, fog_tex, _time.thread_time() - t0)
 
     def draw(self, prepared: Prepared, view: View) -> None:
         """Draw a prepared frame into ``view`` through the one pass list.

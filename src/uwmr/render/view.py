@@ -50,6 +50,11 @@ class View:
     stereo, ipd :
         An equirect view's packing of its eyes (``mono``, ``top-bottom``, ``left-right``) and the
         distance between them (m).
+    packed_source : str or None
+        How the uploaded frame holds the eyes of a stereo source for this view's eyes
+        (``"top-bottom"``, ``"left-right"``, ``None`` for one eye); ``"renderer"`` (the default):
+        the renderer's ``ViewOptions.packed_source``. A headset's view says its own, so nothing is
+        set on the renderer from outside.
     """
 
     eyes: list = field(default_factory=list)
@@ -57,6 +62,11 @@ class View:
     projection: str = "perspective"
     stereo: str = "mono"
     ipd: float = 0.0
+    packed_source: str | None = "renderer"
+
+    def packing(self, options) -> str | None:
+        """The packed layout this view's eyes read their backgrounds from."""
+        return options.packed_source if self.packed_source == "renderer" else self.packed_source
 
     @classmethod
     def equirect(cls, stereo: str = "mono", ipd: float = 0.064, target=None) -> "View":

@@ -53,7 +53,8 @@ class ViewerState:
         self.preview_scale = 1.0
         self.source = self._open(scene)
         self.renderer = self._new_renderer(scene)
-        self._frame_key = None
+        #: The live pipeline (uwmr.render.playback): made again when the video or renderer changes.
+        self.playback = None
 
     def _new_renderer(self, scene):
         # The panel shows out_tex through ImGui, which must not sRGB-decode it: a plain RGBA8
@@ -90,6 +91,7 @@ class ViewerState:
             trial.video.path = str(Path(path).resolve())
             source = self._open(trial)
             source.frame_at(0.0)  # decode one frame now: a broken file fails here, not mid-play
+            self._stop_playback()
             self.source.close()
             self.source, self.scene.video.path = source, trial.video.path
             self.t = self.scene.video.start
@@ -102,6 +104,8 @@ class ViewerState:
 
     def seek(self, t: float) -> None:
         self.t = min(max(float(t), 0.0), self.duration) if self.duration else 0.0
+        if self.playback is not None:
+            self.playback.seek(self.t)  # the decoder's buffer flushed; the shown frame stays till then
 
     def step(self, dt: float) -> None:
         """Advance playback by ``dt`` wall seconds (times the speed) when playing."""
@@ -147,6 +151,7 @@ class ViewerState:
                 setattr(getattr(self.scene, section), name, old)
                 self.error(str(exc))
                 return False
+            self._stop_playback()
             self.source.close()
             self.source = source
         return True
@@ -250,6 +255,7 @@ class ViewerState:
             scene = load_scene(path)
             source = self._open(scene)
             source.frame_at(0.0)
+            self._stop_playback()
             self.source.close()
             self.renderer.release()
             self.scene, self.source, self.scene_path = scene, source, Path(path)
@@ -324,21 +330,41 @@ class ViewerState:
         self.interaction.grabbed = None
 
     # -- frames ------------------------------------------------------------------------------
+    def _stop_playback(self) -> None:
+        """Stop the pipeline's threads (its decoder owns the source) before the source or the
+        renderer goes."""
+        if self.playback is not None:
+            self.playback.close()
+            self.playback = None
+
+    def _pipeline(self):
+        """The live pipeline over the current video and renderer (made again when either changes)."""
+        p = self.playback
+        if p is None or p.decoder.source is not self.source or p.renderer is not self.renderer:
+            if p is not None:
+                p.close()
+            from ..render.playback import Playback
+            self.playback = Playback(self.renderer, self.source)
+        return self.playback
+
     def render(self, readback: bool = False):
         """Render the frame at :attr:`t` into ``renderer.out_tex`` (and return it as RGBA with
-        ``readback``). Errors from the scene (a model that fails to load) are shown, not raised."""
+        ``readback``) through the live pipeline: the video decoded ahead, the upload and the light
+        once per video frame (the light on a worker, up to one video frame behind), no wait for the
+        GPU unless ``readback``. Errors from the scene (a model that fails to load) and a decode
+        error (one line; the last good frame stays) are shown, not raised."""
         start = time.perf_counter()
         try:
-            key = (id(self.source), id(self.renderer), None if self.source.is_still else self.t)
-            image = None
-            if key != self._frame_key:  # a still is uploaded once, a video when its time moves
-                image = self.source.frame_at(self.t)
-                self._frame_key = key
             w, h = self.scene.output.width, self.scene.output.height
             s = self.preview_scale
             self.renderer.options.size_override = None if s == 1.0 else (
                 max(2, round(w * s / 2) * 2), max(2, round(h * s / 2) * 2))
-            out = self.renderer.render(image, self.t, readback=readback)
+            playback = self._pipeline()
+            prepared = playback.frame(self.t)
+            self.renderer.draw(prepared, self.renderer.scene_view(prepared.frame.scene))
+            out = self.renderer.read() if readback else None
+            for message in playback.errors():
+                self.error(message)
         except UwmrError as exc:
             self.error(str(exc))
             out = None
@@ -382,5 +408,6 @@ class ViewerState:
         if self.export is not None and not self.export.finished:
             self.export.cancel()  # the child removes its partial file
             self.export.wait(10.0)
+        self._stop_playback()
         self.renderer.release()
         self.source.close()

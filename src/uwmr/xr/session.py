@@ -3,7 +3,9 @@
 Per frame (OpenXR 1.0 §10): ``xrWaitFrame`` gives the predicted display time; the video frame for
 that time (:class:`~uwmr.xr.clock.VideoClock`); ``xrLocateViews`` each eye's pose and field of
 view in a LOCAL space (the head's starting place, the 360° camera's); the controllers; each eye
-drawn into its half of the swapchain image, the per-frame work once (:func:`~uwmr.xr.eyes.draw_eyes`);
+drawn into its half of the swapchain image, the per-frame work once (:func:`~uwmr.render.eyes.draw_eyes`)
+through the live pipeline (:class:`~uwmr.render.playback.Playback`: the video decoded ahead, the
+upload and the light once per video frame, the light made on a worker, no wait for the GPU);
 ``xrEndFrame`` with one projection layer of two views. The session goes IDLE -> READY (begun) ->
 SYNCHRONIZED -> VISIBLE -> FOCUSED, and on exit STOPPING (ended) -> IDLE -> EXITING.
 """
@@ -41,6 +43,8 @@ class SessionResult:
     frame_s: list = field(default_factory=list)
     display_times: list = field(default_factory=list)   # ns, of the frames rendered
     display_periods: list = field(default_factory=list)  # ns, the runtime's predicted period each
+    cpu_s: list = field(default_factory=list)     # the render thread's CPU time per frame (thread_time)
+    pipeline: dict = field(default_factory=dict)  # the live pipeline's counters (Playback.stats)
 
 
 def _import_xr():
@@ -76,7 +80,7 @@ class Stop:
 
 def run_session(scene, runtime: str = "system", binding: str = "auto", frames=None, record=None,
                 view_size=None, on_frame=None, on_state=None, on_warning=None, sound: bool = True,
-                stop: Stop | None = None) -> SessionResult:
+                stop: Stop | None = None, profile: bool = False) -> SessionResult:
     """Show ``scene`` in the headset until ``frames`` frames were rendered, the runtime asks to
     exit, or Ctrl-C.
 
@@ -101,6 +105,9 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
         ``on_warning(message)`` for a one-line warning (no sound output).
     sound : bool
         Play the video's sound through the system output (:mod:`uwmr.xr.sound`).
+    profile : bool
+        Finish the GPU after the per-frame part and after the eyes (``uwmr bench --xr``'s split);
+        otherwise the loop never waits for the GPU (only ``record`` reads the eyes back).
 
     Raises
     ------
@@ -148,9 +155,11 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
         loop.on_state = on_state
         loop.on_warning = on_warning
         loop.sound_wanted = sound
+        loop.profile = profile
         resources.append(loop.release)
         with (stop or Stop()) as stopper:
             loop.run(result, frames, stopper)
+        result.pipeline = loop.playback.stats()
     except xr.SessionLostError:
         raise SessionLostError(f"{runtime_name} lost the session (headset disconnected or the runtime "
                                "stopped)") from None
@@ -199,6 +208,7 @@ class FrameLoop:
     def __init__(self, xr, instance, scene, ctx, session, space, chain, controllers, blend, record,
                  on_frame):
         from ..export import make_renderer, open_video
+        from ..render.playback import Playback
         from .clock import VideoClock
         from .interaction import HandInteraction
         from .record import Recorder
@@ -210,16 +220,17 @@ class FrameLoop:
         self.renderer = make_renderer(ctx, scene)
         self.hands = HandInteraction()
         self.renderer.options.pose_hook = self.hands.interaction.pose_hook
+        self.playback = Playback(self.renderer, self.source)
         duration = 0.0 if self.source.is_still else float(self.source.duration)
         self.clock = VideoClock(scene.video.start, duration, scene.video.loop)
         self.recorder = Recorder(record) if record is not None else None
         self.running = False
         self.state = None
-        self._image, self._image_t = None, None
 
     def release(self) -> None:
         if self.sound is not None:
             self.sound.stop()
+        self.playback.close()
         self.renderer.release()
         self.source.close()
 
@@ -278,7 +289,7 @@ class FrameLoop:
 
     def frame(self, result) -> None:
         xr = self.xr
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         state = xr.wait_frame(self.session)
         xr.begin_frame(self.session)
         layers = []
@@ -291,14 +302,7 @@ class FrameLoop:
         if layers:
             result.frames += 1
             result.frame_s.append(time.perf_counter() - start)
-
-    def _video_frame(self, t: float):
-        """The frame at ``t`` (a still is read once; it is uploaded again each frame only when
-        stereo, as each eye's half goes into the video texture in turn)."""
-        if self.source.is_still and self._image is not None:
-            return self._image if self.layout != "mono" else None
-        self._image = self.source.frame_at(t)
-        return self._image
+            result.cpu_s.append(time.thread_time() - cpu)
 
     def _render(self, state, result):
         from ..render.eyes import draw_eyes
@@ -325,8 +329,10 @@ class FrameLoop:
                 self.controllers.pulse(hand)
         fbo = self.chain.acquire()
         try:
-            times = draw_eyes(self.renderer, self._video_frame(t), t, result.frames, eyes, fbo,
-                              self.chain.rects, self.layout)
+            times = draw_eyes(self.renderer, None, t, result.frames, eyes, fbo, self.chain.rects,
+                              self.layout, playback=self.playback, profile=self.profile)
+            for message in self.playback.errors():  # a decode error: one line, the last frame stays
+                (self.on_warning or (lambda m: None))(message)
             result.prepare_s.append(times["prepare_s"])
             result.eyes_s.append(times["eyes_s"])
             if self.recorder is not None:
@@ -351,7 +357,7 @@ class FrameLoop:
         return self._layer
 
     on_state = on_warning = sound = None
-    sound_wanted = False
+    sound_wanted = profile = False
 
     def _start_sound(self, t: float) -> None:
         """The video's sound from the first frame's video time (none for a still or a silent video)."""

@@ -1,0 +1,213 @@
+"""The one frame pipeline of the headset, the window and the export (ARCHITECTURE "One pipeline").
+
+::
+
+    source -> decoder            video/prefetch.py: DecodeAhead (live) / FramePrefetcher (export)
+           -> per video frame    upload, the analysis image (GPU; a live one read back a display
+                                 frame later through a pixel buffer), its light (CPU: inverse tone
+                                 mapping, IBL, SH, sun, fog, the camera estimate): LightWorker
+           -> per display frame  Renderer.prepare(None, t, view, light) and Renderer.draw(view)
+           -> (export)           the encoder on its own thread (uwmr.export)
+
+A live :class:`Playback` (the headset, the window) never waits: the decoder runs ahead of the
+display clock, the light of video frame n is made on the worker thread while n - 1's is in use
+(the light lags the picture by at most one video frame), and a display frame whose video frame
+is not decoded yet shows the last one (a late frame). A synchronous one (an export, a split
+render's chunk) runs the same steps in order, in the calling thread, for each output frame: the
+frame's own light, so its frames are those of one process whatever the timing.
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .view import source_region
+
+__all__ = ["FrameLight", "LightWorker", "Playback"]
+
+
+@dataclass
+class FrameLight:
+    """The light of one video frame: ``lighting`` (:func:`uwmr.analysis.analyse_frame`'s IBL, SH
+    and sun), ``linear_small`` (the analysis image as filmed: the fog's input), ``camera`` (the
+    camera estimate of its ``camera_match`` slot, or None), ``fog`` (the 16×8 fog texture or None:
+    made when needed), ``seconds`` (CPU time it took), ``index`` (the video frame)."""
+
+    t: float
+    lighting: object
+    linear_small: np.ndarray
+    camera: object
+    fog: object
+    seconds: float
+    index: object = None
+
+
+class LightWorker:
+    """Makes :class:`FrameLight` off the render thread, one video frame at a time.
+
+    Jobs wait in a queue of at most ``depth``; a job submitted to a full queue replaces the oldest
+    waiting one (counted in :attr:`skipped`: the worker cannot keep up). :attr:`latest` is the
+    newest finished light. A thread, not a process: the analysis is numpy on small images and the
+    estimate numpy on one eye's frame, which release the GIL for most of their time
+    (docs/PERFORMANCE.md, "Real time"); a process would copy each frame across."""
+
+    def __init__(self, renderer, depth: int = 2):
+        self.renderer = renderer
+        self.depth = max(1, depth)
+        self.latest: FrameLight | None = None
+        self.done = 0
+        self.skipped = 0
+        self.seconds = 0.0      # the worker's CPU time (time.thread_time), all jobs
+        self.error = None
+        self._jobs = collections.deque()
+        self._cv = threading.Condition()
+        self._stop = False
+        self._busy = False
+        self._thread = threading.Thread(target=self._run, name="uwmr-light", daemon=True)
+        self._thread.start()
+
+    def submit(self, scene, index, t: float, linear_small, eye_image) -> None:
+        with self._cv:
+            if len(self._jobs) >= self.depth:
+                self._jobs.popleft()
+                self.skipped += 1
+            self._jobs.append((scene, index, t, linear_small, eye_image))
+            self._cv.notify_all()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while not self._stop and not self._jobs:
+                    self._cv.wait(0.05)
+                if self._stop:
+                    return
+                scene, index, t, small, eye = self._jobs.popleft()
+                self._busy = True
+            try:
+                light = self.renderer.light_for(scene, small, t, eye, fog=True)
+                light.index = index
+            except Exception as exc:  # shown once by the loop; the last light stays in use
+                from ..video.prefetch import first_line
+                with self._cv:
+                    self.error, self._busy = f"the light of the frame at {t:.3f} s: {first_line(exc)}", False
+                    self._cv.notify_all()
+                continue
+            with self._cv:
+                self.latest, self._busy = light, False
+                self.done += 1
+                self.seconds += light.seconds
+                self._cv.notify_all()
+
+    def wait(self, timeout: float = 60.0) -> None:
+        """Wait until every submitted job is done (the first frame, a changed parameter)."""
+        end = time.monotonic() + timeout
+        with self._cv:
+            while (self._jobs or self._busy) and not self._stop and time.monotonic() < end:
+                self._cv.wait(0.05)
+
+    def close(self) -> None:
+        with self._cv:
+            self._stop = True
+            self._cv.notify_all()
+        self._thread.join()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+
+def light_key(scene, packed) -> tuple:
+    """What a frame's light depends on besides the frame: a change makes it again."""
+    return (repr(scene.lighting), repr(scene.fog), scene.camera_match.mode, packed)
+
+
+class Playback:
+    """The live pipeline over one open source and one renderer (the headset, the window).
+
+    ``frame(t, index, view)`` is called once per display frame with the video time due at its
+    display time; it returns the :class:`~uwmr.render.frame.Prepared` frame to draw. Counters for
+    ``uwmr bench``: :attr:`uploads`, :attr:`analyses` (GPU analysis images), the decoder's
+    ``late``, the worker's ``done``, ``skipped`` and ``seconds``.
+    """
+
+    def __init__(self, renderer, source, depth: int = 4):
+        from ..video.prefetch import DecodeAhead
+        self.renderer = renderer
+        self.decoder = DecodeAhead(source, depth=depth)
+        self.worker = LightWorker(renderer)
+        self.uploads = 0
+        self.analyses = 0
+        self.shown = None       # the index of the video frame shown
+        self._pending = None    # (scene, index, t, eye image) whose analysis image is being copied
+        self._key = None
+        self._reported = set()
+
+    @property
+    def late(self) -> int:
+        return self.decoder.late
+
+    def errors(self) -> list:
+        """New one-line errors (the decoder's, the worker's), each reported once."""
+        out = []
+        for e in (self.decoder.error, self.worker.error):
+            if e is not None and e not in self._reported:
+                self._reported.add(e)
+                out.append(e)
+        return out
+
+    def _start_analysis(self, scene, index, t, packed) -> None:
+        r = self.renderer
+        r.analysis.analysis_image(scene, source_region(packed, 0), later=True)
+        self.analyses += 1
+        eye = r.first_eye(r.last_image, packed) if r.camera_match.active(scene) and scene.objects else None
+        self._pending = (scene, index, t, eye)
+
+    def _hand_over(self) -> None:
+        if self._pending is not None:
+            small = self.renderer.analysis.collect()
+            scene, index, t, eye = self._pending
+            self._pending = None
+            if small is not None:
+                self.worker.submit(scene, index, t, small, eye)
+
+    def frame(self, t: float, index: int = 0, view=None):
+        r = self.renderer
+        scene = r.effective_scene()
+        packed = view.packing(r.options) if view is not None and view.eyes else r.options.packed_source
+        self._hand_over()   # the analysis image started a display frame ago: the GPU is done
+        n, image, new = self.decoder.take(t)
+        key = light_key(scene, packed)
+        wait = self.worker.latest is None
+        if image is not None and new:
+            r.upload(image, view)
+            self.uploads += 1
+            self.shown = n
+            self._start_analysis(scene, n, self.decoder.time_of(n) if not self.decoder.still else t, packed)
+        elif key != self._key and r.video_tex is not None:
+            self._start_analysis(scene, self.shown, t, packed)  # a changed parameter: the light again
+            wait = True
+        self._key = key
+        if wait:  # the first frame, or a parameter the light depends on changed: its light now
+            self._hand_over()
+            self.worker.wait()
+        light = self.worker.latest
+        return r.prepare(None, t, index, view, light=light)
+
+    def seek(self, t: float) -> None:
+        self.decoder.seek(t)
+
+    def close(self) -> None:
+        """Stop the decoder and the worker (no thread outlives the session)."""
+        self.decoder.close()
+        self.worker.close()
+
+    def stats(self) -> dict:
+        return {"uploads": self.uploads, "analyses": self.analyses, "lights": self.worker.done,
+                "lights_skipped": self.worker.skipped, "late": self.decoder.late,
+                "worker_s": self.worker.seconds, "decode_s": self.decoder.decode_s,
+                "video_frames": self.decoder.taken}
