@@ -1,0 +1,249 @@
+"""The live pipeline (issue 23, render/playback.py, video/prefetch.py DecodeAhead): a fake 90 Hz
+display clock over a 30 fps video, no runtime needed. Uploads and analyses once per video frame;
+the render thread decodes nothing, analyses nothing and estimates nothing (each call's thread is
+recorded by a wrapper); no ``finish()`` or blocking read in the headset's and the window's loops;
+a truncated or failing video ends in one line with no thread left."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import defaultdict
+
+import av
+import moderngl
+import numpy as np
+import pytest
+
+from uwmr import api
+from uwmr.render.eyes import draw_eyes
+from uwmr.render.playback import Playback
+from uwmr.video import DecodeAhead, VideoSource
+from uwmr.xr.swapchain import EyeRect
+from uwmr.xr.views import EyeView
+
+FPS = 30
+W, H = 128, 64
+EYES = [EyeView((-0.032, 0, 0), (0, 0, 0, 1), (-0.7, 0.7, 0.6, -0.6)),
+        EyeView((0.032, 0, 0), (0, 0, 0, 1), (-0.7, 0.7, 0.6, -0.6))]
+RECTS = [EyeRect(0, 0, 48, 48), EyeRect(48, 0, 48, 48)]
+
+
+def make_clip(path, n=36):
+    """n frames at 30 fps, frame k's top-left pixel block coding k (every frame distinct)."""
+    rng = np.random.default_rng(1)
+    base = rng.integers(40, 200, (H, W, 3), dtype=np.uint8)
+    with av.open(str(path), "w") as c:
+        s = c.add_stream("libx264", rate=FPS, options={"g": "100", "preset": "ultrafast", "crf": "10"})
+        s.width, s.height, s.pix_fmt = W, H, "yuv420p"
+        for k in range(n):
+            img = base.copy()
+            img[:16, :16] = 6 * k
+            c.mux(s.encode(av.VideoFrame.from_ndarray(img, format="rgb24")))
+        c.mux(s.encode(None))
+    return path
+
+
+def index_of(frame) -> int:
+    return int(round(float(frame[4:12, 4:12, :3].mean()) / 6))
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    return make_clip(tmp_path_factory.mktemp("playback") / "clip.mp4")
+
+
+def scene_of(video, *sets):
+    return api.build_scene(None, video, [], ["camera_match.mode=auto", "camera_match.refresh=0.4",
+                                             "caustics.grid=32", "water.resolution=32", *sets],
+                           size="96x48")
+
+
+def test_decode_ahead_is_frame_at_by_index_and_flushes_on_a_seek(clip):
+    with VideoSource(clip) as ref:
+        want = [index_of(ref.frame_at(k / FPS)) for k in range(36)]
+    assert want == list(range(36))
+    with DecodeAhead(VideoSource(clip), depth=3) as d:
+        got = []
+        for k in range(12):
+            deadline = time.monotonic() + 5
+            while True:  # a consumer that may wait (a test): poll until frame k is decoded
+                n, frame, new = d.take(k / FPS)
+                if n == k or time.monotonic() > deadline:
+                    break
+                time.sleep(0.002)
+            got.append((n, index_of(frame)))
+        assert got == [(k, k) for k in range(12)]
+        assert len(d._frames) <= d.depth
+        d.seek(25 / FPS)
+        deadline = time.monotonic() + 5
+        while d.take(25 / FPS)[0] != 25 and time.monotonic() < deadline:
+            time.sleep(0.002)
+        n, frame, _ = d.take(25 / FPS)
+        assert (n, index_of(frame)) == (25, 25) and d.seeks >= 1
+        # The loop: past the end the clock wraps and the decoder follows without a seek call.
+        while d.take(1.5 / FPS)[0] != 1 and time.monotonic() < deadline + 5:
+            time.sleep(0.002)
+        assert index_of(d.take(1.5 / FPS)[1]) == 1
+    assert not d.alive
+
+
+def _per_thread(monkeypatch, source):
+    """Wrap frame_at, analyse_frame and estimate_camera: the thread of every call."""
+    import uwmr.render.camera_match as cm
+    import uwmr.render.frame_analysis as fa
+    calls = defaultdict(list)
+
+    def recorded(name, fn):
+        def wrapper(*a, **k):
+            calls[name].append(threading.get_ident())
+            return fn(*a, **k)
+        return wrapper
+    source.frame_at = recorded("frame_at", source.frame_at)
+    monkeypatch.setattr(fa, "analyse_frame", recorded("analyse_frame", fa.analyse_frame))
+    monkeypatch.setattr(cm, "estimate_camera", recorded("estimate_camera", cm.estimate_camera))
+    return calls
+
+
+def test_a_90hz_display_over_30fps_video_works_once_per_video_frame_off_the_render_thread(ctx, clip,
+                                                                                          monkeypatch):
+    scene = scene_of(clip)
+    source = api.open_video(scene)
+    calls = _per_thread(monkeypatch, source)
+    renderer = api.make_renderer(ctx, scene)
+    uploads = []
+    upload = renderer.upload
+    renderer.upload = lambda image, view=None: (uploads.append(index_of(image)), upload(image, view))
+    tex = ctx.texture((96, 48), 4)
+    fbo = ctx.framebuffer([tex])
+    playback = Playback(renderer, source)
+    me = threading.get_ident()
+    shown = []
+    try:
+        start = time.perf_counter()
+        for k in range(90):  # one second of a 90 Hz display: the fake clock, paced to the wall
+            t = k / 90.0
+            draw_eyes(renderer, None, t, k, EYES, fbo, RECTS, playback=playback)
+            shown.append(playback.shown)
+            time.sleep(max(0.0, start + (k + 1) / 90.0 - time.perf_counter()))
+        playback.worker.wait()
+    finally:
+        playback.close()
+        renderer.release()
+        source.close()
+    distinct = len(set(shown))
+    assert 29 <= distinct <= 30, shown
+    assert abs(len(uploads) - distinct) <= 1 and uploads == sorted(set(uploads))
+    assert abs(playback.analyses - distinct) <= 1
+    assert abs(len(calls["analyse_frame"]) - distinct) <= 1, (len(calls["analyse_frame"]), distinct)
+    assert calls["frame_at"] and calls["analyse_frame"] and calls["estimate_camera"]
+    for name in ("frame_at", "analyse_frame", "estimate_camera"):
+        assert me not in calls[name], f"{name} ran on the render thread"
+    # 0.4 s refresh slots over 1 s of video: 3 slots, one estimate each.
+    assert len(calls["estimate_camera"]) == 3
+    assert not playback.decoder.alive and not playback.worker.alive
+
+
+def _count_waits(monkeypatch):
+    counts = defaultdict(int)
+
+    def counted(cls, name):
+        fn = getattr(cls, name)
+
+        def wrapper(self, *a, **k):
+            counts[f"{cls.__name__}.{name}"] += 1
+            return fn(self, *a, **k)
+        monkeypatch.setattr(cls, name, wrapper)
+    counted(moderngl.Context, "finish")
+    counted(moderngl.Framebuffer, "read")
+    counted(moderngl.Texture, "read")
+    return counts
+
+
+def test_the_headset_and_window_loops_never_wait_for_the_gpu(ctx, clip, monkeypatch):
+    """A counting wrapper over ctx.finish and the blocking reads, 60 frames of each loop (the
+    first frame aside: its light is waited for once)."""
+    from uwmr.viewer.state import ViewerState
+    scene = scene_of(clip)
+    source = api.open_video(scene)
+    renderer = api.make_renderer(ctx, scene)
+    tex = ctx.texture((96, 48), 4)
+    fbo = ctx.framebuffer([tex])
+    playback = Playback(renderer, source)
+    try:
+        draw_eyes(renderer, None, 0.0, 0, EYES, fbo, RECTS, playback=playback)
+        counts = _count_waits(monkeypatch)
+        for k in range(1, 61):
+            draw_eyes(renderer, None, k / 90.0, k, EYES, fbo, RECTS, playback=playback)
+        assert sum(counts.values()) == 0, dict(counts)
+        monkeypatch.undo()
+        # --record and bench's profiling do wait: the wrapper sees it (it can fail).
+        counts = _count_waits(monkeypatch)
+        draw_eyes(renderer, None, 61 / 90.0, 61, EYES, fbo, RECTS, playback=playback, profile=True)
+        assert counts["Context.finish"] == 2
+        monkeypatch.undo()
+    finally:
+        playback.close()
+        renderer.release()
+        source.close()
+    state = ViewerState(ctx, scene_of(clip))
+    try:
+        state.render()
+        counts = _count_waits(monkeypatch)
+        for k in range(60):
+            state.step(1 / 60.0)
+            state.render()
+        assert sum(counts.values()) == 0, dict(counts)
+        assert not state.errors
+    finally:
+        state.release()
+
+
+class _Failing(VideoSource):
+    """A video whose decoding fails from frame 5 on (a truncated or corrupt file)."""
+
+    def frame_at(self, t):
+        if t >= 5 / FPS - 1e-9:
+            raise av.error.InvalidDataError(1094995529, "Invalid data found when processing input")
+        return super().frame_at(t)
+
+
+def test_a_failing_video_is_one_line_keeps_its_last_frame_and_leaves_no_thread(ctx, clip, tmp_path):
+    before = set(threading.enumerate())
+    scene = scene_of(clip)
+    source = _Failing(clip)
+    renderer = api.make_renderer(ctx, scene)
+    playback = Playback(renderer, source)
+    tex = ctx.texture((96, 48), 4)
+    fbo = ctx.framebuffer([tex])
+    errors = []
+    try:
+        for k in range(40):
+            draw_eyes(renderer, None, k / 90.0, k, EYES, fbo, RECTS, playback=playback)
+            errors += playback.errors()
+            time.sleep(0.005)
+        assert len(errors) == 1 and "\n" not in errors[0], errors
+        assert "clip.mp4" in errors[0] and "decoding stopped at 0.167 s" in errors[0], errors
+        assert playback.shown == 4 and index_of(renderer.last_image) == 4  # the last good frame
+    finally:
+        playback.close()
+        renderer.release()
+        source.close()
+    assert set(threading.enumerate()) <= before
+    # A file cut off with its index first: the reader holds its last frame (one warning line at
+    # close), the window plays on and ends with no thread of its own left.
+    from uwmr.viewer.state import ViewerState
+    from .test_bad_inputs import noise_mp4
+    full = noise_mp4(tmp_path / "full.mp4", faststart=True)
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(full.read_bytes()[: int(full.stat().st_size * 0.4)])
+    state = ViewerState(ctx, scene_of(cut, "video.loop=false"))
+    try:
+        for k in range(20):
+            state.step(1 / 10.0)
+            state.render()
+        assert not state.errors
+    finally:
+        with pytest.warns(UserWarning, match=r"cut\.mp4: the video ends at"):
+            state.release()
+    assert set(threading.enumerate()) <= before
