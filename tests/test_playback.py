@@ -233,6 +233,7 @@ def test_a_failing_video_is_one_line_keeps_its_last_frame_and_leaves_no_thread(c
     # A file cut off with its index first: the reader holds its last frame (one warning line at
     # close), the window plays on and ends with no thread of its own left.
     from uwmr.viewer.state import ViewerState
+
     from .test_bad_inputs import noise_mp4
     full = noise_mp4(tmp_path / "full.mp4", faststart=True)
     cut = tmp_path / "cut.mp4"

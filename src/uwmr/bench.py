@@ -238,6 +238,53 @@ def run_bench(size: str = "1280x720", frames: int = 10, warmup: int = 2, grids=(
     return result
 
 
+# -- the live pipeline ---------------------------------------------------------------------------
+
+def run_live_bench(video=None, frames: int = 90, eye=(320, 240), display_hz: float = 90.0) -> dict:
+    """Play ``video`` (default: the bench's 3840x1920 one) through the live pipeline of the headset
+    and the window (:class:`~uwmr.render.playback.Playback`) on a fake ``display_hz`` clock paced
+    to the wall, two ``eye``-sized eyes headless, for ``frames`` display frames; the first frame
+    (its light waited for once) aside. Returns :func:`~uwmr.render.playback.live_figures`."""
+    from .render.eyes import draw_eyes
+    from .render.playback import Playback, live_figures
+
+    class _Eye:  # an EyeView without importing uwmr.xr (same layer)
+        def __init__(self, x):
+            self.position, self.orientation, self.fov = (x, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0), (-0.8, 0.8, 0.7, -0.7)
+
+    class _Rect:
+        def __init__(self, x):
+            self.x, self.y, self.width, self.height = x, 0, eye[0], eye[1]
+    if video is None:
+        video = bench_video(Path(tempfile.gettempdir()) / f"uwmr-bench-{BENCH_VIDEO[0]}x{BENCH_VIDEO[1]}-90.mp4", 90)
+    ctx = create_context()
+    scene = build_scene(video=str(video), size=f"{eye[0]}x{eye[1]}")
+    tex = ctx.texture((2 * eye[0], eye[1]), 4)
+    fbo = ctx.framebuffer([tex])
+    eyes, rects = [_Eye(-0.032), _Eye(0.032)], [_Rect(0), _Rect(eye[0])]
+    with open_video(scene) as source:
+        renderer = Renderer(ctx, scene)
+        playback = Playback(renderer, source)
+        frame_s, cpu_s = [], []
+        try:
+            draw_eyes(renderer, None, 0.0, 0, eyes, fbo, rects, playback=playback)
+            start = time.perf_counter()
+            for k in range(1, frames + 1):
+                t0, c0 = time.perf_counter(), time.thread_time()
+                draw_eyes(renderer, None, k / display_hz, k, eyes, fbo, rects, playback=playback)
+                frame_s.append(time.perf_counter() - t0)
+                cpu_s.append(time.thread_time() - c0)
+                time.sleep(max(0.0, start + k / display_hz - time.perf_counter()))
+            ctx.finish()
+        finally:
+            playback.close()
+            renderer.release()
+            fbo.release()
+            tex.release()
+    return {"renderer": renderer_name(ctx), "video": Path(video).name, "eye_size": f"{eye[0]}x{eye[1]}",
+            "display_hz": display_hz, "figures": live_figures(frame_s, cpu_s, playback.stats())}
+
+
 # -- export throughput ---------------------------------------------------------------------------
 
 def bench_video(path: Path, frames: int, fps: float = 30.0) -> Path:

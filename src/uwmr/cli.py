@@ -274,8 +274,19 @@ def cmd_bench(args) -> int:
     parse_size(args.size)
     if args.xr:
         from .xr.bench import bench_xr, print_bench
-        result = bench_xr(frames=args.frames)
+        result = bench_xr(frames=args.frames, video=args.video)
         print(json.dumps(result, indent=2)) if args.json else print_bench(result)
+        return 0
+    if args.live:
+        from .bench import run_live_bench
+        from .render.playback import print_live
+        result = run_live_bench(video=args.video, frames=max(9, 9 * args.frames))
+        if args.json:
+            print(json.dumps(result, indent=2))
+        else:
+            print(f"renderer: {result['renderer']}; {result['video']}, two {result['eye_size']} eyes, "
+                  f"a fake {result['display_hz']:.0f} Hz display clock")
+            print_live(result["figures"])
         return 0
     if args.skinning:
         return _bench_skinning(args)

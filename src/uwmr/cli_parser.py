@@ -188,7 +188,16 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
     p.add_argument("--xr", action="store_true",
                    help="instead, time a headset session on the simulated runtime (make xr-runtime): "
                         "ms per stereo frame, per-frame and per-eye parts, frames missed, at the "
-                        "runtime's eye size and at 1832x1920 (Quest 3)")
+                        "runtime's eye size and at 1832x1920 (Quest 3), and the real-time figures of "
+                        "the loop as a headset runs it")
+    p.add_argument("--live", action="store_true",
+                   help="instead, play a video through the live pipeline (headset and window) on a "
+                        "fake 90 Hz display clock, headless: frame time median/p99/max, the render "
+                        "thread's CPU time, late video frames, uploads and analyses per video frame, "
+                        "the workers' time per video frame")
+    p.add_argument("--video", type=Path, metavar="PATH",
+                   help="with --live or --xr: the video to play (default: the bench's 3840x1920 "
+                        "video for --live, the demo photo for --xr)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=commands["bench"], parser=p)
 

@@ -14,16 +14,29 @@ BUDGET_MS = 1000.0 / 90.0
 QUEST3_EYE = (1832, 1920)
 
 
-def bench_xr(sizes=(None, QUEST3_EYE), frames: int = 20, warmup: int = 3, binding: str = "auto") -> dict:
-    """One simulated session per eye size (``None``: the runtime's recommended one) over the demo
-    scene; the first ``warmup`` frames (shader compiles) are not counted."""
+def bench_xr(sizes=(None, QUEST3_EYE), frames: int = 20, warmup: int = 3, binding: str = "auto",
+             video=None) -> dict:
+    """Two simulated sessions per eye size (``None``: the runtime's recommended one) over the demo
+    scene (or ``video`` under its lighting): one as a headset runs it (no GPU wait: the real-time
+    figures, :func:`~uwmr.render.playback.live_figures`), one profiled (the per-frame / per-eye
+    split); the first ``warmup`` frames (shader compiles) are not counted."""
     from ..api import demo_scene
     from ..render.budget import is_software
+    from ..render.playback import live_figures
     from .session import run_session
+    def scene_of():
+        scene = demo_scene()
+        if video is not None:
+            scene.video.path = str(video)
+        return scene
     runs = []
     for size in sizes:
-        result = run_session(demo_scene(), runtime="simulated", binding=binding, frames=frames + warmup,
-                             view_size=size)
+        # Unprofiled (no GPU waits): the loop as a headset runs it.
+        live = run_session(scene_of(), runtime="simulated", binding=binding, frames=frames + warmup,
+                           view_size=size)
+        # Profiled (the GPU finished after the per-frame part and after the eyes): the split.
+        result = run_session(scene_of(), runtime="simulated", binding=binding, frames=frames + warmup,
+                             view_size=size, profile=True)
         k = slice(warmup, None)
         prepare = np.array(result.prepare_s[k]) * 1000
         eyes = np.array(result.eyes_s[k]) * 1000
@@ -32,7 +45,8 @@ def bench_xr(sizes=(None, QUEST3_EYE), frames: int = 20, warmup: int = 3, bindin
                      "frame_ms": float(frame.mean()), "per_frame_ms": float(prepare.mean()),
                      "per_eye_ms": float(eyes.mean() / 2), "missed": int(result.missed),
                      "display_hz": float(1e9 / min(p for p in result.display_periods if p > 0)),
-                     "runtime": result.runtime, "binding": result.binding})
+                     "runtime": result.runtime, "binding": result.binding,
+                     "live": live_figures(live.frame_s[k], live.cpu_s[k], live.pipeline)})
     renderer = _renderer_name()
     return {"renderer": renderer, "software": is_software(renderer), "budget_ms": BUDGET_MS, "runs": runs}
 
@@ -57,3 +71,8 @@ def print_bench(result: dict) -> None:
               f"{r['per_eye_ms']:>12.1f}{r['missed']:>8}   {result['budget_ms']:.1f} ms")
     print("  missed: display refreshes (the runtime's nominal "
           f"{result['runs'][0]['display_hz']:.1f} Hz) that showed no new frame")
+    from ..render.playback import print_live
+    for r in result["runs"]:
+        w, h = r["eye_size"]
+        print(f"  {w}x{h} as a headset runs it (no GPU wait):")
+        print_live(r["live"], "    ")
