@@ -34,8 +34,14 @@ class ViewerState:
         The scene to start from; its video is opened now (an ``InputError`` for a bad one).
     """
 
-    def __init__(self, ctx, scene: Scene, scene_path=None):
+    def __init__(self, ctx, scene: Scene, scene_path=None, sound_output=None):
         self.ctx = ctx
+        #: ``output(rate, clock)`` for the video's sound (uwmr.video.sound; the window passes the
+        #: system's), or None: silent. ``sound_clock``: its clock (tests run it fast).
+        self.sound_output = sound_output
+        self.sound_clock = time.monotonic
+        self.sound = None
+        self._silent = set()  # videos without sound, or with no output to play it
         self.scene = scene
         self.scene_path = Path(scene_path) if scene_path else None
         self.errors: list[str] = []
@@ -330,9 +336,37 @@ class ViewerState:
         self.interaction.grabbed = None
 
     # -- frames ------------------------------------------------------------------------------
+    def _sync_sound(self) -> None:
+        """The video's sound on the shown time :attr:`t` (started with the video; re-synced on a
+        seek, the loop, a pause)."""
+        if self.sound_output is None or self.source.is_still:
+            return
+        path = self.scene.resolve(self.scene.video.path)
+        if self.sound is not None and (self.sound.path != str(path) or not self.playing):
+            self.sound.stop()
+            self.sound = None
+        if self.sound is None and self.playing:
+            from ..video.sound import SoundPlayer, has_audio
+            if path in self._silent:
+                return
+            self._silent.add(path)
+            if not has_audio(path):
+                return
+            player = SoundPlayer(path, self.t, self.scene.video.loop, self.error, self.sound_output,
+                                 duration=self.duration, clock=self.sound_clock)
+            if not player.start():
+                return
+            self._silent.discard(path)
+            self.sound = player
+        if self.sound is not None:
+            self.sound.sync(self.t)
+
     def _stop_playback(self) -> None:
-        """Stop the pipeline's threads (its decoder owns the source) before the source or the
-        renderer goes."""
+        """Stop the pipeline's threads (its decoder owns the source, and the sound) before the
+        source or the renderer goes."""
+        if self.sound is not None:
+            self.sound.stop()
+            self.sound = None
         if self.playback is not None:
             self.playback.close()
             self.playback = None
@@ -359,6 +393,7 @@ class ViewerState:
             s = self.preview_scale
             self.renderer.options.size_override = None if s == 1.0 else (
                 max(2, round(w * s / 2) * 2), max(2, round(h * s / 2) * 2))
+            self._sync_sound()   # at the time the step gave, before this frame's work
             playback = self._pipeline()
             prepared = playback.frame(self.t)
             self.renderer.draw(prepared, self.renderer.scene_view(prepared.frame.scene))

@@ -64,7 +64,8 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
             hello_imgui.get_runner_params().app_shall_exit = True
             return
         try:
-            state = ViewerState(ctx, scene, scene_path)
+            from ..video.sound import open_any_output
+            state = ViewerState(ctx, scene, scene_path, sound_output=open_any_output)
         except UwmrError as exc:
             app["error"] = exc
             hello_imgui.get_runner_params().app_shall_exit = True

@@ -318,6 +318,8 @@ class FrameLoop:
         t = self.clock.video_time(t_display)
         if self.sound is None and self.sound_wanted:
             self._start_sound(t)
+        if self.sound is not None:
+            self.sound.sync(t)  # the sound on the shown video time (re-synced after the loop)
         if self.on_frame is not None:
             self.on_frame(self.scene, t)
         eyes = [EyeView.from_xr(v) for v in views]
@@ -366,6 +368,7 @@ class FrameLoop:
         path = self.scene.resolve(self.scene.video.path)
         if self.source.is_still or not has_audio(path):
             return
-        player = SoundPlayer(path, t, self.scene.video.loop, self.on_warning or (lambda m: None))
+        player = SoundPlayer(path, t, self.scene.video.loop, self.on_warning or (lambda m: None),
+                             duration=float(self.source.duration))
         if player.start():
             self.sound = player

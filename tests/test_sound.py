@@ -1,0 +1,149 @@
+"""Sound on the shown video's clock (issue 23, uwmr.video.sound): over 60 s of a looping video
+with sound (a seek at 20 s), the player's audio position and the shown video time agree within
+ITU-R BT.1359's 45 ms at every display frame, re-syncing only at the seek and the loop. The clock
+runs 20x (an injected clock and a NullOutput paced by it), so 60 s of video take 3 s; the sound
+is 8 kHz PCM so that decoding keeps up with 20x on a loaded 2-core machine (the Bled video's
+Opus at 20x does not: benchmarks/sound_sync.py runs it in real time)."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from uwmr.video.sound import NullOutput, SoundPlayer
+
+class StepClock:
+    """The injected clock: seconds the test sets (the display's frames), frozen in between."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def outputs(store):
+    def make(rate, clock):
+        out = NullOutput(rate, clock, buffer=1.0)
+        store.append(out)
+        return out
+    return make
+
+
+def keep_up(player, made, timeout=2.0):
+    """Wait (wall time) until the player's output has sound buffered for the clock's time or it is
+    restarting: the test's clock runs as fast as the machine decodes, never faster."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if player._segment[1] is not None and made and made[-1].ahead() > 0.05:
+            return
+        time.sleep(0.0005)
+
+
+DURATION = 6.0
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    return tone_clip(tmp_path_factory.mktemp("sound") / "tone.mkv")
+
+
+def tone_clip(path):
+    """6 s of a 64x32 video at 10 fps with a 440 Hz tone as 8 kHz stereo PCM, in Matroska."""
+    import av
+    rate = 8000
+    with av.open(str(path), "w") as c:
+        v = c.add_stream("libx264", rate=10, options={"preset": "ultrafast"})
+        v.width, v.height, v.pix_fmt = 64, 32, "yuv420p"
+        a = c.add_stream("pcm_s16le", rate=rate, layout="stereo")
+        for k in range(int(DURATION * 10)):
+            img = np.full((32, 64, 3), 4 * k, np.uint8)
+            f = av.VideoFrame.from_ndarray(img, format="rgb24")
+            f.pts = k
+            c.mux(v.encode(f))
+            n = rate // 10
+            tone = (8000 * np.sin(2 * np.pi * 440 * (k * n + np.arange(n)) / rate)).astype(np.int16)
+            af = av.AudioFrame.from_ndarray(np.repeat(tone, 2)[None], format="s16", layout="stereo")
+            af.sample_rate, af.pts = rate, k * n
+            c.mux(a.encode(af))
+        c.mux(v.encode(None))
+        c.mux(a.encode(None))
+    return path
+
+
+def outputs(store):
+    def make(rate, clock):
+        out = NullOutput(rate, clock, buffer=4.0)  # 200 ms of wall time at 20x
+        store.append(out)
+        return out
+    return make
+
+
+def test_sixty_seconds_a_seek_and_the_loop_within_45_ms(clip):
+    from uwmr.video import VideoSource
+    with VideoSource(clip, require_equirect=False) as s:
+        duration = float(s.duration)
+    assert duration == pytest.approx(DURATION, abs=0.15)
+    clock = StepClock()
+    made = []
+    player = SoundPlayer(clip, 0.0, True, lambda m: pytest.fail(m), outputs(made), duration, clock)
+    base, origin = 0.0, 0.0           # the shown video time = origin + (clock - base), wrapped
+    assert player.start()
+    worst, seeked = 0.0, False
+    try:
+        for k in range(60 * 90):          # 60 s of a 90 Hz display
+            clock.t = k / 90.0
+            if not seeked and clock.t >= 20.0:  # the window's slider: back to 3 s
+                base, origin, seeked = clock.t, 3.0, True
+                player.sync(origin)
+                keep_up(player, made)
+                continue
+            keep_up(player, made)
+            d = player.sync((origin + clock.t - base) % duration)  # before this frame's sync
+            worst = max(worst, abs(d))
+    finally:
+        player.stop()
+    assert not player.alive
+    played = sum(o.played() for o in made)
+    loops = int(60.0 // duration) + 1
+    assert worst <= 0.045, worst
+    assert 1 <= player.resyncs <= 1 + 2 * loops, player.resyncs   # the seek; at most one a loop's end
+    assert played == pytest.approx(60.0, abs=0.5), played    # 60 s of sound played
+
+
+def test_the_window_plays_sound_on_its_time_and_stops_it(ctx, shared_data):
+    from uwmr import api
+    from uwmr.viewer.state import ViewerState
+    before = set(threading.enumerate())
+    made = []
+    from .conftest import SHARED_DATA
+    bled = SHARED_DATA / "panoramas" / "bled_lake_360.webm"
+    scene = api.build_scene(None, bled, [], ["camera_match.mode=off", "caustics.grid=32"], size="96x48")
+    state = ViewerState(ctx, scene, sound_output=outputs(made))
+    clock = StepClock()
+    state.sound_clock = clock
+    offsets = []
+    try:
+        base = 0.0
+        for k in range(8):
+            clock.t = 0.25 * k
+            if k == 4:
+                state.seek(4.0)
+                base = clock.t - 4.0
+            state.t = (clock.t - base) % state.duration
+            if state.sound is not None:
+                keep_up(state.sound, made)
+                offsets.append(state.sound.offset(state.t))
+            state.render()
+        assert state.sound is not None and made
+        assert len(offsets) == 7 and max(abs(np.array(offsets[:3] + offsets[4:]))) <= 0.045, offsets
+        assert abs(offsets[3]) > 2.0 and state.sound.resyncs >= 1  # the seek, caught by the next sync
+        state.playing = False
+        state.render()
+        assert state.sound is None  # a pause stops it; playing again restarts it on the time
+    finally:
+        state.release()
+    assert set(threading.enumerate()) <= before
