@@ -1,9 +1,9 @@
 """Sound on the shown video's clock (issue 23, uwmr.video.sound): over 60 s of a looping video
 with sound (a seek at 20 s), the player's audio position and the shown video time agree within
-ITU-R BT.1359's 45 ms at every display frame, re-syncing only at the seek and the loop. The clock
-runs 20x (an injected clock and a NullOutput paced by it), so 60 s of video take 3 s; the sound
-is 8 kHz PCM so that decoding keeps up with 20x on a loaded 2-core machine (the Bled video's
-Opus at 20x does not: benchmarks/sound_sync.py runs it in real time)."""
+ITU-R BT.1359's 45 ms at every display frame of a 90 Hz display, re-syncing only at the seek and
+the loop; the window plays it on its time, catches a seek and stops it. The clock is injected (a
+NullOutput paced by it): the test steps it frame by frame as fast as the sound is decoded, so
+60 s of video take well under their 60 s; a real-time soak belongs in benchmarks/."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from uwmr.video.sound import NullOutput, SoundPlayer
+
 
 class StepClock:
     """The injected clock: seconds the test sets (the display's frames), frozen in between."""
@@ -74,19 +75,16 @@ def tone_clip(path):
     return path
 
 
-def outputs(store):
-    def make(rate, clock):
-        out = NullOutput(rate, clock, buffer=4.0)  # 200 ms of wall time at 20x
-        store.append(out)
-        return out
-    return make
-
-
-def test_sixty_seconds_a_seek_and_the_loop_within_45_ms(clip):
+@pytest.mark.parametrize("which", ["tone", "bled"])
+def test_sixty_seconds_a_seek_and_the_loop_within_45_ms(clip, which, request):
     from uwmr.video import VideoSource
+    if which == "bled":
+        request.getfixturevalue("shared_data")
+        from .conftest import SHARED_DATA
+        clip = SHARED_DATA / "panoramas" / "bled_lake_360.webm"
     with VideoSource(clip, require_equirect=False) as s:
         duration = float(s.duration)
-    assert duration == pytest.approx(DURATION, abs=0.15)
+    assert which == "bled" or duration == pytest.approx(DURATION, abs=0.15)
     clock = StepClock()
     made = []
     player = SoundPlayer(clip, 0.0, True, lambda m: pytest.fail(m), outputs(made), duration, clock)
