@@ -88,6 +88,29 @@ def test_decode_ahead_is_frame_at_by_index_and_flushes_on_a_seek(clip):
     assert not d.alive
 
 
+def test_a_decoder_behind_the_clock_shows_newer_frames_and_counts_the_late_ones(clip):
+    """A clock faster than the decoder (a slow machine): each take shows the newest frame decoded
+    before the due one, the decoder jumps ahead rather than falling further behind."""
+    source = VideoSource(clip)
+    frame_at = source.frame_at
+
+    def slow(t):
+        time.sleep(0.02)
+        return frame_at(t)
+    source.frame_at = slow
+    shown = []
+    with DecodeAhead(source, depth=3) as d:
+        for k in range(30):
+            n, frame, _ = d.take(k * 0.2)   # 6 video frames a take, a take every 30 ms
+            assert index_of(frame) == n
+            shown.append(n)
+            time.sleep(0.03)
+        late = d.late
+    source.close()
+    assert late >= 10                      # most takes found their frame not decoded yet
+    assert len(set(shown)) >= 10, shown    # but the picture moved on: never stuck on one frame
+
+
 def _per_thread(monkeypatch, source):
     """Wrap frame_at, analyse_frame and estimate_camera: the thread of every call."""
     import uwmr.render.camera_match as cm

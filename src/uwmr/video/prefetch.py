@@ -210,37 +210,51 @@ class DecodeAhead:
     # -- the consumer ------------------------------------------------------------------------
     def take(self, t: float):
         """``(index, frame, new)``: the video frame due at video time ``t`` (``new``: not the one the
-        last take returned). Never waits, except for the very first frame (``prime``)."""
+        last take returned). Never waits, except for the very first frame (``prime``). When the due
+        frame is not decoded yet, the newest decoded one before it is shown (or the last one kept)
+        and the display frame counts as late; a decoder that fell more than its buffer behind
+        jumps ahead to the due frame (the reader decodes forward to it without converting)."""
         if self.still:
             new = self.taken == 0
             self.taken += new
             return self._last[0], self._last[1], new
         n = self.index_of(t)
         with self._cv:
-            if self._last is not None and self._last[0] == n:
+            last = None if self._last is None else self._last[0]
+            if last == n:
                 return n, self._last[1], False
-            if n not in self._frames and not self._coming(n):
-                self._flush(n)
-            if self._prime and self._last is None:
+            base = n if last is None else last
+            dn = self._ahead(n, base)
+            backwards = last is not None and (dn > self.count // 2 if self.loop else n < last)
+            if backwards or (last is None and n not in self._frames and not self._coming(n)):
+                self._flush(n)   # a seek, the loop wrapping the clock, the first frame
+            elif n not in self._frames and not self._coming(n) and self._next is not None \
+                    and self._ahead(self._next, base) <= dn:
+                self._next = n   # the decoder fell behind: on to the frame due
+            if self._prime and last is None:
                 while n not in self._frames and self.error is None and not self._stop:
                     self._cv.wait(0.05)
-            frame = self._frames.get(n)
-            # Frames before n in decode order are not shown any more.
-            for k in [k for k in self._frames if not 0 <= self._ahead(k, n) <= self.depth]:
-                del self._frames[k]
+            ready = [k for k in self._frames if (k == n if last is None else 0 < self._ahead(k, base) <= dn)]
+            best = max(ready, key=lambda k: self._ahead(k, base), default=None)
+            if best is not None:  # frames up to the one shown are not shown any more
+                frame = self._frames.pop(best)
+                keep = self._ahead(best, base)
+                for k in [k for k in self._frames
+                          if self._ahead(k, base) <= keep or self._ahead(k, base) > self.count // 2]:
+                    del self._frames[k]
             self._cv.notify_all()
-            if frame is None:
+            if best is None:
                 if self._last is None:
                     return None, None, False
                 self.late += 1
                 return self._last[0], self._last[1], False
-            del self._frames[n]
-            self._last = (n, frame)
+            self.late += best != n
+            self._last = (best, frame)
         self.taken += 1
-        return n, frame, True
+        return best, frame, True
 
     def _coming(self, n: int) -> bool:
-        """Whether the thread decodes ``n`` soon without a flush: it is being decoded, or it is at
+        """Whether the thread decodes ``n`` soon without a jump: it is being decoded, or it is at
         most a buffer's length after the next frame to decode."""
         if self.error is not None:
             return False
