@@ -191,6 +191,7 @@ class CameraMatchPass:
         self.ctx = ctx
         self.progs = {}
         self.size = None
+        self._settings = None   # (estimate, key, MatchSettings) of the last frame
 
     def _programs(self, equirect: bool):
         if equirect not in self.progs:
@@ -217,8 +218,16 @@ class CameraMatchPass:
     def render(self, frame, targets) -> None:
         equirect = frame.projection == "equirect"
         own = CUBE_RESAMPLE_VARIANCE if equirect else 0.0
-        s = CameraMatch.settings(frame.scene, frame.camera_match, frame.video_mipmapped, own,
-                                 frame.grain_frame, frame.video_tex.size)
+        # The settings change with the estimate and the grain's frame (once per video frame at the
+        # output rate), not per display frame or eye: made again only then.
+        cm = frame.scene.camera_match
+        key = (frame.video_mipmapped, own, frame.grain_frame, tuple(frame.video_tex.size), cm.strength,
+               cm.mode, cm.noise, cm.blur, frame.scene.output.seed)
+        if self._settings is None or self._settings[0] is not frame.camera_match or self._settings[1] != key:
+            self._settings = (frame.camera_match, key, CameraMatch.settings(
+                frame.scene, frame.camera_match, frame.video_mipmapped, own, frame.grain_frame,
+                frame.video_tex.size))
+        s = self._settings[2]
         camera = None if equirect else targets.eye_cameras[0]
         # Only the pixels the objects can cover (their bounding spheres, grown by the blur's reach):
         # the passes cost per pixel, and the fish of a frame cover a small part of it.

@@ -151,6 +151,8 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
     t = app["times"]
     return {"frames": app["frame"], "mean_frame_ms": statistics.fmean(t) if t else 0.0,
             "median_frame_ms": statistics.median(t) if t else 0.0,
+            "max_frame_ms": max(t) if t else 0.0,
+            "frame_ms": [round(v, 2) for v in t],
             "mean_render_ms": statistics.fmean(app["render"]) if app["render"] else 0.0,
             "export_frames": app["export_frames"],
             "memory": app["memory"],
