@@ -20,6 +20,7 @@ frame's own light, so its frames are those of one process whatever the timing.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import threading
 import time
 from dataclasses import dataclass
@@ -48,16 +49,19 @@ class FrameLight:
 
 
 class LightWorker:
-    """Makes :class:`FrameLight` off the render thread, one video frame at a time.
+    """Makes :class:`FrameLight` off the render thread, one video frame at a time (or, with
+    ``make``, any job: the camera estimate has a worker of its own, so that its seconds never hold
+    up the light of the frames after it).
 
     Jobs wait in a queue of at most ``depth``; a job submitted to a full queue replaces the oldest
     waiting one (counted in :attr:`skipped`: the worker cannot keep up). :attr:`latest` is the
-    newest finished light. A thread, not a process: the analysis is numpy on small images and the
-    estimate numpy on one eye's frame, which release the GIL for most of their time
-    (docs/PERFORMANCE.md, "Real time"); a process would copy each frame across."""
+    newest finished result. A thread, not a process: measured, the render thread loses as much to
+    a worker process as to a thread on a loaded 2-core machine (docs/PERFORMANCE.md, "Real time"),
+    and a process would copy each frame across."""
 
-    def __init__(self, renderer, depth: int = 2):
+    def __init__(self, renderer, depth: int = 2, make=None, name: str = "uwmr-light"):
         self.renderer = renderer
+        self.make = make
         self.depth = max(1, depth)
         self.latest: FrameLight | None = None
         self.done = 0
@@ -68,7 +72,7 @@ class LightWorker:
         self._cv = threading.Condition()
         self._stop = False
         self._busy = False
-        self._thread = threading.Thread(target=self._run, name="uwmr-light", daemon=True)
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
     def submit(self, scene, index, t: float, linear_small, eye_image) -> None:
@@ -88,10 +92,14 @@ class LightWorker:
                     return
                 scene, index, t, small, eye = self._jobs.popleft()
                 self._busy = True
+            c0 = time.thread_time()
             try:
-                light = self.renderer.light_for(scene, small, t, eye, fog=True)
-                light.index = index
-            except Exception as exc:  # shown once by the loop; the last light stays in use
+                if self.make is not None:
+                    light = self.make(scene, t, eye)
+                else:
+                    light = self.renderer.light_for(scene, small, t, None, fog=True)
+                    light.index = index
+            except Exception as exc:  # shown once by the loop; the last result stays in use
                 from ..video.prefetch import first_line
                 with self._cv:
                     self.error, self._busy = f"the light of the frame at {t:.3f} s: {first_line(exc)}", False
@@ -100,7 +108,7 @@ class LightWorker:
             with self._cv:
                 self.latest, self._busy = light, False
                 self.done += 1
-                self.seconds += light.seconds
+                self.seconds += time.thread_time() - c0
                 self._cv.notify_all()
 
     def wait(self, timeout: float = 60.0) -> None:
@@ -140,6 +148,10 @@ class Playback:
         self.renderer = renderer
         self.decoder = DecodeAhead(source, depth=depth)
         self.worker = LightWorker(renderer)
+        #: The camera estimate (seconds on a 4K frame) on its own thread, once per refresh slot.
+        self.estimator = LightWorker(renderer, depth=1, make=self._estimate, name="uwmr-estimate")
+        self._combined = (None, None, None)   # (light, estimate, the FrameLight given to prepare)
+        self._estimate_slot = None
         self.uploads = 0
         self.analyses = 0
         self.shown = None       # the index of the video frame shown
@@ -160,12 +172,20 @@ class Playback:
                 out.append(e)
         return out
 
+    def _estimate(self, scene, t, eye):
+        return self.renderer.camera_match.update(scene, t, eye)
+
     def _start_analysis(self, scene, index, t, packed) -> None:
         r = self.renderer
         r.analysis.analysis_image(scene, source_region(packed, 0), later=True)
         self.analyses += 1
-        eye = r.first_eye(r.last_image, packed) if r.camera_match.active(scene) and scene.objects else None
-        self._pending = (scene, index, t, eye)
+        cm = r.camera_match
+        if cm.active(scene) and scene.camera_match.mode == "auto" and scene.objects:
+            slot = (cm.slot_of(scene, t), scene.camera_match.refresh, packed)
+            if slot != self._estimate_slot:  # the first frame of a refresh slot: its estimate
+                self._estimate_slot = slot
+                self.estimator.submit(scene, index, t, None, r.first_eye(r.last_image, packed))
+        self._pending = (scene, index, t, None)
 
     def _hand_over(self) -> None:
         if self._pending is not None:
@@ -182,7 +202,7 @@ class Playback:
         self._hand_over()   # the analysis image started a display frame ago: the GPU is done
         n, image, new = self.decoder.take(t)
         key = light_key(scene, packed)
-        wait = self.worker.latest is None
+        first = wait = self.worker.latest is None
         if image is not None and new:
             r.upload(image, view)
             self.uploads += 1
@@ -195,21 +215,27 @@ class Playback:
         if wait:  # the first frame, or a parameter the light depends on changed: its light now
             self._hand_over()
             self.worker.wait()
-        light = self.worker.latest
-        return r.prepare(None, t, index, view, light=light)
+            if first:
+                self.estimator.wait()
+        light, estimate = self.worker.latest, self.estimator.latest
+        if light is not None and (self._combined[0] is not light or self._combined[1] is not estimate):
+            self._combined = (light, estimate, dataclasses.replace(light, camera=estimate))
+        return r.prepare(None, t, index, view, light=self._combined[2] if light is not None else None)
 
     def seek(self, t: float) -> None:
         self.decoder.seek(t)
 
     def close(self) -> None:
-        """Stop the decoder and the worker (no thread outlives the session)."""
+        """Stop the decoder and the workers (no thread outlives the session)."""
         self.decoder.close()
         self.worker.close()
+        self.estimator.close()
 
     def stats(self) -> dict:
         return {"uploads": self.uploads, "analyses": self.analyses, "lights": self.worker.done,
                 "lights_skipped": self.worker.skipped, "late": self.decoder.late,
                 "worker_s": self.worker.seconds, "decode_s": self.decoder.decode_s,
+                "estimates": self.estimator.done, "estimate_s": self.estimator.seconds,
                 "video_frames": self.decoder.taken}
 
 
