@@ -113,8 +113,10 @@ class DecodeAhead:
     A thread decodes frames ``n, n + 1, ...`` (wrapping to the first frame when the video loops)
     into a buffer of at most ``depth`` frames; :meth:`take` returns the frame due at a video time
     without waiting: the due frame when it is decoded, else the last frame taken (a *late* video
-    frame, counted in :attr:`late`). A time that is not just ahead of the buffer (a seek, the loop
-    wrapping the clock) flushes it and restarts decoding there. A decode error stops the thread:
+    frame, counted in :attr:`late`). A time behind the last frame shown (a video that does not
+    loop played back) or :meth:`seek` (the window's slider) flushes it and restarts decoding
+    there; a looping video's clock wrapping is its next frame in decode order. A decode error
+    stops the thread:
     :attr:`error` holds it as one line, :meth:`take` keeps returning the last good frame. A still
     is decoded once, on the caller's thread (``frame_at`` of a still reads nothing).
 
@@ -225,7 +227,9 @@ class DecodeAhead:
                 return n, self._last[1], False
             base = n if last is None else last
             dn = self._ahead(n, base)
-            backwards = last is not None and (dn > self.count // 2 if self.loop else n < last)
+            # A looping video only goes forward (the clock wrapping is the next frame in its
+            # order; a seek calls seek()); another one goes back when the time does.
+            backwards = last is not None and not self.loop and n < last
             if backwards or (last is None and n not in self._frames and not self._coming(n)):
                 self._flush(n)   # a seek, the loop wrapping the clock, the first frame
             elif n not in self._frames and not self._coming(n) and self._next is not None \
@@ -240,7 +244,7 @@ class DecodeAhead:
                 frame = self._frames.pop(best)
                 keep = self._ahead(best, base)
                 for k in [k for k in self._frames
-                          if self._ahead(k, base) <= keep or self._ahead(k, base) > self.count // 2]:
+                          if self._ahead(k, base) <= keep or self._ahead(k, n) > self.depth]:
                     del self._frames[k]
             self._cv.notify_all()
             if best is None:
