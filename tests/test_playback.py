@@ -273,3 +273,27 @@ def test_a_failing_video_is_one_line_keeps_its_last_frame_and_leaves_no_thread(c
         with pytest.warns(UserWarning, match=r"cut\.mp4: the video ends at"):
             state.release()
     assert set(threading.enumerate()) <= before
+
+
+def test_an_export_with_the_encoder_on_its_thread_gives_the_frames_of_the_serial_loop(ctx, clip, tmp_path,
+                                                                                     monkeypatch):
+    """export_frames (decode, render and encode overlapped) hands the encoder, in order, exactly the
+    frames the serial loop (frame_at, render, in turn: the loop before issue 23) renders."""
+    from uwmr.export import export_frames, frame_times
+    from uwmr.video import writer as writer_mod
+    scene = scene_of(clip)
+    got = []
+    write = writer_mod.VideoWriter.write
+    monkeypatch.setattr(writer_mod.VideoWriter, "write", lambda self, f: (got.append(f.copy()), write(self, f)))
+    with api.open_video(scene) as source:
+        times = frame_times(scene, source, frames=12)
+        export_frames(scene, source, ctx, times, tmp_path / "out.mp4")
+    with api.open_video(scene) as source:
+        renderer = api.make_renderer(ctx, scene)
+        try:
+            want = [renderer.render(source.frame_at(t), t, i) for i, t in enumerate(times)]
+        finally:
+            renderer.release()
+    assert len(got) == len(want) == 12
+    assert all(np.array_equal(a, b) for a, b in zip(got, want))
+    assert (tmp_path / "out.mp4").stat().st_size > 0
