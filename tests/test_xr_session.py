@@ -411,3 +411,22 @@ def test_the_haptic_pulse_is_accepted_by_the_runtime(monkeypatch):
     monkeypatch.setattr(xs.FrameLoop, "frame", frame)
     result = xs.run_session(build_scene(size="160x90"), runtime="simulated", frames=4, sound=False)
     assert pulses == [0, 1] and result.frames == 4 and result.exit_code == 0
+
+
+def test_a_truncated_video_plays_on_with_one_line_and_ends_cleanly(tmp_path):
+    """A cut-off MP4 (its index first): the headset shows its last frame once the frames run out,
+    the session ends as asked (exit 0), and the truncation is one warning line, no traceback."""
+    from .test_bad_inputs import noise_mp4
+    simulated_manifest()
+    full = noise_mp4(tmp_path / "full.mp4", faststart=True)
+    cut = tmp_path / "cut.mp4"
+    cut.write_bytes(full.read_bytes()[: int(full.stat().st_size * 0.25)])
+    proc = run_xr(["--runtime", "simulated", "--video", cut, "--frames", 12, "--record", tmp_path / "r"])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
+    warnings = [line for line in proc.stderr.splitlines() if line.startswith("uwmr: warning:")]
+    assert len(warnings) == 1 and "cut.mp4: the video ends at" in warnings[0], proc.stderr[-2000:]
+    import re
+    end = float(re.search(r"the video ends at ([0-9.]+) s", warnings[0]).group(1))
+    last = json.loads((tmp_path / "r" / "frame_00011.json").read_text())["video_time"]
+    assert last > end, (last, end)  # the session went on past the cut
