@@ -328,6 +328,13 @@ def test_bench_xr_reports_both_eye_sizes():
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(proc.stdout)
     assert [r["eye_size"] for r in result["runs"]] == [[320, 240], [1832, 1920]]
+    for r in result["runs"]:  # issue 23's real-time figures, from the frames run as a headset runs them
+        live = r["live"]
+        assert live["frame_ms_median"] > 0 and live["render_cpu_ms_median"] > 0
+        assert live["frame_ms_median"] <= live["frame_ms_p99"] <= live["frame_ms_max"]
+        # The demo's photo: uploaded and analysed once for the whole session.
+        assert live["video_frames"] == 1 and live["uploads_per_video_frame"] == 1.0
+        assert live["analyses_per_video_frame"] == 1.0 and live["late_video_frames"] == 0
     assert abs(result["budget_ms"] - 1000 / 90) < 1e-9
     for r in result["runs"]:
         assert r["frames"] == 1 and r["missed"] >= 0

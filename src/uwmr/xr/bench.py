@@ -16,10 +16,11 @@ QUEST3_EYE = (1832, 1920)
 
 def bench_xr(sizes=(None, QUEST3_EYE), frames: int = 20, warmup: int = 3, binding: str = "auto",
              video=None) -> dict:
-    """Two simulated sessions per eye size (``None``: the runtime's recommended one) over the demo
-    scene (or ``video`` under its lighting): one as a headset runs it (no GPU wait: the real-time
-    figures, :func:`~uwmr.render.playback.live_figures`), one profiled (the per-frame / per-eye
-    split); the first ``warmup`` frames (shader compiles) are not counted."""
+    """One simulated session per eye size (``None``: the runtime's recommended one) over the demo
+    scene (or ``video`` under its lighting), its frames alternately profiled (the GPU finished
+    after the per-frame part and after the eyes: the split) and run as a headset runs them (no GPU
+    wait: the real-time figures, :func:`~uwmr.render.playback.live_figures`); the first ``warmup``
+    frames (shader compiles) are not counted."""
     from ..api import demo_scene
     from ..render.budget import is_software
     from ..render.playback import live_figures
@@ -31,22 +32,20 @@ def bench_xr(sizes=(None, QUEST3_EYE), frames: int = 20, warmup: int = 3, bindin
         return scene
     runs = []
     for size in sizes:
-        # Unprofiled (no GPU waits): the loop as a headset runs it.
-        live = run_session(scene_of(), runtime="simulated", binding=binding, frames=frames + warmup,
-                           view_size=size)
-        # Profiled (the GPU finished after the per-frame part and after the eyes): the split.
-        result = run_session(scene_of(), runtime="simulated", binding=binding, frames=frames + warmup,
-                             view_size=size, profile=True)
-        k = slice(warmup, None)
-        prepare = np.array(result.prepare_s[k]) * 1000
-        eyes = np.array(result.eyes_s[k]) * 1000
-        frame = np.array(result.frame_s[k]) * 1000
+        result = run_session(scene_of(), runtime="simulated", binding=binding,
+                             frames=2 * frames + warmup, view_size=size, profile="alternate")
+        even = [i for i in range(warmup, len(result.frame_s)) if i % 2 == 0]   # profiled
+        odd = [i for i in range(warmup, len(result.frame_s)) if i % 2 == 1]    # as a headset runs
+        prepare = np.array([result.prepare_s[i] for i in even]) * 1000
+        eyes = np.array([result.eyes_s[i] for i in even]) * 1000
+        frame = np.array([result.frame_s[i] for i in even]) * 1000
+        live = ([result.frame_s[i] for i in odd], [result.cpu_s[i] for i in odd])
         runs.append({"eye_size": list(result.view_size), "frames": len(frame),
                      "frame_ms": float(frame.mean()), "per_frame_ms": float(prepare.mean()),
                      "per_eye_ms": float(eyes.mean() / 2), "missed": int(result.missed),
                      "display_hz": float(1e9 / min(p for p in result.display_periods if p > 0)),
                      "runtime": result.runtime, "binding": result.binding,
-                     "live": live_figures(live.frame_s[k], live.cpu_s[k], live.pipeline)})
+                     "live": live_figures(live[0], live[1], result.pipeline)})
     renderer = _renderer_name()
     return {"renderer": renderer, "software": is_software(renderer), "budget_ms": BUDGET_MS, "runs": runs}
 

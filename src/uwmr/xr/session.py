@@ -80,7 +80,7 @@ class Stop:
 
 def run_session(scene, runtime: str = "system", binding: str = "auto", frames=None, record=None,
                 view_size=None, on_frame=None, on_state=None, on_warning=None, sound: bool = True,
-                stop: Stop | None = None, profile: bool = False) -> SessionResult:
+                stop: Stop | None = None, profile=False) -> SessionResult:
     """Show ``scene`` in the headset until ``frames`` frames were rendered, the runtime asks to
     exit, or Ctrl-C.
 
@@ -105,9 +105,10 @@ def run_session(scene, runtime: str = "system", binding: str = "auto", frames=No
         ``on_warning(message)`` for a one-line warning (no sound output).
     sound : bool
         Play the video's sound through the system output (:mod:`uwmr.xr.sound`).
-    profile : bool
+    profile : bool or "alternate"
         Finish the GPU after the per-frame part and after the eyes (``uwmr bench --xr``'s split);
-        otherwise the loop never waits for the GPU (only ``record`` reads the eyes back).
+        ``"alternate"``: on even frames only (the odd ones run as a headset runs them); otherwise
+        the loop never waits for the GPU (only ``record`` reads the eyes back).
 
     Raises
     ------
@@ -332,7 +333,8 @@ class FrameLoop:
         fbo = self.chain.acquire()
         try:
             times = draw_eyes(self.renderer, None, t, result.frames, eyes, fbo, self.chain.rects,
-                              self.layout, playback=self.playback, profile=self.profile)
+                              self.layout, playback=self.playback,
+                              profile=self.profile is True or (self.profile == "alternate" and result.frames % 2 == 0))
             for message in self.playback.errors():  # a decode error: one line, the last frame stays
                 (self.on_warning or (lambda m: None))(message)
             result.prepare_s.append(times["prepare_s"])
