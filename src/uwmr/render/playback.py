@@ -258,7 +258,9 @@ def live_figures(frame_s, cpu_s, stats: dict) -> dict:
             "analyses_per_video_frame": stats.get("analyses", 0) / shown,
             "light_worker_ms_per_video_frame": 1e3 * stats.get("worker_s", 0.0) / max(1, stats.get("lights", 0)),
             "decode_ms_per_video_frame": 1e3 * stats.get("decode_s", 0.0) / shown,
-            "lights_skipped": int(stats.get("lights_skipped", 0))}
+            "lights_skipped": int(stats.get("lights_skipped", 0)),
+            "estimates": int(stats.get("estimates", 0)),
+            "estimate_ms_each": 1e3 * stats.get("estimate_s", 0.0) / max(1, stats.get("estimates", 0))}
 
 
 def print_live(figures: dict, indent: str = "  ") -> None:
@@ -270,4 +272,5 @@ def print_live(figures: dict, indent: str = "  ") -> None:
           f"{g['uploads_per_video_frame']:.2f} and analyses {g['analyses_per_video_frame']:.2f} a video frame "
           f"({g['lights_skipped']} lights skipped)")
     print(f"{indent}workers per video frame: light {g['light_worker_ms_per_video_frame']:.1f} ms CPU, "
-          f"decode {g['decode_ms_per_video_frame']:.1f} ms CPU")
+          f"decode {g['decode_ms_per_video_frame']:.1f} ms CPU; camera estimates {g['estimates']} "
+          f"({g['estimate_ms_each']:.0f} ms CPU each, on their own worker)")
