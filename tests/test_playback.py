@@ -297,3 +297,20 @@ def test_an_export_with_the_encoder_on_its_thread_gives_the_frames_of_the_serial
     assert len(got) == len(want) == 12
     assert all(np.array_equal(a, b) for a, b in zip(got, want))
     assert (tmp_path / "out.mp4").stat().st_size > 0
+
+
+def test_bench_live_prints_the_real_time_figures(clip):
+    """``uwmr bench --live --video V``: the figures of issue 23's item 7, from the live pipeline."""
+    import json
+    import subprocess
+    import sys
+    p = subprocess.run([sys.executable, "-m", "uwmr", "bench", "--live", "--video", str(clip), "--frames", "2",
+                        "--json"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    g = json.loads(p.stdout)["figures"]
+    assert g["display_frames"] == 18 and 0 < g["frame_ms_median"] <= g["frame_ms_p99"] <= g["frame_ms_max"]
+    assert 0 < g["render_cpu_ms_median"] <= g["frame_ms_max"]
+    # 18 display frames of a 90 Hz clock over the 30 fps clip: 6 or 7 video frames, each once.
+    assert 6 <= g["video_frames"] <= 7
+    assert g["uploads_per_video_frame"] == 1.0 and g["analyses_per_video_frame"] == 1.0
+    assert g["light_worker_ms_per_video_frame"] > 0 and g["decode_ms_per_video_frame"] > 0

@@ -111,6 +111,8 @@ RUN_ELSEWHERE = {
     ("render", "--gpus-per-worker"): "test_distributed.py::test_gpus_per_worker_beyond_the_runtime_is_one_line",
     ("bench", "--workers"): "test_distributed_cli.py::test_bench_export_with_workers_reports_a_chunks_overheads",
     ("bench", "--xr"): "test_xr_session.py::test_bench_xr_reports_both_eye_sizes",
+    ("bench", "--live"): "test_playback.py::test_bench_live_prints_the_real_time_figures",
+    ("bench", "--video"): "test_playback.py::test_bench_live_prints_the_real_time_figures",
     ("xr", "--binding"): "test_xr_session.py::test_glx_binding_under_xvfb",
 }
 
