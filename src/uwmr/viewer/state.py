@@ -34,8 +34,14 @@ class ViewerState:
         The scene to start from; its video is opened now (an ``InputError`` for a bad one).
     """
 
-    def __init__(self, ctx, scene: Scene, scene_path=None):
+    def __init__(self, ctx, scene: Scene, scene_path=None, sound_output=None):
         self.ctx = ctx
+        #: ``output(rate, clock)`` for the video's sound (uwmr.video.sound; the window passes the
+        #: system's), or None: silent. ``sound_clock``: its clock (tests run it fast).
+        self.sound_output = sound_output
+        self.sound_clock = time.monotonic
+        self.sound = None
+        self._silent = set()  # videos without sound, or with no output to play it
         self.scene = scene
         self.scene_path = Path(scene_path) if scene_path else None
         self.errors: list[str] = []
@@ -53,7 +59,8 @@ class ViewerState:
         self.preview_scale = 1.0
         self.source = self._open(scene)
         self.renderer = self._new_renderer(scene)
-        self._frame_key = None
+        #: The live pipeline (uwmr.render.playback): made again when the video or renderer changes.
+        self.playback = None
 
     def _new_renderer(self, scene):
         # The panel shows out_tex through ImGui, which must not sRGB-decode it: a plain RGBA8
@@ -90,6 +97,7 @@ class ViewerState:
             trial.video.path = str(Path(path).resolve())
             source = self._open(trial)
             source.frame_at(0.0)  # decode one frame now: a broken file fails here, not mid-play
+            self._stop_playback()
             self.source.close()
             self.source, self.scene.video.path = source, trial.video.path
             self.t = self.scene.video.start
@@ -102,6 +110,8 @@ class ViewerState:
 
     def seek(self, t: float) -> None:
         self.t = min(max(float(t), 0.0), self.duration) if self.duration else 0.0
+        if self.playback is not None:
+            self.playback.seek(self.t)  # the decoder's buffer flushed; the shown frame stays till then
 
     def step(self, dt: float) -> None:
         """Advance playback by ``dt`` wall seconds (times the speed) when playing."""
@@ -147,6 +157,7 @@ class ViewerState:
                 setattr(getattr(self.scene, section), name, old)
                 self.error(str(exc))
                 return False
+            self._stop_playback()
             self.source.close()
             self.source = source
         return True
@@ -250,6 +261,7 @@ class ViewerState:
             scene = load_scene(path)
             source = self._open(scene)
             source.frame_at(0.0)
+            self._stop_playback()
             self.source.close()
             self.renderer.release()
             self.scene, self.source, self.scene_path = scene, source, Path(path)
@@ -324,21 +336,70 @@ class ViewerState:
         self.interaction.grabbed = None
 
     # -- frames ------------------------------------------------------------------------------
+    def _sync_sound(self) -> None:
+        """The video's sound on the shown time :attr:`t` (started with the video; re-synced on a
+        seek, the loop, a pause)."""
+        if self.sound_output is None or self.source.is_still:
+            return
+        path = self.scene.resolve(self.scene.video.path)
+        if self.sound is not None and (self.sound.path != str(path) or not self.playing):
+            self.sound.stop()
+            self.sound = None
+        if self.sound is None and self.playing:
+            from ..video.sound import SoundPlayer, has_audio
+            if path in self._silent:
+                return
+            self._silent.add(path)
+            if not has_audio(path):
+                return
+            player = SoundPlayer(path, self.t, self.scene.video.loop, self.error, self.sound_output,
+                                 duration=self.duration, clock=self.sound_clock)
+            if not player.start():
+                return
+            self._silent.discard(path)
+            self.sound = player
+        if self.sound is not None:
+            self.sound.sync(self.t)
+
+    def _stop_playback(self) -> None:
+        """Stop the pipeline's threads (its decoder owns the source, and the sound) before the
+        source or the renderer goes."""
+        if self.sound is not None:
+            self.sound.stop()
+            self.sound = None
+        if self.playback is not None:
+            self.playback.close()
+            self.playback = None
+
+    def _pipeline(self):
+        """The live pipeline over the current video and renderer (made again when either changes)."""
+        p = self.playback
+        if p is None or p.decoder.source is not self.source or p.renderer is not self.renderer:
+            if p is not None:
+                p.close()
+            from ..render.playback import Playback
+            self.playback = Playback(self.renderer, self.source)
+        return self.playback
+
     def render(self, readback: bool = False):
         """Render the frame at :attr:`t` into ``renderer.out_tex`` (and return it as RGBA with
-        ``readback``). Errors from the scene (a model that fails to load) are shown, not raised."""
+        ``readback``) through the live pipeline: the video decoded ahead, the upload and the light
+        once per video frame (the light on a worker, up to one video frame behind), no wait for the
+        GPU unless ``readback``. Errors from the scene (a model that fails to load) and a decode
+        error (one line; the last good frame stays) are shown, not raised."""
         start = time.perf_counter()
         try:
-            key = (id(self.source), id(self.renderer), None if self.source.is_still else self.t)
-            image = None
-            if key != self._frame_key:  # a still is uploaded once, a video when its time moves
-                image = self.source.frame_at(self.t)
-                self._frame_key = key
             w, h = self.scene.output.width, self.scene.output.height
             s = self.preview_scale
             self.renderer.options.size_override = None if s == 1.0 else (
                 max(2, round(w * s / 2) * 2), max(2, round(h * s / 2) * 2))
-            out = self.renderer.render(image, self.t, readback=readback)
+            self._sync_sound()   # at the time the step gave, before this frame's work
+            playback = self._pipeline()
+            prepared = playback.frame(self.t)
+            self.renderer.draw(prepared, self.renderer.scene_view(prepared.frame.scene))
+            out = self.renderer.read() if readback else None
+            for message in playback.errors():
+                self.error(message)
         except UwmrError as exc:
             self.error(str(exc))
             out = None
@@ -382,5 +443,6 @@ class ViewerState:
         if self.export is not None and not self.export.finished:
             self.export.cancel()  # the child removes its partial file
             self.export.wait(10.0)
+        self._stop_playback()
         self.renderer.release()
         self.source.close()

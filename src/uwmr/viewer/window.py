@@ -64,7 +64,8 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
             hello_imgui.get_runner_params().app_shall_exit = True
             return
         try:
-            state = ViewerState(ctx, scene, scene_path)
+            from ..video.sound import open_any_output
+            state = ViewerState(ctx, scene, scene_path, sound_output=open_any_output)
         except UwmrError as exc:
             app["error"] = exc
             hello_imgui.get_runner_params().app_shall_exit = True
@@ -150,6 +151,8 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
     t = app["times"]
     return {"frames": app["frame"], "mean_frame_ms": statistics.fmean(t) if t else 0.0,
             "median_frame_ms": statistics.median(t) if t else 0.0,
+            "max_frame_ms": max(t) if t else 0.0,
+            "frame_ms": [round(v, 2) for v in t],
             "mean_render_ms": statistics.fmean(app["render"]) if app["render"] else 0.0,
             "export_frames": app["export_frames"],
             "memory": app["memory"],
