@@ -112,9 +112,10 @@ def test_a_decoder_behind_the_clock_shows_newer_frames_and_counts_the_late_ones(
 
 
 def _per_thread(monkeypatch, source):
-    """Wrap frame_at, analyse_frame and estimate_camera: the thread of every call."""
+    """Wrap frame_at, analyse_frame, estimate_camera and estimate_particles: the thread of every call."""
     import uwmr.render.camera_match as cm
     import uwmr.render.frame_analysis as fa
+    import uwmr.render.particle_match as pm
     calls = defaultdict(list)
 
     def recorded(name, fn):
@@ -125,6 +126,7 @@ def _per_thread(monkeypatch, source):
     source.frame_at = recorded("frame_at", source.frame_at)
     monkeypatch.setattr(fa, "analyse_frame", recorded("analyse_frame", fa.analyse_frame))
     monkeypatch.setattr(cm, "estimate_camera", recorded("estimate_camera", cm.estimate_camera))
+    monkeypatch.setattr(pm, "estimate_particles", recorded("estimate_particles", pm.estimate_particles))
     return calls
 
 
@@ -162,11 +164,13 @@ def test_a_90hz_display_over_30fps_video_works_once_per_video_frame_off_the_rend
     lights = len(calls["analyse_frame"]) + playback.worker.skipped
     assert abs(lights - distinct) <= 1, (len(calls["analyse_frame"]), playback.worker.skipped, distinct)
     assert calls["frame_at"] and calls["analyse_frame"] and calls["estimate_camera"]
-    for name in ("frame_at", "analyse_frame", "estimate_camera"):
+    # The footage's particles: the first 6 video frames of the (one) refresh slot, estimated once.
+    assert len(calls["estimate_particles"]) == 1
+    for name in ("frame_at", "analyse_frame", "estimate_camera", "estimate_particles"):
         assert me not in calls[name], f"{name} ran on the render thread"
     # 0.4 s refresh slots over 1 s of video: 3 slots, one estimate each.
     assert len(calls["estimate_camera"]) == 3
-    assert not playback.decoder.alive and not playback.worker.alive
+    assert not playback.decoder.alive and not playback.worker.alive and not playback.particle_worker.alive
 
 
 def _count_waits(monkeypatch):

@@ -299,14 +299,14 @@ class Renderer:
         """Feed the particle estimate the frame ``image`` (a whole frame as uploaded) at ``t``."""
         pm = self.particle_match
         if pm.active(self.scene):
-            pm.feed(image, t, pm.slot_of(self.scene, t), self._first_eye)
+            pm.feed(image, t, pm.slot_of(self.scene, t), self.first_eye)
 
     def particle_estimate(self, t: float):
         """The footage's particles for the frame at ``t`` (a ParticleEstimate; None: manual mode,
         particles off, or the slot's first frames still being gathered)."""
         if self._last_image is None:
             return None
-        return self.particle_match.update(self.scene, t, self._last_image, self._first_eye)
+        return self.particle_match.update(self.scene, t, self._last_image, self.first_eye)
 
     # -- a frame -----------------------------------------------------------------------------
     def render(self, image: np.ndarray, t: float, index: int = 0, readback: bool = True):
@@ -387,8 +387,9 @@ class Renderer:
         with timed("camera_estimate"):
             frame.camera_match = self.camera_match.of(scene, light.camera) if draws else None
             frame.grain_frame = int(round((t - scene.video.start) * scene.output.fps))
-        with timed("particle_estimate"):  # where the camera estimate runs (issue 23 moves both)
-            frame.particle_estimate = self.particle_estimate(t)
+        with timed("particle_estimate"):  # live: made on a worker and given with the light
+            live = getattr(light, "live", False)
+            frame.particle_estimate = light.particles if live else self.particle_estimate(t)
             frame.particle_auto = auto_particles(frame.particle_estimate, scene)
         with timed("fog"):
             if light is not self._fog_used or effects.fog != self._fog_uploaded:

@@ -37,7 +37,10 @@ class FrameLight:
     """The light of one video frame: ``lighting`` (:func:`uwmr.analysis.analyse_frame`'s IBL, SH
     and sun), ``linear_small`` (the analysis image as filmed: the fog's input), ``camera`` (the
     camera estimate of its ``camera_match`` slot, or None), ``fog`` (the 16×8 fog texture or None:
-    made when needed), ``seconds`` (CPU time it took), ``index`` (the video frame)."""
+    made when needed), ``seconds`` (CPU time it took), ``index`` (the video frame); a live
+    :class:`Playback` adds ``particles``, the footage's particle estimate of its slot (issue 26),
+    made on a worker as the camera estimate is (``live`` then True: the renderer takes both from
+    here instead of estimating on its own thread)."""
 
     t: float
     lighting: object
@@ -46,6 +49,8 @@ class FrameLight:
     fog: object
     seconds: float
     index: object = None
+    particles: object = None
+    live: bool = False
 
 
 class LightWorker:
@@ -150,7 +155,13 @@ class Playback:
         self.worker = LightWorker(renderer)
         #: The camera estimate (seconds on a 4K frame) on its own thread, once per refresh slot.
         self.estimator = LightWorker(renderer, depth=1, make=self._estimate, name="uwmr-estimate")
-        self._combined = (None, None, None)   # (light, estimate, the FrameLight given to prepare)
+        #: The footage's particles (issue 26): every new video frame is offered to a worker that
+        #: gathers the first frames of each particles.refresh slot and estimates from them.
+        from .particle_match import FRAMES, ParticleMatch
+        self._particle_match = ParticleMatch()
+        self.particle_worker = LightWorker(renderer, depth=FRAMES + 2, make=self._particles,
+                                           name="uwmr-particles")
+        self._combined = (None, None, None, None)   # (light, estimates..., the FrameLight given)
         self._estimate_slot = None
         self.uploads = 0
         self.analyses = 0
@@ -175,7 +186,10 @@ class Playback:
     def _estimate(self, scene, t, eye):
         return self.renderer.camera_match.update(scene, t, eye)
 
-    def _start_analysis(self, scene, index, t, packed) -> None:
+    def _particles(self, scene, t, eye):
+        return self._particle_match.update(scene, t, eye)
+
+    def _start_analysis(self, scene, index, t, packed, new: bool = True) -> None:
         r = self.renderer
         r.analysis.analysis_image(scene, source_region(packed, 0), later=True)
         self.analyses += 1
@@ -185,6 +199,8 @@ class Playback:
             if slot != self._estimate_slot:  # the first frame of a refresh slot: its estimate
                 self._estimate_slot = slot
                 self.estimator.submit(scene, index, t, None, r.first_eye(r.last_image, packed))
+        if self._particle_match.active(scene) and new:
+            self.particle_worker.submit(scene, index, t, None, r.first_eye(r.last_image, packed))
         self._pending = (scene, index, t, None)
 
     def _hand_over(self) -> None:
@@ -209,7 +225,7 @@ class Playback:
             self.shown = n
             self._start_analysis(scene, n, self.decoder.time_of(n) if not self.decoder.still else t, packed)
         elif key != self._key and r.video_tex is not None:
-            self._start_analysis(scene, self.shown, t, packed)  # a changed parameter: the light again
+            self._start_analysis(scene, self.shown, t, packed, new=False)  # a changed parameter
             wait = True
         self._key = key
         if wait:  # the first frame, or a parameter the light depends on changed: its light now
@@ -217,10 +233,11 @@ class Playback:
             self.worker.wait()
             if first:
                 self.estimator.wait()
-        light, estimate = self.worker.latest, self.estimator.latest
-        if light is not None and (self._combined[0] is not light or self._combined[1] is not estimate):
-            self._combined = (light, estimate, dataclasses.replace(light, camera=estimate))
-        return r.prepare(None, t, index, view, light=self._combined[2] if light is not None else None)
+        light, estimate, particles = self.worker.latest, self.estimator.latest, self.particle_worker.latest
+        if light is not None and any(a is not b for a, b in zip(self._combined, (light, estimate, particles))):
+            self._combined = (light, estimate, particles,
+                              dataclasses.replace(light, camera=estimate, particles=particles, live=True))
+        return r.prepare(None, t, index, view, light=self._combined[3] if light is not None else None)
 
     def seek(self, t: float) -> None:
         self.decoder.seek(t)
@@ -230,12 +247,14 @@ class Playback:
         self.decoder.close()
         self.worker.close()
         self.estimator.close()
+        self.particle_worker.close()
 
     def stats(self) -> dict:
         return {"uploads": self.uploads, "analyses": self.analyses, "lights": self.worker.done,
                 "lights_skipped": self.worker.skipped, "late": self.decoder.late,
                 "worker_s": self.worker.seconds, "decode_s": self.decoder.decode_s,
                 "estimates": self.estimator.done, "estimate_s": self.estimator.seconds,
+                "particle_s": self.particle_worker.seconds,
                 "video_frames": self.decoder.taken}
 
 
