@@ -22,6 +22,8 @@ from typing import Any, Callable
 MODES = ("naive", "mr360", "underwater")
 #: How two eyes are packed in one frame (a source's ``video.layout``, an output's ``camera.stereo``).
 STEREO_LAYOUTS = ("mono", "top-bottom", "left-right")
+#: A source's ``video.layout``: ``auto`` (the file's metadata, else the eye's aspect) or a layout.
+SOURCE_LAYOUTS = ("auto", *STEREO_LAYOUTS)
 #: Stereo layouts of an equirect output: width : height of the whole frame, and the code the
 #: shaders use (lib/equirect.glsl ``u_stereo``).
 EQUIRECT_ASPECT = {"mono": 2, "top-bottom": 1, "left-right": 4}
@@ -106,8 +108,9 @@ UNDERWATER = (NOT_NAIVE, NOT_MR360)
 @dataclass
 class VideoParams:
     path: str = param("", "video file or still image (jpg/png: sRGB LDR; hdr/exr: linear HDR)", rebuild=True)
-    layout: str = param("mono", "stereo packing of the source; one eye is used",
-                        choices=STEREO_LAYOUTS, rebuild=True)
+    layout: str = param("auto", "stereo packing of the source (one eye is used); auto: the file's "
+                        "metadata (st3d, StereoMode), else the frame's aspect (1:1 top-bottom, 4:1 "
+                        "left-right, otherwise mono)", choices=SOURCE_LAYOUTS, rebuild=True)
     eye: str = param("left", "which eye of a stereo source (left = top for top-bottom)",
                      choices=("left", "right"), rebuild=True, when=(STEREO_SOURCE,))
     loop: bool = param(True, "loop the video when a render is longer than it")
@@ -116,6 +119,10 @@ class VideoParams:
     decode: str = param("auto", "auto: decode on the GPU (CUDA) when FFmpeg opens a CUDA device, else "
                         "in software; software; cuda (one line where there is none)",
                         choices=("auto", "software", "cuda"), rebuild=True)
+    orientation: list = param([0.0, 0.0, 0.0], "the 360° camera's [yaw, pitch, roll] while filming "
+                              "(yaw right, pitch up, roll clockwise seen from behind; the file's sv3d "
+                              "pose when all 0); the frame is levelled: R = Ry(-yaw) Rx(pitch) Rz(-roll)",
+                              unit="deg", lo=-180.0, hi=180.0, length=3)
 
 
 @dataclass

@@ -1,10 +1,12 @@
 """What kind of media file a path is, by its name and its first bytes, checked before decoding.
 
-The extension says how the pixels are read (sRGB video or image, linear HDR), so the first bytes
-are checked against it and a mismatch is an :class:`~uwmr.errors.InputError` that names what the
+A still's extension says how its pixels are read (sRGB image, linear HDR), so the first bytes are
+checked against it and a mismatch is an :class:`~uwmr.errors.InputError` that names what the
 content is and the extension to use. JPEG and PNG count as one kind (Pillow reads either by its
-content); so do all video containers (FFmpeg probes them). Content that is not recognised goes to
-the decoder, which says why it cannot read it.
+content). Videos are taken by their content: any other name (``.ts``, ``.m2ts``, a camera's own
+``.insv``/``.lrv`` MP4, no suffix at all) goes to FFmpeg, which probes the container; a file it
+cannot open is one line (:func:`unsupported`). Content that is not recognised goes to the decoder,
+which says why it cannot read it.
 """
 
 from __future__ import annotations
@@ -13,10 +15,12 @@ from pathlib import Path
 
 from uwmr.errors import InputError
 
-__all__ = ["HDR_EXTENSIONS", "STILL_EXTENSIONS", "VIDEO_EXTENSIONS", "check_file", "decoder_reason", "sniff"]
+__all__ = ["HDR_EXTENSIONS", "STILL_EXTENSIONS", "VIDEO_EXTENSIONS", "check_file", "decoder_reason", "sniff",
+           "unsupported"]
 
 STILL_EXTENSIONS = {".jpg", ".jpeg", ".png", ".hdr", ".exr"}
-VIDEO_EXTENSIONS = {".mp4", ".mov", ".mkv", ".webm", ".m4v", ".avi"}
+#: Video names we know; any other name is probed by FFmpeg too (containers by content).
+VIDEO_EXTENSIONS = {".mp4", ".mov", ".mkv", ".webm", ".m4v", ".avi", ".ts", ".m2ts", ".mts", ".mpg", ".mpeg"}
 HDR_EXTENSIONS = {".hdr", ".exr"}
 
 # What the first bytes say a file is, and the extensions for each kind.
@@ -37,9 +41,17 @@ def sniff(head: bytes):
     if head.startswith(b"\x76\x2f\x31\x01"):
         return "exr"
     if head[4:8] in _QUICKTIME_ATOMS or head.startswith(b"\x1a\x45\xdf\xa3") or \
-            (head.startswith(b"RIFF") and head[8:12] == b"AVI "):
+            (head.startswith(b"RIFF") and head[8:12] == b"AVI ") or head.startswith(b"\x00\x00\x01\xba") or \
+            (len(head) > 188 and head[0] == 0x47 and head[188] == 0x47):  # MPEG-PS, MPEG-TS packets
         return "video"
     return None
+
+
+def unsupported(path: Path, reason: str) -> InputError:
+    """The one line for a file with a name we do not know whose content FFmpeg cannot open either."""
+    supported = " ".join(sorted(STILL_EXTENSIONS | VIDEO_EXTENSIONS))
+    return InputError(f"{path}: unsupported file type {path.suffix.lower() or '(none)'!r}, expected one of "
+                      f"{supported} or another container FFmpeg opens (FFmpeg: {reason})")
 
 
 def decoder_reason(exc: BaseException) -> str:
@@ -56,7 +68,7 @@ def check_file(path: Path) -> tuple[str, bytes]:
     suffix : str
         The lower-case extension.
     head : bytes
-        The file's first 16 bytes.
+        The file's first 512 bytes.
 
     Raises
     ------
@@ -71,18 +83,19 @@ def check_file(path: Path) -> tuple[str, bytes]:
     suffix = path.suffix.lower()
     try:
         with open(path, "rb") as f:
-            head = f.read(16)
+            head = f.read(512)
     except OSError as exc:
         raise InputError(f"{path}: cannot be opened: {decoder_reason(exc)}") from None
     kind = sniff(head)
-    if suffix not in STILL_EXTENSIONS | VIDEO_EXTENSIONS:
+    if suffix not in STILL_EXTENSIONS | VIDEO_EXTENSIONS and kind not in (None, "video"):
+        # A still under another name: its extension says how its pixels are read, so it is renamed.
         supported = " ".join(sorted(STILL_EXTENSIONS | VIDEO_EXTENSIONS))
-        hint = f"; the content looks like {_KIND_NAMES[kind]}: rename it to {_KIND_SUFFIX[kind]}" if kind else ""
         raise InputError(f"{path}: unsupported file type {suffix or '(none)'!r}, expected one of "
-                         f"{supported}{hint}")
+                         f"{supported}; the content looks like {_KIND_NAMES[kind]}: rename it to "
+                         f"{_KIND_SUFFIX[kind]}")
     if not head:
         raise InputError(f"{path}: file is empty (0 bytes)")
-    expected = _SUFFIX_KIND[suffix]
+    expected = _SUFFIX_KIND.get(suffix, "video")  # any other name: a video if FFmpeg opens it
     if kind is not None and kind != expected:
         raise InputError(f"{path}: the content is {_KIND_NAMES[kind]}, but the name ends in {suffix}, "
                          f"which is for {_KIND_NAMES[expected].split(' ', 1)[1]}s; "

@@ -13,10 +13,13 @@ Bad input, and what happens to it (the messages are one line and start with the 
   ``.txt``). JPEG and PNG count as one kind (Pillow reads either by its content); so do all video
   containers (FFmpeg probes them). Content that is not recognised goes to the decoder, which says
   why it cannot read it.
-- frames smaller than `MIN_WIDTH` x `MIN_HEIGHT`, or not 2:1 within one pixel (`require_equirect`:
-  the height within one pixel of half the width, |width - 2 height| <= 2): an error with the size
-  and what is expected. An off-by-one width or height (3841x1920, 3840x1921, as some stitchers and
-  crops produce) is accepted as it is and mapped over the whole sphere (a distortion under 0.1°).
+- the layout: ``layout="auto"`` takes the file's metadata, else the frame's aspect
+  (:mod:`uwmr.video.probe`); a stereo mode we cannot split (checkerboard, ...) or a projection
+  other than equirectangular in the metadata (cubemap, mesh, fisheye) is an error naming it.
+- an eye of any W x H is the whole sphere (longitude over its width, latitude over its height), as
+  360° players map it: a squeezed 1920x540 eye of a 16:9 top-bottom file is read as it is. Eyes
+  smaller than `MIN_WIDTH` x `MIN_HEIGHT`, or not 2:1 (|width - 2 height| > 2) and under
+  `MIN_SQUEEZED_HEIGHT` pixels high, are an error with the size and what is expected.
 - a video that ends before the length its index states (an MP4 written with its index first and
   cut off): handled, its last frame holds; `VideoSource.truncated_at` and an :class:`InputWarning`.
 - corrupt frames in a video (a packet the decoder rejects, a frame it flags as corrupt): handled,
@@ -39,17 +42,28 @@ import av
 import numpy as np
 
 from uwmr.errors import InputError, InputWarning
-from uwmr.video.file_kinds import HDR_EXTENSIONS, STILL_EXTENSIONS, check_file, decoder_reason
+from uwmr.video.file_kinds import (
+    HDR_EXTENSIONS,
+    STILL_EXTENSIONS,
+    VIDEO_EXTENSIONS,
+    check_file,
+    decoder_reason,
+    unsupported,
+)
+from uwmr.video.probe import log, source_info
 from uwmr.video.spherical import STEREO_MODES
 from uwmr.video.still_image import read_still
 
-__all__ = ["EYES", "LAYOUTS", "MIN_HEIGHT", "MIN_WIDTH", "VideoSource"]
+__all__ = ["EYES", "LAYOUTS", "MIN_HEIGHT", "MIN_SQUEEZED_HEIGHT", "MIN_WIDTH", "VideoSource"]
 
 LAYOUTS = STEREO_MODES  # the stereo packings a source can have (the st3d box's modes)
 EYES = ("left", "right")
 
 #: The smallest frame (one eye, pixels) that is rendered; below it a source is refused.
 MIN_WIDTH, MIN_HEIGHT = 16, 8
+#: An eye that is not 2:1 is resampled onto the sphere; under this height it holds too little.
+MIN_SQUEEZED_HEIGHT = 64
+_INFO_SAID = set()  # the (file, layout) pairs whose info line was logged
 
 # Decoding forward through this many seconds is cheaper than a seek to a keyframe and decoding from there.
 _MAX_FORWARD_DECODE_S = 2.0
@@ -65,22 +79,29 @@ class VideoSource:
     ----------
     path : str or pathlib.Path
         A video (one of `VIDEO_EXTENSIONS`) or a still image (one of `STILL_EXTENSIONS`).
-    layout : {"mono", "top-bottom", "left-right"}
-        How the eyes of a stereo video are packed into a frame.
+    layout : {"auto", "mono", "top-bottom", "left-right"}
+        How the eyes of a stereo video are packed into a frame; ``auto``: the file's metadata,
+        else the frame's aspect (:mod:`uwmr.video.probe`).
     eye : {"left", "right"}
         Which eye to use for a stereo layout: the top or left half is the left eye.
     loop : bool
         If True, times wrap around at `duration`; if False they clamp to the first and last frame.
     require_equirect : bool
-        If True, reject frames that are not 2:1 within one pixel (after eye selection: the height
-        within one pixel of half the width) instead of stretching them. Frames smaller than
-        `MIN_WIDTH` x `MIN_HEIGHT` are always rejected.
+        If True, reject an equirect projection the metadata does not have and eyes too small to map
+        onto the sphere (see the module docstring). Frames smaller than `MIN_WIDTH` x `MIN_HEIGHT`
+        are always rejected.
+    whole : bool
+        Deliver the whole stereo-packed frame (both eyes) rather than ``eye``'s half; the layout is
+        resolved and the eyes checked all the same.
 
     Attributes
     ----------
     path : pathlib.Path
     width, height : int
-        Size of one eye's frame in pixels.
+        Size of the delivered frame in pixels (one eye's, or the whole frame with ``whole``).
+    layout : str
+        The layout in use (``auto`` resolved); `layout_reason` says why, `eye_size` is one eye's
+        (width, height) and `pose` the (yaw, pitch, roll) of the file's metadata or None.
     fps : float
         Frame rate; a still reports 30.0.
     duration : float
@@ -119,14 +140,17 @@ class VideoSource:
     `frame_at` and `close` are not thread-safe; a `FramePrefetcher` owns the source while it runs.
     """
 
-    def __init__(self, path, layout="mono", eye="left", loop=True, require_equirect=True, decode="software"):
+    def __init__(self, path, layout="mono", eye="left", loop=True, require_equirect=True, decode="software",
+                 whole=False):
         self.path = Path(path)
-        if layout not in LAYOUTS:
-            raise InputError(f"video.layout is {layout!r}, expected one of {', '.join(LAYOUTS)}")
+        if layout not in ("auto", *LAYOUTS):
+            raise InputError(f"video.layout is {layout!r}, expected one of auto, {', '.join(LAYOUTS)}")
+        self.requested_layout, self.whole, self.right_first = layout, whole, False
         if eye not in EYES:
             raise InputError(f"video.eye is {eye!r}, expected one of {', '.join(EYES)}")
         self.layout, self.eye, self.loop = layout, eye, loop
         self.decode = decode  # "software" or "cuda" (uwmr.video.codecs.choose_decoder)
+        self.require_projection = require_equirect
         self.seek_count = 0
         self.has_audio = False
         self._container = None
@@ -138,31 +162,37 @@ class VideoSource:
         self._pending = None    # a warning about the still, issued when it has passed the checks
 
         suffix, head = check_file(self.path)
+        self._suffix = suffix
         self.is_still = suffix in STILL_EXTENSIONS
         self.is_linear = suffix in HDR_EXTENSIONS
         if self.is_still:
             still = read_still(self.path, suffix, png=head.startswith(b"\x89PNG"))
             self.non_finite_values, self.clamped_values = still.non_finite_values, still.clamped_values
             self._pending = still.warning
+            self._resolve_layout(still.rgba.shape[1], still.rgba.shape[0])
             frame = self._still = self._select_eye(still.rgba)
             self._still.flags.writeable = False
             self.fps, self.duration, self.frame_count = 30.0, 0.0, 1
         else:
             frame = self._open_video()
         self.height, self.width = frame.shape[:2]
-        if self.width < MIN_WIDTH or self.height < MIN_HEIGHT:
+        ew, eh = self.eye_size = self._eye_of(self.width, self.height) if whole else (self.width, self.height)
+        layout = self.layout
+        if ew < MIN_WIDTH or eh < MIN_HEIGHT:
             self._refuse()
             raise InputError(
-                f"{self.path}: frame is {self.width}x{self.height} after layout {layout!r}, too small: "
+                f"{self.path}: frame is {ew}x{eh} after layout {layout!r}, too small: "
                 f"expected at least {MIN_WIDTH}x{MIN_HEIGHT} pixels (a 2:1 equirectangular frame)"
             )
-        if require_equirect and abs(self.width - 2 * self.height) > 2:  # height within 1 px of width/2
+        squeezed = abs(ew - 2 * eh) > 2  # not 2:1 within a pixel: resampled onto the sphere
+        if require_equirect and squeezed and eh < MIN_SQUEEZED_HEIGHT:
             self._refuse()
             raise InputError(
-                f"{self.path}: frame is {self.width}x{self.height} after layout {layout!r}, "
-                "expected a 2:1 equirectangular frame (width = 2 x height); "
-                "set video.layout (--set video.layout=top-bottom or left-right) if it is a stereo video"
+                f"{self.path}: each eye is {ew}x{eh} (layout {layout!r}: {self.layout_reason}), under "
+                f"{MIN_SQUEEZED_HEIGHT} pixels high: too small to map onto the sphere; expected an eye at "
+                f"least {MIN_SQUEEZED_HEIGHT} px high (or 2:1)"
             )
+        self._say(squeezed)
         if self._pending is not None:
             warnings.warn(self._pending, stacklevel=2)
 
@@ -174,14 +204,60 @@ class VideoSource:
         from av.codec.hwaccel import HWAccel
         return HWAccel(device_type="cuda", allow_software_fallback=False)
 
+    def _resolve_layout(self, width: int, height: int) -> None:
+        """The layout in use for whole frames of ``width`` x ``height`` (``auto``: the metadata's,
+        else the aspect's), checked against what the metadata says the file holds."""
+        meta, auto, why = source_info(self.path, width, height)
+        self.metadata, self.pose = meta, meta.pose
+        if self.requested_layout == "auto":
+            self.layout, self.layout_reason = auto, why
+            self.right_first = meta.right_first
+        else:
+            self.layout = self.requested_layout
+            self.layout_reason = "as given" + (f"; auto would pick {auto} ({why})" if auto != self.layout else "")
+        if self.layout not in LAYOUTS:
+            self._refuse()
+            raise InputError(f"{self.path}: {meta.source} give {self.layout}, which uwmr cannot split into eyes; "
+                             "expected mono, top-bottom or left-right (set video.layout to read it as one)")
+        if self.require_projection and meta.projection not in (None, "equirectangular"):
+            self._refuse()
+            raise InputError(f"{self.path}: {meta.source} say the projection is {meta.projection}; only "
+                             "equirectangular 360° video is read (convert it, e.g. with FFmpeg's v360 filter)")
+
+    def _eye_of(self, width: int, height: int) -> tuple:
+        """One eye's size in a whole frame packed as :attr:`layout`."""
+        if self.layout == "top-bottom":
+            return width, height // 2
+        return (width // 2, height) if self.layout == "left-right" else (width, height)
+
+    def _say(self, squeezed: bool) -> None:
+        """The one info line (logger ``uwmr``) of what was found in the file and why, once a file."""
+        meta = self.metadata
+        if not (meta.source or self.layout != "mono" or squeezed or self.requested_layout != "auto"):
+            return  # a 2:1 mono file without metadata: nothing to say
+        key = (str(self.path.resolve()), self.layout, self.requested_layout)
+        if key in _INFO_SAID:
+            return
+        _INFO_SAID.add(key)
+        ew, eh = self.eye_size
+        pose = ""
+        if self.pose is not None and any(self.pose):
+            pose = "; its pose [{:g}, {:g}, {:g}] is the default video.orientation".format(*self.pose)
+        log.info(f"{self.path}: video.layout {self.layout} ({self.layout_reason}); each eye {ew}x{eh} is the whole "
+                 f"sphere{' (not 2:1: resampled)' if squeezed else ''}{pose}")
+
     def _open_video(self) -> np.ndarray:
         try:
             self._container = av.open(str(self.path), hwaccel=self._hwaccel())
         except (av.FFmpegError, OSError, ValueError) as exc:
+            if self._suffix not in VIDEO_EXTENSIONS:
+                raise unsupported(self.path, decoder_reason(exc)) from None
             raise InputError(f"{self.path}: cannot be read as a video: {decoder_reason(exc)}") from None
         container = self._container
         if not container.streams.video:
             self._refuse()
+            if self._suffix not in VIDEO_EXTENSIONS:
+                raise unsupported(self.path, "no video stream")
             raise InputError(f"{self.path}: has no video stream")
         self.has_audio = bool(container.streams.audio)
         self._stream = stream = container.streams.video[0]
@@ -209,6 +285,7 @@ class VideoSource:
         self._next = None
         self._cur_array = self._shown = None
         self._frame_size = (self._cur[1].width, self._cur[1].height)
+        self._resolve_layout(*self._frame_size)
         return self._current_array()
 
     # ----------------------------------------------------------------------------------- decoding
@@ -334,8 +411,10 @@ class VideoSource:
             self._cur_array = None
 
     def _select_eye(self, frame: np.ndarray) -> np.ndarray:
+        if self.whole:
+            return np.ascontiguousarray(frame)
         h, w = frame.shape[:2]
-        second = self.eye == "right"
+        second = (self.eye == "right") != self.right_first  # Matroska's right-eye-first modes
         if self.layout == "top-bottom":
             frame = frame[h // 2 :2 * (h // 2)] if second else frame[: h // 2]
         elif self.layout == "left-right":

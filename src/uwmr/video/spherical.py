@@ -298,11 +298,14 @@ def _v1_box(stereo: str, software: str) -> Box:
     return Box("uuid", data=SPHERICAL_UUID + xml.encode("utf-8"))
 
 
-def _v2_boxes(stereo: str, software: str) -> list[Box]:
+def _v2_boxes(stereo: str, software: str, pose=(0.0, 0.0, 0.0), cubemap: bool = False) -> list[Box]:
     st3d = _full("st3d", struct.pack(">B", STEREO_MODES.index(stereo)))
     svhd = _full("svhd", software.encode("utf-8") + b"\0")
-    prhd = _full("prhd", struct.pack(">iii", 0, 0, 0))  # yaw, pitch, roll in 16.16 fixed point
+    # yaw, pitch, roll in 16.16 fixed point
+    prhd = _full("prhd", struct.pack(">iii", *(int(round(a * 65536)) for a in pose)))
     equi = _full("equi", struct.pack(">IIII", 0, 0, 0, 0))  # no cropping: top, bottom, left, right
+    if cubemap:  # layout 0 (Google's), no padding: what a cubemap file holds (tests write it)
+        equi = _full("cbmp", struct.pack(">II", 0, 0))
     proj = Box("proj", children=[prhd, equi])
     return [st3d, Box("sv3d", children=[svhd, proj])]
 
@@ -339,7 +342,8 @@ def _copy_range(src, dst, start: int, length: int) -> None:
         length -= len(chunk)
 
 
-def inject_spherical(path, stereo: str = "mono", software: str = "uwmr") -> Path:
+def inject_spherical(path, stereo: str = "mono", software: str = "uwmr", pose=(0.0, 0.0, 0.0),
+                     cubemap: bool = False) -> Path:
     """Mark an MP4 file as equirectangular 360° video with Spherical Video V1 and V2 metadata.
 
     The file is rewritten in place: a temporary file is written beside it and renamed over it, so
@@ -357,6 +361,9 @@ def inject_spherical(path, stereo: str = "mono", software: str = "uwmr") -> Path
         The frame layout: one equirectangular image, or the left eye on top / on the left.
     software : str
         The stitching software (V1) and metadata source (V2) recorded in the file.
+    pose, cubemap
+        The V2 ``prhd`` (yaw, pitch, roll) in degrees, and a ``cbmp`` projection instead of
+        ``equi`` (a file uwmr refuses to read; for tests).
 
     Returns
     -------
@@ -397,7 +404,7 @@ def inject_spherical(path, stereo: str = "mono", software: str = "uwmr") -> Path
         trak.children = [box for box in trak.children if not _is_v1(box)] + [_v1_box(stereo, software)]
         for entry in _sample_entries(trak):
             kept = [box for box in entry.children if box.type not in ("st3d", "sv3d")]
-            entry.children = kept + _v2_boxes(stereo, software)
+            entry.children = kept + _v2_boxes(stereo, software, pose, cubemap)
 
     old_start, old_end = moov.offset, moov.end
     delta = len(moov.to_bytes()) - moov.size
