@@ -22,7 +22,7 @@ def smooth_panorama(w: int, h: int, seed: int = 0) -> np.ndarray:
     for c in range(3):
         k = rng.normal(size=3) * 1.2
         out[..., c] = 0.5 + 0.25 * np.sin(d @ k + rng.uniform(0, 6)) + 0.2 * d[..., 1] * (c - 1)
-    out[..., :3] += 0.15 * np.exp(-(lat / 0.12) ** 2)[..., None]
+    out[..., :3] += 0.15 * np.exp(-(lat / 0.3) ** 2)[..., None]
     out[..., 3] = 1.0
     return np.clip(out * 255 + 0.5, 0, 255).astype(np.uint8)
 

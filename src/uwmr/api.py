@@ -29,6 +29,7 @@ from .export import (
     make_renderer,
     needs_packed_source,
     open_video,
+    source_layout,
     writer_options,
 )
 from .gl.context import gl_errors
@@ -62,6 +63,8 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
             keep_fish = video is not None and not models
             scene.objects = [_demo_object(o) for o in scene.objects] if keep_fish else []
             scene.base_dir = Path.cwd() if video is not None else scene.base_dir
+            if video is not None:  # the user's video is packed as its own metadata or aspect say
+                scene.video.layout = "auto"
     if video is not None:
         # The scene file's video.layout (and eye) stay: the new video is packed as its own was.
         scene.video.path = str(Path(video).resolve())
@@ -181,7 +184,8 @@ def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
     """One frame at ``scene.video.start + t``: (RGBA image, the frame's textures or None)."""
     # A headset eye of a stereo source (camera.fov_angles) is drawn as `uwmr xr` draws it: the whole
     # packed frame uploaded, the light from its left eye, the background from video.eye's half.
-    headset_eye = (any(scene.camera.fov_angles) and scene.video.layout != "mono"
+    layout = source_layout(scene)
+    headset_eye = (any(scene.camera.fov_angles) and layout != "mono"
                    and scene.camera.projection == "perspective" and scene.camera.stereo == "mono")
     with open_video(scene, packed=needs_packed_source(scene) or headset_eye) as source:
         check_time(scene, source, t)
@@ -193,7 +197,7 @@ def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
                 t = scene.video.start + t
                 if headset_eye:
                     from .render.eyes import draw_eye
-                    image = draw_eye(renderer, source.frame_at(t), t, scene.video.layout,
+                    image = draw_eye(renderer, source.frame_at(t), t, layout,
                                      ("left", "right").index(scene.video.eye))
                 else:
                     image = renderer.render(source.frame_at(t), t)

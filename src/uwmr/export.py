@@ -6,6 +6,7 @@ make before any work (the output path, the frame times, the source).
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from pathlib import Path
@@ -52,10 +53,39 @@ def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
     return [scene.video.start + i / fps for i in range(frames)]
 
 
+@functools.lru_cache(maxsize=32)
+def _source_facts(path: str, layout: str, size: int, mtime: int) -> tuple:
+    from .video import VideoSource
+    with VideoSource(path, layout=layout, require_equirect=False, whole=True) as source:
+        return source.layout, source.pose
+
+
+def source_facts(scene: Scene) -> tuple:
+    """``(layout, pose)`` of the scene's video: ``video.layout`` with ``auto`` resolved (the file's
+    metadata, else its aspect: :mod:`uwmr.video.probe`) and the (yaw, pitch, roll) its metadata
+    gives, or None; cached per file version. A file that cannot be read gives ``("mono", None)``
+    for ``auto`` here: opening it (:func:`open_video`) says what is wrong."""
+    layout = scene.video.layout
+    fallback = ("mono" if layout == "auto" else layout, None)
+    if not scene.video.path:
+        return fallback
+    try:
+        path = Path(scene.resolve(scene.video.path))
+        st = path.stat()
+        return _source_facts(str(path), layout, st.st_size, st.st_mtime_ns)
+    except (InputError, OSError):
+        return fallback
+
+
+def source_layout(scene: Scene) -> str:
+    """The stereo layout of the scene's video, ``auto`` resolved (:func:`source_facts`)."""
+    return source_facts(scene)[0]
+
+
 def needs_packed_source(scene: Scene) -> bool:
     """A stereo equirect output from a stereo source: each eye's background from its own half."""
     return (scene.camera.projection == "equirect" and scene.camera.stereo != "mono"
-            and scene.video.layout != "mono")
+            and source_layout(scene) != "mono")
 
 
 def open_video(scene: Scene, packed: bool = False):
@@ -72,8 +102,8 @@ def open_video(scene: Scene, packed: bool = False):
         still = Path(scene.video.path).suffix.lower() in STILL_EXTENSIONS
         decode = "software" if still else decoder_for(scene)[0]
         if packed:
-            return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
-                               require_equirect=False, decode=decode)
+            return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout, loop=scene.video.loop,
+                               decode=decode, whole=True)
         return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
                            eye=scene.video.eye, loop=scene.video.loop, decode=decode)
     except InputError as exc:
@@ -93,8 +123,9 @@ def make_renderer(ctx, scene: Scene):
     from .render.budget import capped
     from .render.pipeline import Renderer
     renderer = Renderer(ctx, scene)
+    layout, renderer.options.file_pose = source_facts(scene)
     if needs_packed_source(scene):
-        renderer.options.packed_source = scene.video.layout
+        renderer.options.packed_source = layout
     changed = capped(scene, renderer.software)
     if changed:
         where = " on a software renderer" if scene.output.quality == "auto" else ""

@@ -22,6 +22,9 @@ __all__ = [
     "uv_to_direction",
     "downsample_area",
     "downsample_equirect",
+    "camera_to_world",
+    "equirect_lookup",
+    "level_frame",
 ]
 
 
@@ -228,3 +231,55 @@ def downsample_equirect(img: np.ndarray, width: int, height: int) -> np.ndarray:
     num = downsample_area(a.astype(np.float64) * wr, width, height)
     den = downsample_area(np.broadcast_to(wr, (H, W) + (1,) * (a.ndim - 2)), width, height)
     return (num / np.maximum(den, 1e-30)).astype(np.float32)
+
+
+def camera_to_world(orientation) -> np.ndarray:
+    """The filming camera's rotation for ``video.orientation = [yaw, pitch, roll]`` (degrees):
+    ``R = Ry(-yaw) Rx(pitch) Rz(-roll)``, ``Ra`` right-handed about axis ``a``. A file pixel in
+    camera direction ``f`` shows world direction ``R f``: yaw positive turned right, pitch positive
+    looking up, roll positive rolled clockwise as seen from behind (the horizon in the file then
+    rises to the right of the centre).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(3, 3)`` ``float64``.
+    """
+    yaw, pitch, roll = np.radians(np.asarray(orientation, dtype=np.float64).reshape(3))
+
+    def rot(axis, a):
+        c, s = np.cos(a), np.sin(a)
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]  # the plane the rotation turns, right-handed
+        m = np.eye(3)
+        m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
+        return m
+
+    return rot(1, -yaw) @ rot(0, pitch) @ rot(2, -roll)
+
+
+def equirect_lookup(img: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    """Bilinear lookup of an ``(H, W[, C])`` equirect image of any aspect (longitude over its width,
+    latitude over its height) in directions ``dirs`` ``(..., 3)``: longitude wraps, latitude clamps.
+    The GPU's lookup of a texture with repeat in x, clamp in y; interpolates the values as given
+    (pass linear light for an sRGB frame)."""
+    a = np.asarray(img, dtype=np.float64)
+    h, w = a.shape[:2]
+    uv = direction_to_uv(dirs)
+    x = uv[..., 0] * w - 0.5
+    y = np.clip(uv[..., 1] * h - 0.5, 0.0, h - 1.0)
+    x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+    fx, fy = x - x0, y - y0
+    if a.ndim == 3:
+        fx, fy = fx[..., None], fy[..., None]
+    y1 = np.minimum(y0 + 1, h - 1)
+    top = a[y0, x0 % w] * (1 - fx) + a[y0, (x0 + 1) % w] * fx
+    bot = a[y1, x0 % w] * (1 - fx) + a[y1, (x0 + 1) % w] * fx
+    return top * (1 - fy) + bot * fy
+
+
+def level_frame(img: np.ndarray, orientation, width: int, height: int) -> np.ndarray:
+    """The numpy reference of the level pass (``render/level.py``): the ``width`` x ``height`` world
+    equirect image of an eye ``img`` (any aspect) filmed at ``orientation``: the world pixel of
+    direction ``d`` is the file's lookup at ``R^T d`` (:func:`camera_to_world`)."""
+    d = equirect_directions(width, height).astype(np.float64)
+    return equirect_lookup(img, d @ camera_to_world(orientation))  # (R^T d) as row vectors: d R

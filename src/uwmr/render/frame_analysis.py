@@ -16,6 +16,7 @@ from ..analysis.itm import expand_highlights
 from ..analysis.sun_window import WindowedSunTracker
 from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, build_mipmaps
 from ..scene import eye_width
+from .level import LevelPass, needs_level
 from .passes import AnalysisPass
 
 #: Build the video's mip chain only when the view shrinks it by more than this.
@@ -31,7 +32,10 @@ class FrameAnalysis:
         # A window, not an unbounded average: a frame's sun depends on the frames just before it
         # only, so a render split into time chunks gives the frames of one process.
         self.tracker = WindowedSunTracker(smoothing=scene.lighting.sun_smoothing)
-        self.video_tex = None
+        self.video_tex = None   # what every consumer samples: the upload, or its levelled copy
+        self.file_tex = None    # the frame as uploaded (the file's pixels)
+        self.level = None       # the LevelPass, made for the first frame that needs it
+        self.levelled = False
         self._video_key = None
         self.video_mipmapped = True
         self.video_linear = False
@@ -43,26 +47,35 @@ class FrameAnalysis:
         self._water_key = None
 
     # -- the video ---------------------------------------------------------------------------
-    def upload(self, image: np.ndarray, minification) -> None:
+    def upload(self, image: np.ndarray, minification, packed=None, orientation=(0.0, 0.0, 0.0)) -> None:
         """Upload a video frame: (h, w, 4) uint8 sRGB, or float linear HDR; ``minification(tex)``
         gives the view's video texels per output pixel (the mip chain is built above
-        :data:`MIPMAP_MINIFICATION`)."""
+        :data:`MIPMAP_MINIFICATION`). ``packed`` (None, "top-bottom", "left-right") says how the
+        frame holds its eyes; an eye that is not 2:1 or a tilted ``orientation`` (the filming
+        camera's [yaw, pitch, roll]) is resampled by the level pass (``render/level.py``) into
+        level 2:1 eyes, which :attr:`video_tex` then is."""
         h, w = image.shape[:2]
         linear = image.dtype != np.uint8
         key = (w, h, linear)
-        if self.video_tex is None or self._video_key != key:
-            if self.video_tex is not None:
-                self.video_tex.release()
+        if self.file_tex is None or self._video_key != key:
+            if self.file_tex is not None:
+                self.file_tex.release()
             if linear:  # f4: a sun's radiance exceeds half float's 65 504 (docs/LIGHTING.md)
-                self.video_tex = self.ctx.texture((w, h), 4, dtype="f4")
+                self.file_tex = self.ctx.texture((w, h), 4, dtype="f4")
             else:
-                self.video_tex = self.ctx.texture((w, h), 4, internal_format=GL_SRGB8_ALPHA8)
-            self.video_tex.repeat_x, self.video_tex.repeat_y = True, False
+                self.file_tex = self.ctx.texture((w, h), 4, internal_format=GL_SRGB8_ALPHA8)
+            self.file_tex.repeat_x, self.file_tex.repeat_y = True, False
             # No anisotropic filtering: llvmpipe then ignores textureGrad's explicit derivatives and
             # the longitude seam samples the coarsest mip (a grey column in the background).
             self._video_key = key
         data = image.astype(np.float32) if linear else image
-        self.video_tex.write(np.ascontiguousarray(data).tobytes())
+        self.file_tex.write(np.ascontiguousarray(data).tobytes())
+        self.levelled = needs_level((w, h), packed, orientation)
+        if self.levelled:
+            self.level = self.level or LevelPass(self.ctx)
+            self.video_tex = self.level.run(self.file_tex, packed, orientation, linear)
+        else:
+            self.video_tex = self.file_tex
         # The mip chain costs more than the upload itself for a 4K frame on a software renderer;
         # it is built only when the view minifies the video (the analysis then averages with taps).
         self.video_mipmapped = minification(self.video_tex) > MIPMAP_MINIFICATION
@@ -184,6 +197,6 @@ class FrameAnalysis:
     def release(self) -> None:
         self.pass_.release()
         self.fog_tex.release()
-        for o in (self.video_tex, self.specular_tex):
+        for o in (self.file_tex, self.specular_tex, self.level):
             if o is not None:
                 o.release()

@@ -197,7 +197,16 @@ class Renderer:
         eye = self._eye_size(scene, self._output_size(scene))
         self._last_image = image
         self.analysis.upload(image, lambda tex: self.analysis.minification(
-            scene, tex.width, self.source_region(0), eye))
+            scene, tex.width, self.source_region(0), eye), self.options.packed_source, self.orientation(scene))
+
+    def orientation(self, scene=None) -> tuple:
+        """The filming camera's [yaw, pitch, roll] the frames are levelled by: ``video.orientation``
+        when given or not all 0, else the file's own pose (:attr:`options` ``file_pose``)."""
+        scene = scene or self.effective_scene()
+        given = scene.video.orientation
+        if any(given) or "video.orientation" in scene.given or self.options.file_pose is None:
+            return tuple(float(a) for a in given)
+        return tuple(float(a) for a in self.options.file_pose)
 
     @property
     def video_mipmapped(self) -> bool:

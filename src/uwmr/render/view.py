@@ -84,6 +84,9 @@ class ViewOptions:
         source (each eye's background from its half); ``None`` when it holds one eye.
     profile : bool
         Finish the GPU after each pass and record its time (``Renderer.times``).
+    file_pose : tuple or None
+        The (yaw, pitch, roll) of the video file's metadata (a V2 ``prhd``), the frames' default
+        orientation when ``video.orientation`` is neither given nor set.
     """
 
     split: float | None = None
@@ -91,6 +94,7 @@ class ViewOptions:
     size_override: tuple | None = None
     packed_source: str | None = None
     profile: bool = False
+    file_pose: tuple | None = None
 
 
 @dataclass

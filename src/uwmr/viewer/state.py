@@ -60,6 +60,7 @@ class ViewerState:
         # target, encoded in the shader (the same bytes as an export's, within a level).
         renderer = Renderer(self.ctx, scene, srgb_target=False)
         renderer.options.pose_hook = self.interaction.pose_hook
+        renderer.options.file_pose = self.source.pose  # the file's own orientation, if it has one
         return renderer
 
     # -- messages ----------------------------------------------------------------------------
@@ -92,6 +93,7 @@ class ViewerState:
             source.frame_at(0.0)  # decode one frame now: a broken file fails here, not mid-play
             self.source.close()
             self.source, self.scene.video.path = source, trial.video.path
+            self.renderer.options.file_pose = source.pose
             self.t = self.scene.video.start
             self.status = f"playing {Path(path).name}"
         return self._try(load)

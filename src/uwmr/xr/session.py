@@ -181,9 +181,9 @@ def check_inputs(scene) -> None:
     """Open the scene's video and read its models (one :class:`~uwmr.errors.InputError` line
     each, as for ``uwmr still``), so that a bad input is refused before the runtime starts."""
     from ..errors import InputError
-    from ..export import open_video
+    from ..export import open_video, source_layout
     from ..model import load_model
-    open_video(scene, packed=scene.video.layout != "mono").close()
+    open_video(scene, packed=source_layout(scene) != "mono").close()
     for i, obj in enumerate(scene.objects):
         try:
             load_model(scene.resolve(obj.model), textures=False)
@@ -198,14 +198,14 @@ class FrameLoop:
 
     def __init__(self, xr, instance, scene, ctx, session, space, chain, controllers, blend, record,
                  on_frame):
-        from ..export import make_renderer, open_video
+        from ..export import make_renderer, open_video, source_layout
         from .clock import VideoClock
         from .interaction import HandInteraction
         from .record import Recorder
         self.xr, self.instance, self.scene, self.ctx = xr, instance, scene, ctx
         self.session, self.space = session, space
         self.chain, self.controllers, self.blend, self.on_frame = chain, controllers, blend, on_frame
-        self.layout = scene.video.layout
+        self.layout = source_layout(scene)
         self.source = open_video(scene, packed=self.layout != "mono")
         self.renderer = make_renderer(ctx, scene)
         self.hands = HandInteraction()

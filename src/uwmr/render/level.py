@@ -1,0 +1,96 @@
+"""The level pass (run by :class:`~uwmr.render.frame_analysis.FrameAnalysis` right after the
+upload, not a pass of the schedule): the file's eye(s), of any W x H and filmed by a camera held
+at ``video.orientation``, resampled once a video frame into level 2:1 equirect eye(s) of the world
+(``shaders/level.frag``). Every consumer after it (the analysis, background, fog, sun, composite,
+god rays, the views, the window) then sees a level 2:1 sphere. It is skipped, and the upload used
+as it is, exactly when each eye is 2:1 within a pixel and the orientation is [0, 0, 0].
+
+The numpy reference is :func:`uwmr.analysis.equirect.level_frame` (the same lookup, bilinear).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis.equirect import camera_to_world
+from ..gl import shaders
+from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, set_uniform
+from ..scene import STEREO_CODES
+from .units import Unit
+
+
+def eye_of(size, packed) -> tuple:
+    """One eye's (width, height) in an uploaded frame of ``size`` packed as ``packed`` (None: one eye)."""
+    w, h = size
+    if packed == "top-bottom":
+        return w, h // 2
+    return (w // 2, h) if packed == "left-right" else (w, h)
+
+
+def needs_level(size, packed, orientation) -> bool:
+    """Whether a frame of ``size`` must be resampled: an eye that is not 2:1, or a tilted camera."""
+    ew, eh = eye_of(size, packed)
+    return abs(ew - 2 * eh) > 2 or any(float(a) != 0.0 for a in orientation)
+
+
+def level_size(size, packed) -> tuple:
+    """The levelled frame's size: 2:1 eyes as wide as the file's eye or twice its height (no
+    resolution lost along either axis), packed as the upload."""
+    ew, eh = eye_of(size, packed)
+    w = max(ew, 2 * eh)
+    w += w % 2
+    if packed == "top-bottom":
+        return w, w
+    return (2 * w, w // 2) if packed == "left-right" else (w, w // 2)
+
+
+class LevelPass:
+    """Owns the levelled texture and its program; :meth:`run` fills it from the uploaded frame."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.prog = shaders.program(ctx, "fullscreen.vert", "level.frag")
+        self.vao = ctx.vertex_array(self.prog, [])
+        self.tex = self.fbo = None
+        self._key = None
+
+    def run(self, video_tex, packed, orientation, linear: bool):
+        """The levelled texture of ``video_tex`` (packed as ``packed``) for ``orientation``."""
+        size = level_size(video_tex.size, packed)
+        key = (size, linear)
+        if self._key != key:
+            self._release_targets()
+            if linear:
+                self.tex = self.ctx.texture(size, 4, dtype="f4")
+            else:
+                self.tex = self.ctx.texture(size, 4, internal_format=GL_SRGB8_ALPHA8)
+            self.tex.repeat_x, self.tex.repeat_y = True, False
+            self.fbo = self.ctx.framebuffer([self.tex])
+            self._key = key
+        video_tex.filter = (LINEAR, LINEAR)
+        video_tex.use(Unit.VIDEO)
+        set_uniform(self.prog, "u_video", Unit.VIDEO)
+        set_uniform(self.prog, "u_stereo", STEREO_CODES[packed or "mono"])
+        r = camera_to_world(orientation)
+        # mat3 uniforms are column-major: R^T's columns are R's rows.
+        set_uniform(self.prog, "u_file_from_world", tuple(np.asarray(r, np.float32).reshape(-1)))
+        self.fbo.use()
+        self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
+        srgb = not linear
+        if srgb:  # the linear samples are encoded as they are stored (no banding in the darks)
+            self.ctx.enable_direct(0x8DB9)  # GL_FRAMEBUFFER_SRGB
+        self.vao.render(vertices=3)
+        if srgb:
+            self.ctx.disable_direct(0x8DB9)
+        return self.tex
+
+    def _release_targets(self):
+        for o in (self.fbo, self.tex):
+            if o is not None:
+                o.release()
+        self.tex = self.fbo = None
+
+    def release(self):
+        self._release_targets()
+        self.vao.release()
+        self.prog.release()
