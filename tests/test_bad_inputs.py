@@ -189,15 +189,17 @@ VIDEO_CASES = [
     ("zero bytes", lambda t: put(t / "empty.mp4", b""),
      ["empty.mp4: file is empty (0 bytes)"]),
     ("first 40% of an mp4", _truncated, ["trunc.mp4: cannot be read as a video"]),
-    ("mp4 named .txt", _renamed(lambda t: noise_mp4(t / "a.mp4"), "clip.txt"),
-     ["clip.txt: unsupported file type '.txt'", "the content looks like a video: rename it to .mp4"]),
+    # An MP4 named .txt plays (containers by content: test_source_files.py); text under any name does not.
+    ("text named .dat", lambda t: put(t / "notes.dat", b"hello, not a video\n"),
+     ["notes.dat: unsupported file type '.dat'", "or another container FFmpeg opens"]),
     ("jpeg named .mp4", _renamed(lambda t: Image.new("RGB", (64, 32)).save(t / "a.jpg") or t / "a.jpg", "photo.mp4"),
      ["photo.mp4: the content is a JPEG or PNG image, but the name ends in .mp4", "rename it to .jpg"]),
     ("exr named .png", lambda t: write_image(t / "sky.png", "exr", np.ones((32, 64, 3), np.float32), "gbrpf32le"),
      ["sky.png: the content is an OpenEXR image", "rename it to .exr"]),
-    ("640x360", lambda t: grey_png(t / "wide.png", 640, 360),
-     ["wide.png: frame is 640x360", "expected a 2:1 equirectangular frame"]),
-    ("2 rows short of 2:1", lambda t: grey_png(t / "off.png", 132, 64), ["off.png: frame is 132x64", "2:1"]),
+    # An eye of any aspect is the whole sphere (issue 24), but not one under 64 px high.
+    ("640x40", lambda t: grey_png(t / "wide.png", 640, 40),
+     ["wide.png: each eye is 640x40", "under 64 pixels high"]),
+    ("140x62", lambda t: grey_png(t / "off.png", 140, 62), ["off.png: each eye is 140x62", "64 px high (or 2:1)"]),
     ("1x1", lambda t: grey_png(t / "dot.png", 1, 1), ["dot.png: frame is 1x1", "expected at least 16x8 pixels"]),
     ("2x1", lambda t: grey_png(t / "tiny.png", 2, 1), ["tiny.png: frame is 2x1", "expected at least 16x8 pixels"]),
     ("tiny exr with NaN", lambda t: write_image(t / "nan.exr", "exr", np.full((2, 4, 3), np.nan, np.float32), "gbrpf32le"),
@@ -347,13 +349,14 @@ def test_content_sniffing_within_a_kind(tmp_path):
 
 def test_frames_within_one_pixel_of_2_to_1_are_accepted(capsys, tmp_path):
     """The height within one pixel of half the width: 3841x1920, 3840x1921, 3842x1920 (half the
-    width is 1921), not 3840x1918 or 3843x1920."""
-    for w, h in [(3841, 1920), (3840, 1921), (3842, 1920), (3840, 1919)]:
+    width is 1921); further off (3843x1920, 3840x1918) too, as eyes of any aspect (issue 24), and a
+    small 2:1 eye under 64 px high; not an eye under 64 px high that is not 2:1."""
+    for w, h in [(3841, 1920), (3840, 1921), (3842, 1920), (3840, 1919), (3843, 1920), (3840, 1918), (60, 30)]:
         with VideoSource(grey_png(tmp_path / f"{w}x{h}.png", w, h)) as source:
             assert (source.width, source.height) == (w, h)
-    for w, h in [(3843, 1920), (3840, 1918)]:
-        with pytest.raises(InputError, match=rf"frame is {w}x{h} after layout 'mono', expected a 2:1"):
-            VideoSource(grey_png(tmp_path / f"{w}x{h}.png", w, h))
+    for w, h in [(200, 63), (64, 40)]:
+        with pytest.raises(InputError, match=rf"each eye is {w}x{h} \(layout 'mono': the frame's aspect"):
+            VideoSource(grey_png(tmp_path / f"{w}x{h}.png", w, h), layout="auto")
     out = tmp_path / "odd.png"
     code, _, err, _ = run(capsys, "still", "--video", grey_png(tmp_path / "odd_in.png", 129, 64), "-o", out,
                           "--size", "160x90", "--mode", "naive")

@@ -181,17 +181,20 @@ def test_bad_layout_or_eye(tmp_path, kwargs, name):
         VideoSource(path, **kwargs)
 
 
-def test_non_equirect_frame_is_rejected(tmp_path):
-    path = make_video(tmp_path / "flat.mp4", n=2, w=96, h=64)
+def test_an_eye_not_2_to_1_is_the_whole_sphere_unless_under_64_px_high(tmp_path):
+    """Issue 24: an eye of any W x H is the whole sphere (96x64 plays); one that is not 2:1 and
+    under 64 px high is one line naming the file, its eye and why."""
+    with VideoSource(make_video(tmp_path / "flat.mp4", n=2, w=96, h=64)) as source:
+        assert (source.width, source.height) == (96, 64)
+    path = make_video(tmp_path / "low.mp4", n=2, w=96, h=62)
     with pytest.raises(InputError) as info:
         VideoSource(path)
     assert str(info.value) == (
-        f"{path}: frame is 96x64 after layout 'mono', expected a 2:1 equirectangular frame "
-        "(width = 2 x height); set video.layout (--set video.layout=top-bottom or left-right) if it is a "
-        "stereo video"
+        f"{path}: each eye is 96x62 (layout 'mono': as given), under 64 pixels high: too small to map "
+        "onto the sphere; expected an eye at least 64 px high (or 2:1)"
     )
     with VideoSource(path, require_equirect=False) as source:
-        assert (source.width, source.height) == (96, 64)
+        assert (source.width, source.height) == (96, 62)
 
 
 # --------------------------------------------------------------------------------------- timing

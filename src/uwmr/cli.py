@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 import warnings
 from pathlib import Path
@@ -384,6 +385,13 @@ def cmd_xr(args) -> int:
     return run_xr(args, _scene)
 
 
+class _InfoLines(logging.Handler):
+    """The library's info lines (logger ``uwmr``: what a video's metadata says) as ``uwmr: ...`` on stderr."""
+
+    def emit(self, record):
+        print(f"uwmr: {record.getMessage()}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     parser = build_parser({"render": cmd_render, "still": cmd_still, "view": cmd_view, "textures": cmd_textures,
                            "detect_sun": cmd_detect_sun, "camera": cmd_camera, "demo": cmd_demo,
@@ -401,6 +409,10 @@ def main(argv=None) -> int:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread (an embedding program): leave its handler alone
         pass
+    info = _InfoLines(logging.INFO)
+    logger = logging.getLogger("uwmr")
+    logger.addHandler(info)
+    logger.setLevel(logging.INFO)
     try:
         with warnings.catch_warnings(record=True) as caught:
             try:
@@ -417,6 +429,7 @@ def main(argv=None) -> int:
         print("uwmr: interrupted; the partial output was removed and nothing was written", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
+        logger.removeHandler(info)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

@@ -31,8 +31,8 @@ def scene_args(p: argparse.ArgumentParser) -> None:
     """The scene options every rendering command takes (choices from the schema)."""
     p.add_argument("scene", nargs="?", type=Path, help="TOML scene file (default: the built-in demo)")
     p.add_argument("--video", type=Path, help="360° video or image to use instead of the scene's "
-                   "(packed as the scene file's video.layout says, mono without one; "
-                   "--set video.layout=top-bottom for a stereo one)")
+                   "(packed as the scene file's video.layout says; without one as the file's "
+                   "metadata or aspect says; --set video.layout=top-bottom to say so yourself)")
     p.add_argument("--model", action="append", default=[], type=Path, metavar="PATH",
                    help="add a glTF/GLB/OBJ model in front of the camera (repeatable)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
@@ -134,7 +134,7 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="as for still: " + ", ".join(DETECT_SUN_KEYS) + ", e.g. --set video.layout=top-bottom")
     p.add_argument("--layout", choices=meta("video.layout")["choices"],
-                   help="the same as --set video.layout=... (default mono)")
+                   help="the same as --set video.layout=... (default auto: the file's metadata, else its aspect)")
     p.add_argument("--no-itm", action="store_true", help="skip inverse tone mapping of 8-bit input")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=commands["detect_sun"], parser=p)
@@ -149,7 +149,7 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="as for still: " + ", ".join(CAMERA_KEYS))
     p.add_argument("--layout", choices=meta("video.layout")["choices"],
-                   help="the same as --set video.layout=... (default mono)")
+                   help="the same as --set video.layout=... (default auto: the file's metadata, else its aspect)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=commands["camera"], parser=p)
 

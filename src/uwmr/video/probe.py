@@ -173,10 +173,10 @@ def file_metadata(path, head: bytes = b"") -> SourceInfo:
 
 def aspect_layout(width: int, height: int) -> str:
     """The layout 360° players guess from a frame's aspect: 1:1 top-bottom, 4:1 left-right, else mono
-    (within a pixel per eye)."""
-    if abs(width - height) <= 2:
+    (within a pixel per eye); a frame too small to hold two eyes of 16x8 is mono."""
+    if abs(width - height) <= 2 and width >= 16:
         return "top-bottom"
-    if abs(width - 4 * height) <= 4:
+    if abs(width - 4 * height) <= 4 and height >= 8:
         return "left-right"
     return "mono"
 
