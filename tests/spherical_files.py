@@ -13,7 +13,12 @@ from uwmr.video.spherical import inject_spherical
 
 def smooth_panorama(w: int, h: int, seed: int = 0) -> np.ndarray:
     """(h, w, 4) uint8: low-frequency colour waves over the sphere (continuous across the seam) with a
-    bright horizon band, so up and down, left and right differ everywhere."""
+    bright horizon band, so up and down, left and right differ everywhere. Made at a quarter of a
+    large size and enlarged (bicubic): as smooth, and cheap for 2048-px test files."""
+    if w > 512:
+        from PIL import Image
+        small = smooth_panorama(w // 4, max(h // 4, 2), seed)
+        return np.asarray(Image.fromarray(small).resize((w, h), Image.BICUBIC))
     rng = np.random.default_rng(seed)
     v, u = (np.mgrid[0:h, 0:w] + 0.5) / np.array([h, w])[:, None, None]
     lon, lat = 2 * np.pi * (u - 0.5), np.pi * (0.5 - v)

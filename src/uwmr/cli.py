@@ -205,7 +205,9 @@ def _frame_of(args, command: str, keys: tuple):
 
 def cmd_detect_sun(args) -> int:
     from .analysis import detect_sun
+    from .export import levelled_frame
     scene, image = _frame_of(args, "detect-sun", DETECT_SUN_KEYS)
+    image = levelled_frame(scene, image)  # level and 2:1, as the renderer's analysis sees it
     L = scene.lighting
     sun = detect_sun(image, itm=L.itm and not args.no_itm, max_luminance=L.itm_max_luminance,
                      sigma_k=L.sun_threshold_sigma)

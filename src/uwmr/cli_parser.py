@@ -23,8 +23,8 @@ section.key=value overrides (values are TOML: numbers, true/false, "strings", [l
 
 #: The parameters ``uwmr camera`` reads.
 CAMERA_KEYS = ("video.layout", "video.eye", "video.start")
-DETECT_SUN_KEYS = ("video.layout", "video.eye", "video.start", "lighting.itm", "lighting.itm_max_luminance",
-                   "lighting.sun_threshold_sigma")
+DETECT_SUN_KEYS = ("video.layout", "video.eye", "video.start", "video.orientation", "lighting.itm",
+                   "lighting.itm_max_luminance", "lighting.sun_threshold_sigma")
 
 
 def scene_args(p: argparse.ArgumentParser) -> None:

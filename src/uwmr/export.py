@@ -56,7 +56,7 @@ def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
 @functools.lru_cache(maxsize=32)
 def _source_facts(path: str, layout: str, size: int, mtime: int) -> tuple:
     from .video import VideoSource
-    with VideoSource(path, layout=layout, require_equirect=False, whole=True) as source:
+    with VideoSource(path, layout=layout, require_equirect=False, whole=True, say=False) as source:
         return source.layout, source.pose
 
 
@@ -75,6 +75,33 @@ def source_facts(scene: Scene) -> tuple:
         return _source_facts(str(path), layout, st.st_size, st.st_mtime_ns)
     except (InputError, OSError):
         return fallback
+
+
+def source_orientation(scene: Scene) -> tuple:
+    """The filming camera's [yaw, pitch, roll]: ``video.orientation`` when given or not all 0, else
+    the file's own pose (a V2 ``prhd``), else level (as ``Renderer.orientation``)."""
+    given = scene.video.orientation
+    pose = None if any(given) or "video.orientation" in scene.given else source_facts(scene)[1]
+    return tuple(float(a) for a in (pose or given))
+
+
+def levelled_frame(scene: Scene, image, max_width: int = 1024):
+    """``image`` (one eye of the scene's video) as the renderer's analysis sees it: level (its
+    :func:`source_orientation`) and 2:1, at most ``max_width`` wide (numpy,
+    :func:`uwmr.analysis.equirect.level_frame`); the frame itself when it is both already."""
+    import numpy as np
+
+    from .analysis.color import linear_to_srgb, srgb_to_linear
+    from .analysis.equirect import level_frame
+    h, w = image.shape[:2]
+    orientation = source_orientation(scene)
+    if abs(w - 2 * h) <= 2 and not any(orientation):
+        return image
+    ow = min(max(w, 2 * h), max_width)
+    if image.dtype != np.uint8:
+        return level_frame(image, orientation, ow, ow // 2).astype(np.float32)
+    out = linear_to_srgb(level_frame(srgb_to_linear(image), orientation, ow, ow // 2))
+    return np.clip(out * 255.0 + 0.5, 0, 255).astype(np.uint8)
 
 
 def source_layout(scene: Scene) -> str:

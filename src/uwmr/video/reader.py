@@ -63,7 +63,6 @@ EYES = ("left", "right")
 MIN_WIDTH, MIN_HEIGHT = 16, 8
 #: An eye that is not 2:1 is resampled onto the sphere; under this height it holds too little.
 MIN_SQUEEZED_HEIGHT = 64
-_INFO_SAID = set()  # the (file, layout) pairs whose info line was logged
 
 # Decoding forward through this many seconds is cheaper than a seek to a keyframe and decoding from there.
 _MAX_FORWARD_DECODE_S = 2.0
@@ -93,6 +92,9 @@ class VideoSource:
     whole : bool
         Deliver the whole stereo-packed frame (both eyes) rather than ``eye``'s half; the layout is
         resolved and the eyes checked all the same.
+    say : bool
+        Log the info line (logger ``uwmr``) of what the file's metadata or aspect gave, when it gave
+        more than a 2:1 mono eye.
 
     Attributes
     ----------
@@ -141,7 +143,7 @@ class VideoSource:
     """
 
     def __init__(self, path, layout="mono", eye="left", loop=True, require_equirect=True, decode="software",
-                 whole=False):
+                 whole=False, say=True):
         self.path = Path(path)
         if layout not in ("auto", *LAYOUTS):
             raise InputError(f"video.layout is {layout!r}, expected one of auto, {', '.join(LAYOUTS)}")
@@ -192,7 +194,8 @@ class VideoSource:
                 f"{MIN_SQUEEZED_HEIGHT} pixels high: too small to map onto the sphere; expected an eye at "
                 f"least {MIN_SQUEEZED_HEIGHT} px high (or 2:1)"
             )
-        self._say(squeezed)
+        if say:
+            self._say(squeezed)
         if self._pending is not None:
             warnings.warn(self._pending, stacklevel=2)
 
@@ -235,10 +238,6 @@ class VideoSource:
         meta = self.metadata
         if not (meta.source or self.layout != "mono" or squeezed or self.requested_layout != "auto"):
             return  # a 2:1 mono file without metadata: nothing to say
-        key = (str(self.path.resolve()), self.layout, self.requested_layout)
-        if key in _INFO_SAID:
-            return
-        _INFO_SAID.add(key)
         ew, eh = self.eye_size
         pose = ""
         if self.pose is not None and any(self.pose):

@@ -1,0 +1,251 @@
+"""360° files as users bring them (issue 24): the stereo layout from the file (V2 st3d, V1 XML,
+Matroska StereoMode) else its aspect, squeezed eyes mapped onto the whole sphere, containers by
+content, and footage from a tilted camera levelled by video.orientation (or the file's prhd pose).
+
+The files are generated here, tiny and short, with the project's own muxer code for the boxes;
+the references are numpy lookups of the pixels FFmpeg decodes from them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from uwmr import api
+from uwmr.analysis.color import linear_to_srgb, srgb_to_linear
+from uwmr.analysis.equirect import camera_to_world, direction_to_uv, equirect_directions, equirect_lookup
+from uwmr.errors import InputError
+from uwmr.render.camera import Camera
+from uwmr.video import VideoSource
+from uwmr.video.probe import aspect_layout, file_metadata
+
+from .spherical_files import decoded_first_frame, smooth_panorama, spherical_mp4, write_video
+from .test_bad_inputs import run
+
+W, H = 160, 90
+
+
+def view_dirs(yaw, pitch, fov, w=W, h=H):
+    """World directions of a perspective view's pixel centres (rows from the top)."""
+    cam = Camera(yaw, pitch, fov, w / h)
+    ys, xs = np.mgrid[0:h, 0:w]
+    nx, ny = (xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2
+    tx, ty = cam.tan_half()
+    d = cam.forward + nx[..., None] * tx * cam.right + ny[..., None] * ty * cam.up
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def background(path, yaw=0.0, pitch=0.0, fov=40.0, sets=(), ctx=None):
+    """The view of ``path`` with no objects, no --set of the layout, in naive mode."""
+    scene = api.build_scene(video=path, mode="naive", size=f"{W}x{H}",
+                            overrides=[f"camera.fov={fov}", f"camera.yaw={yaw}", f"camera.pitch={pitch}",
+                                       "lighting.itm=false", *sets])
+    scene.objects = []
+    return api.render_still(scene, None, ctx=ctx)[..., :3].astype(float)
+
+
+def lookup_srgb(eye, d):
+    """The numpy reference of the background: bilinear in linear light, sRGB-encoded (levels)."""
+    return linear_to_srgb(equirect_lookup(srgb_to_linear(eye[..., :3]), d)) * 255.0
+
+
+@pytest.fixture(scope="module")
+def google_file(tmp_path_factory):
+    """Google's layout: 1920x1080 H.264, top-bottom, with st3d/sv3d (two frames)."""
+    path = tmp_path_factory.mktemp("google") / "stereo_tb.mp4"
+    spherical_mp4(path, np.concatenate([smooth_panorama(1920, 540, 1), smooth_panorama(1920, 540, 2)]))
+    return path
+
+
+@pytest.fixture(scope="module")
+def ts_file(tmp_path_factory):
+    """An MPEG-TS stereo segment: 2048x2048, two 2:1 eyes, no metadata."""
+    path = tmp_path_factory.mktemp("ts") / "segment.ts"
+    write_video(path, [np.concatenate([smooth_panorama(2048, 1024, 3), smooth_panorama(2048, 1024, 4)])] * 2,
+                fmt="mpegts")
+    return path
+
+
+@pytest.mark.parametrize("name", ["google_file", "ts_file"])
+def test_a_stereo_file_renders_its_top_half_with_no_set(ctx, request, name):
+    path = request.getfixturevalue(name)
+    frame = decoded_first_frame(path)
+    half = frame.shape[0] // 2
+    for yaw, pitch in [(0, 0), (120, 35)]:
+        got = background(path, yaw, pitch, ctx=ctx)
+        d = view_dirs(yaw, pitch, 40.0)
+        top = np.abs(got - lookup_srgb(frame[:half], d)).max()
+        bottom = np.abs(got - lookup_srgb(frame[half:], d)).max()
+        # Measured (2-core llvmpipe): google 2.6 / 2.9 levels, ts 2.0-2.4; the bottom eye 100+ off.
+        assert top <= 4.0 and bottom > 40.0, (name, yaw, top, bottom)
+
+
+def test_auto_says_what_it_found_in_one_info_line(capsys, google_file, ts_file):
+    for path, why in [(google_file, "the file's V2 st3d/sv3d boxes"), (ts_file, "the frame's aspect, 2048x2048")]:
+        code, _, err, _ = run(capsys, "detect-sun", path)  # any command that reads a video says it
+        assert code == 0, err
+        lines = [ln for ln in err.splitlines() if "video.layout" in ln]
+        assert len(lines) == 1 and f"video.layout top-bottom ({why})" in lines[0], err
+
+
+def test_the_stereo_equirect_render_of_googles_layout(ctx, google_file, tmp_path):
+    """`uwmr render --projection equirect --stereo top-bottom` takes it: each output eye's
+    background is its own eye of the file (left on top), squeezed eyes mapped onto the sphere."""
+    scene = api.build_scene(video=google_file, mode="naive", size="128x128",
+                            overrides=['camera.projection="equirect"', 'camera.stereo="top-bottom"',
+                                       "lighting.itm=false", "camera.ipd=0"])
+    scene.objects = []
+    out = tmp_path / "tb.mp4"
+    api.render_video(scene, out, frames=1, ctx=ctx)
+    got = decoded_first_frame(out)[..., :3].astype(float)
+    frame = decoded_first_frame(google_file)
+    d = equirect_directions(128, 64).astype(float)
+    rows = slice(8, 56)  # away from the poles (a cube face's corner there) and the eyes' seam
+    for k in (0, 1):
+        want = lookup_srgb(frame[540 * k:540 * (k + 1)], d)
+        other = lookup_srgb(frame[540 * (1 - k):540 * (2 - k)], d)
+        mine = got[64 * k:64 * (k + 1)][rows]
+        # An H.264 output (4:2:0) of a 128x128 frame: measured 5.1 / 5.4 levels mean, 1.9 / 2.1 median.
+        assert np.median(np.abs(mine - want[rows])) <= 4.0
+        assert np.median(np.abs(mine - other[rows])) > 20.0
+
+
+# ------------------------------------------------------------------------------------- metadata
+def test_matroska_stereo_mode_and_v1_xml_are_read(tmp_path):
+    pano = smooth_panorama(256, 128, 5)
+    mkv = write_video(tmp_path / "lr.mkv", [np.concatenate([pano, pano], 1)] * 2,
+                      metadata={"stereo_mode": "left_right"})
+    meta = file_metadata(mkv)
+    assert (meta.layout, meta.right_first) == ("left-right", False) and "Matroska" in meta.source
+    mkv2 = write_video(tmp_path / "rl.mkv", [np.concatenate([pano, pano], 1)] * 2,
+                       metadata={"stereo_mode": "right_left"})
+    assert (file_metadata(mkv2).layout, file_metadata(mkv2).right_first) == ("left-right", True)
+    # V1 only: the uuid box's XML, with the V2 boxes taken out again.
+    v1 = spherical_mp4(tmp_path / "v1.mp4", np.concatenate([pano, pano]), stereo="top-bottom")
+    data = v1.read_bytes().replace(b"st3d", b"free").replace(b"sv3d", b"free")
+    (tmp_path / "v1only.mp4").write_bytes(data)
+    meta = file_metadata(tmp_path / "v1only.mp4")
+    assert meta.layout == "top-bottom" and "V1" in meta.source
+    with VideoSource(tmp_path / "v1only.mp4", layout="auto") as source:
+        assert (source.layout, source.eye_size) == ("top-bottom", (256, 128))
+
+
+def test_auto_by_aspect_as_players_guess():
+    assert aspect_layout(2048, 2048) == "top-bottom" and aspect_layout(4096, 1024) == "left-right"
+    assert aspect_layout(3840, 1920) == "mono" and aspect_layout(1920, 1080) == "mono"
+
+
+def test_an_explicit_layout_wins_and_says_so(capsys, google_file):
+    code, _, err, _ = run(capsys, "detect-sun", google_file, "--set", "video.layout=mono")
+    assert code == 0, err
+    lines = [ln for ln in err.splitlines() if "video.layout" in ln]
+    assert len(lines) == 1, err
+    assert "video.layout mono (as given; auto would pick top-bottom (the file's V2 st3d/sv3d boxes))" in lines[0]
+    assert "each eye 1920x1080" in lines[0]
+
+
+def test_a_cubemap_and_a_40_px_eye_are_one_line(capsys, tmp_path):
+    pano = smooth_panorama(256, 128, 6)
+    cube = spherical_mp4(tmp_path / "cube.mp4", np.concatenate([pano, pano]), cubemap=True)
+    low = spherical_mp4(tmp_path / "low.mp4", np.concatenate([pano[:40], pano[:40]]))  # 256x40 eyes
+    for path, phrase in [(cube, "cube.mp4: the file's V2 st3d/sv3d boxes say the projection is cubemap"),
+                         (low, "low.mp4: each eye is 256x40 (layout 'top-bottom': the file's V2 st3d/sv3d "
+                               "boxes), under 64 pixels high")]:
+        code, _, err, _ = run(capsys, "still", "--video", path, "-o", tmp_path / "x.png", "--size", "64x36")
+        lines = err.strip().splitlines()
+        assert code == 2 and len(lines) == 1 and phrase in lines[0], err
+        assert not (tmp_path / "x.png").exists()
+
+
+def test_containers_by_content(tmp_path):
+    """An MP4 under a camera's own suffix, and with none, plays; text under any name is one line."""
+    pano = smooth_panorama(128, 64, 7)
+    src = write_video(tmp_path / "a.mp4", [pano] * 2)
+    for name in ("VID_0001.insv", "clip.txt", "noname"):
+        (tmp_path / name).write_bytes(src.read_bytes())
+        with VideoSource(tmp_path / name, layout="auto") as source:
+            assert (source.width, source.height, source.layout) == (128, 64, "mono")
+    (tmp_path / "readme.ts").write_text("not a video\n")
+    with pytest.raises(InputError, match=r"readme.ts: cannot be read as a video"):
+        VideoSource(tmp_path / "readme.ts")
+    (tmp_path / "x.dat").write_text("not a video\n")
+    with pytest.raises(InputError, match=r"x.dat: unsupported file type '.dat'.*another container FFmpeg opens"):
+        VideoSource(tmp_path / "x.dat")
+
+
+# ------------------------------------------------------------------------------------- orientation
+def test_the_orientations_senses():
+    """yaw turns the camera right, pitch up, roll clockwise seen from behind: the horizon in the file
+    then rises to the right of the centre."""
+    np.testing.assert_allclose(camera_to_world([90, 0, 0]) @ [0, 0, -1], [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(camera_to_world([0, 30, 0]) @ [0, 0, -1], [0, 0.5, -0.75 ** 0.5], atol=1e-12)
+    np.testing.assert_allclose(camera_to_world([0, 0, 30]) @ [0, 1, 0], [0.5, 0.75 ** 0.5, 0], atol=1e-12)
+    # The world's horizon 20° right of the centre, seen by a camera rolled 10°: above the file's centre.
+    f = camera_to_world([0, 0, 10]).T @ [np.sin(np.radians(20)), 0, -np.cos(np.radians(20))]
+    assert direction_to_uv(f)[1] < 0.5 and direction_to_uv(f)[0] > 0.5
+
+
+def rotated(level, orientation):
+    """The file a camera held at ``orientation`` films of the ``level`` world (the formula of issue
+    24 item 4): its pixel of camera direction f shows world direction R f."""
+    h, w = level.shape[:2]
+    f = equirect_directions(w, h).astype(float)
+    return equirect_lookup(level, f @ camera_to_world(orientation).T)
+
+
+@pytest.fixture(scope="module")
+def level_png(tmp_path_factory):
+    d = tmp_path_factory.mktemp("level")
+    pano = smooth_panorama(512, 256, 1)
+    Image.fromarray(pano[..., :3]).save(d / "level.png")
+    return d, pano
+
+
+@pytest.mark.parametrize("orientation", [(40, 0, 0), (0, 25, 0), (20, -15, 30)])
+def test_a_rotated_frame_with_its_orientation_gives_the_level_view(ctx, level_png, orientation):
+    d, pano = level_png
+    rot = linear_to_srgb(rotated(srgb_to_linear(pano[..., :3]), orientation)) * 255
+    path = d / f"rot_{'_'.join(map(str, orientation))}.png"
+    Image.fromarray(np.clip(rot + 0.5, 0, 255).astype(np.uint8)).save(path)
+    want = background(d / "level.png", 30, 10, 60.0, ctx=ctx)
+    got = background(path, 30, 10, 60.0, sets=[f"video.orientation={list(orientation)}"], ctx=ctx)
+    plain = background(path, 30, 10, 60.0, ctx=ctx)
+    # Measured 1-2 levels; the rotated frame without its orientation is 44-57 off.
+    assert np.abs(got - want).max() <= 4.0 and np.abs(plain - want).max() > 20.0
+
+
+def test_the_files_prhd_pose_is_the_default_orientation(ctx, level_png, tmp_path):
+    _, pano = level_png
+    o = (25, 10, -20)
+    rot = np.clip(linear_to_srgb(rotated(srgb_to_linear(pano[..., :3]), o)) * 255 + 0.5, 0, 255).astype(np.uint8)
+    posed = spherical_mp4(tmp_path / "posed.mp4", rot, stereo="mono", pose=o)
+    with VideoSource(posed, layout="auto") as source:
+        assert source.pose == pytest.approx(o)
+    level = write_video(tmp_path / "level.mp4", [pano] * 2)  # the same codec for both
+    want = background(level, 30, 10, 60.0, ctx=ctx)
+    assert np.abs(background(posed, 30, 10, 60.0, ctx=ctx) - want).max() <= 6.0
+    # Given explicitly, video.orientation wins, [0, 0, 0] included.
+    assert np.abs(background(posed, 30, 10, 60.0, sets=["video.orientation=[0, 0, 0]"], ctx=ctx) - want).max() > 20
+
+
+def test_the_level_pass_is_its_numpy_reference_and_is_skipped_when_not_needed(ctx):
+    from uwmr.analysis.equirect import level_frame
+    from uwmr.render.pipeline import Renderer
+    scene = api.build_scene(mode="naive", size="64x36")
+    scene.objects = []
+    r = Renderer(ctx, scene)
+    try:
+        squeezed = smooth_panorama(256, 72, 8)
+        scene.video.orientation = [30.0, -20.0, 15.0]
+        r.upload(squeezed)
+        assert r.analysis.levelled and r.video_tex.size == (256, 128)
+        got = np.frombuffer(r.video_tex.read(), np.uint8).reshape(128, 256, 4)[..., :3].astype(float)
+        want = linear_to_srgb(level_frame(srgb_to_linear(squeezed[..., :3]), scene.video.orientation, 256, 128)) * 255
+        err = np.abs(got - want)
+        # Measured (llvmpipe): max 1.0, mean 0.3 levels (8-bit storage of the levelled eye).
+        assert err.max() <= 2.0, err.max()
+        scene.video.orientation = [0.0, 0.0, 0.0]
+        r.upload(smooth_panorama(256, 128, 8))
+        assert not r.analysis.levelled and r.video_tex is r.analysis.file_tex
+    finally:
+        r.release()
