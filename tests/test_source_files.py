@@ -249,3 +249,72 @@ def test_the_level_pass_is_its_numpy_reference_and_is_skipped_when_not_needed(ct
         assert not r.analysis.levelled and r.video_tex is r.analysis.file_tex
     finally:
         r.release()
+
+
+# ------------------------------------------------------------------------------------- the world's up
+def sun_sky(w=512, h=256, elevation=68.0, azimuth=25.0):
+    """An LDR underwater sky (smooth blue-green) with a sun disc and its glow at (elevation, azimuth)."""
+    p = smooth_panorama(w, h, 9)[..., :3].astype(float) * np.array([0.35, 0.7, 0.9])
+    el, az = np.radians(elevation), np.radians(azimuth)
+    s = np.array([np.sin(az) * np.cos(el), np.sin(el), -np.cos(az) * np.cos(el)])
+    ang = np.degrees(np.arccos(np.clip(equirect_directions(w, h) @ s, -1, 1)))
+    p = p + 255 * np.clip(1.5 - ang / 4, 0, 1)[..., None] + 120 * np.exp(-(ang / 15) ** 2)[..., None]
+    return np.clip(p + 0.5, 0, 255).astype(np.uint8)
+
+
+def angle(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.degrees(np.arccos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1, 1))))
+
+
+@pytest.mark.parametrize("orientation", [(30, 0, 0), (15, -10, 25)])
+def test_the_water_god_rays_and_shadows_of_a_levelled_render_are_the_level_renders(ctx, golden, tmp_path,
+                                                                                    orientation):
+    """The demo's fish in an underwater sky with a sun, level and filmed tilted (with its
+    orientation): one golden for both (the sun, water, caustics, god rays, fish and their shadows)."""
+    level = sun_sky()
+    Image.fromarray(level).save(tmp_path / "level.png")
+    tilted = linear_to_srgb(rotated(srgb_to_linear(level), orientation)) * 255
+    Image.fromarray(np.clip(tilted + 0.5, 0, 255).astype(np.uint8)).save(tmp_path / "tilted.png")
+    out = {}
+    for name, o in [("level", (0, 0, 0)), ("tilted", orientation)]:
+        scene = api.build_scene(video=tmp_path / f"{name}.png", size="160x90", mode="underwater",
+                                overrides=["camera.pitch=25", "camera.yaw=15", f"video.orientation={list(o)}",
+                                           "camera_match.mode=off"])
+        img, textures = api._render_one(scene, 0.0, ctx, textures=True)
+        out[name] = img[..., :3], textures["sun"]["direction_used"]
+    # Measured: the sun 0.002-0.06° apart; at most 0.06 % of the pixels more than 3 levels off (max 7).
+    assert angle(out["level"][1], out["tilted"][1]) < 0.5
+    golden("levelled_underwater_160x90", out["level"][0])
+    golden("levelled_underwater_160x90", out["tilted"][0])
+
+
+def hdr_sky(w=512, h=256):
+    """A linear HDR sky: a dim gradient and a sun of radiance 2000 at elevation 40°, azimuth -60°."""
+    d = equirect_directions(w, h).astype(float)
+    sky = 0.2 + 0.3 * np.clip(d[..., 1:2], 0, 1) * np.array([0.6, 0.8, 1.0])
+    s = np.array([np.sin(np.radians(-60)) * np.cos(np.radians(40)), np.sin(np.radians(40)),
+                  -np.cos(np.radians(-60)) * np.cos(np.radians(40))])
+    sky = sky + 2000.0 * (d @ s > np.cos(np.radians(1.5)))[..., None]
+    return np.concatenate([sky, np.ones((h, w, 1))], -1).astype(np.float32), s
+
+
+@pytest.mark.parametrize("orientation", [(50, 0, 0), (0, -30, 0), (-20, 15, 35)])
+def test_the_sun_of_a_rotated_hdr_sky_with_its_orientation_is_the_level_skys(ctx, orientation):
+    from uwmr.render.pipeline import Renderer
+    level, _ = hdr_sky()
+    scene = api.build_scene(mode="mr360", size="64x36")
+    scene.objects = []
+    r = Renderer(ctx, scene)
+    def sun(image, o):
+        scene.video.orientation = list(o)
+        r.analysis.tracker.reset()  # each frame's own sun, not smoothed over the previous ones
+        return r.prepare(image, 0.0).frame.sun_dir
+
+    try:
+        tilted = rotated(level, orientation).astype(np.float32)
+        want, got, plain = sun(level, (0, 0, 0)), sun(tilted, orientation), sun(tilted, (0, 0, 0))
+    finally:
+        r.release()
+    # Measured 0.01-0.03°; without the orientation 22-38° off (where the tilted file shows it).
+    assert angle(got, want) <= 1.0 and angle(plain, want) > 10.0, (angle(got, want), angle(plain, want))
