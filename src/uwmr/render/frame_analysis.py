@@ -16,7 +16,7 @@ from ..analysis.itm import expand_highlights
 from ..analysis.sun_window import WindowedSunTracker
 from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, build_mipmaps
 from ..scene import eye_width
-from .level import LevelPass, needs_level
+from .level import LevelPass, eye_of, needs_level
 from .passes import AnalysisPass
 
 #: Build the video's mip chain only when the view shrinks it by more than this.
@@ -36,7 +36,7 @@ class FrameAnalysis:
         self.file_tex = None    # the frame as uploaded (the file's pixels)
         self.level = None       # the LevelPass, made for the first frame that needs it
         self.levelled = False
-        self._video_key = None
+        self._video_key = self._level_key = None
         self.video_mipmapped = True
         self.video_linear = False
         self.specular_tex = None
@@ -70,10 +70,26 @@ class FrameAnalysis:
             self._video_key = key
         data = image.astype(np.float32) if linear else image
         self.file_tex.write(np.ascontiguousarray(data).tobytes())
-        self.levelled = needs_level((w, h), packed, orientation)
+        self.video_linear = linear
+        self._level_key = None
+        self.level_for(packed, orientation, minification)
+
+    def level_for(self, packed, orientation, minification) -> None:
+        """Make :attr:`video_tex` from the uploaded frame for ``packed`` and ``orientation`` (the
+        level pass, or the upload itself), with its mip chain if the view minifies it; nothing to do
+        when both are the last call's (the window re-levels a still here as its sliders move)."""
+        key = (packed, tuple(float(a) for a in orientation))
+        if key == self._level_key:
+            return
+        self._level_key = key
+        self.levelled = needs_level(self.file_tex.size, packed, orientation)
         if self.levelled:
             self.level = self.level or LevelPass(self.ctx)
-            self.video_tex = self.level.run(self.file_tex, packed, orientation, linear)
+            # Eyes as wide as the view needs (one texel per output pixel at its centre), no wider:
+            # the pass costs per texel on a software renderer (docs/PERFORMANCE.md).
+            need = eye_of(self.file_tex.size, packed)[0] / max(minification(self.file_tex), 1e-6)
+            self.video_tex = self.level.run(self.file_tex, packed, orientation, self.video_linear,
+                                            max_width=16 * math.ceil(need / 16))
         else:
             self.video_tex = self.file_tex
         # The mip chain costs more than the upload itself for a 4K frame on a software renderer;
@@ -83,7 +99,6 @@ class FrameAnalysis:
             build_mipmaps(self.video_tex)
         else:
             self.video_tex.filter = (LINEAR, LINEAR)
-        self.video_linear = linear
 
     @staticmethod
     def minification(scene, video_width: int, region, eye_size) -> float:

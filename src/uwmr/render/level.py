@@ -10,11 +10,13 @@ The numpy reference is :func:`uwmr.analysis.equirect.level_frame` (the same look
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..analysis.equirect import camera_to_world
 from ..gl import shaders
-from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, set_uniform
+from ..gl.utils import GL_SRGB8_ALPHA8, LINEAR, build_mipmaps, set_uniform
 from ..scene import STEREO_CODES
 from .units import Unit
 
@@ -33,11 +35,20 @@ def needs_level(size, packed, orientation) -> bool:
     return abs(ew - 2 * eh) > 2 or any(float(a) != 0.0 for a in orientation)
 
 
-def level_size(size, packed) -> tuple:
+#: The levelled eye is never narrower than this (the analysis reads 256 x 128 of it).
+MIN_LEVEL_WIDTH = 512
+#: Sample the file's mip chain when a levelled texel covers more than this many of its texels.
+MIPMAP_SHRINK = 1.4
+
+
+def level_size(size, packed, max_width=None) -> tuple:
     """The levelled frame's size: 2:1 eyes as wide as the file's eye or twice its height (no
-    resolution lost along either axis), packed as the upload."""
+    resolution lost along either axis), or ``max_width`` (what the view needs, at least
+    :data:`MIN_LEVEL_WIDTH`) when that is less, packed as the upload."""
     ew, eh = eye_of(size, packed)
     w = max(ew, 2 * eh)
+    if max_width is not None:
+        w = min(w, max(MIN_LEVEL_WIDTH, int(max_width)))
     w += w % 2
     if packed == "top-bottom":
         return w, w
@@ -54,9 +65,10 @@ class LevelPass:
         self.tex = self.fbo = None
         self._key = None
 
-    def run(self, video_tex, packed, orientation, linear: bool):
-        """The levelled texture of ``video_tex`` (packed as ``packed``) for ``orientation``."""
-        size = level_size(video_tex.size, packed)
+    def run(self, video_tex, packed, orientation, linear: bool, max_width=None):
+        """The levelled texture of ``video_tex`` (packed as ``packed``) for ``orientation``, its eyes
+        at most ``max_width`` wide (:func:`level_size`)."""
+        size = level_size(video_tex.size, packed, max_width)
         key = (size, linear)
         if self._key != key:
             self._release_targets()
@@ -67,7 +79,17 @@ class LevelPass:
             self.tex.repeat_x, self.tex.repeat_y = True, False
             self.fbo = self.ctx.framebuffer([self.tex])
             self._key = key
-        video_tex.filter = (LINEAR, LINEAR)
+        # A levelled eye narrower than the file's samples an area average of it: the mip level whose
+        # texels are one levelled texel along the axis shrunk most (the mips built only then).
+        (ew, eh), (lw, lh) = eye_of(video_tex.size, packed), eye_of(size, packed)
+        shrink = max(ew / lw, eh / lh)
+        if shrink > MIPMAP_SHRINK:
+            build_mipmaps(video_tex)
+            lod = math.log2(shrink)
+        else:
+            video_tex.filter = (LINEAR, LINEAR)
+            lod = 0.0
+        set_uniform(self.prog, "u_lod", lod)
         video_tex.use(Unit.VIDEO)
         set_uniform(self.prog, "u_video", Unit.VIDEO)
         set_uniform(self.prog, "u_stereo", STEREO_CODES[packed or "mono"])

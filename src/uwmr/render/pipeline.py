@@ -194,10 +194,17 @@ class Renderer:
     def upload(self, image: np.ndarray) -> None:
         """Upload a video frame: (h, w, 4) uint8 sRGB, or float linear HDR."""
         scene = self.effective_scene()
-        eye = self._eye_size(scene, self._output_size(scene))
         self._last_image = image
-        self.analysis.upload(image, lambda tex: self.analysis.minification(
-            scene, tex.width, self.source_region(0), eye), self.options.packed_source, self.orientation(scene))
+        self.analysis.upload(image, self._minification_of(scene), self.options.packed_source, self.orientation(scene))
+
+    def _minification_of(self, scene):
+        eye = self._eye_size(scene, self._output_size(scene))
+        return lambda tex: self.analysis.minification(scene, tex.width, self.source_region(0), eye)
+
+    def _keep_upload(self) -> None:
+        """The uploaded frame kept (a still): re-levelled if the orientation or packing changed."""
+        scene = self.effective_scene()
+        self.analysis.level_for(self.options.packed_source, self.orientation(scene), self._minification_of(scene))
 
     def orientation(self, scene=None) -> tuple:
         """The filming camera's [yaw, pitch, roll] the frames are levelled by: ``video.orientation``
@@ -234,6 +241,8 @@ class Renderer:
         scene = self.effective_scene()
         if image is not None or self.video_tex is None:
             self.upload(image)
+        else:
+            self._keep_upload()
         _, small = self.analysis.analysis_image(scene, self.source_region(0))
         self.analysis.lighting_for(scene, small, t)
 
@@ -311,6 +320,8 @@ class Renderer:
         with timed("upload"):
             if image is not None or self.video_tex is None:
                 self.upload(image)
+            else:
+                self._keep_upload()
         with timed("ibl"):
             linear_small, small = self.analysis.analysis_image(scene, self.source_region(0))
             lighting = self.analysis.lighting_for(scene, small, t)

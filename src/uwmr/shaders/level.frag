@@ -9,6 +9,7 @@ in vec2 v_ndc;
 out vec4 f_color;
 uniform sampler2D u_video;
 uniform mat3 u_file_from_world;  // R^T (column-major, as numpy's R.T.T)
+uniform float u_lod;             // the file's mip level: 0, or where a levelled texel is one texel
 
 void main() {
     // No flip: the target's first row (ndc y = -1) is the image's top row (v = 0), as the upload.
@@ -23,5 +24,5 @@ void main() {
     // Keep the taps of a packed eye inside its half (half a texel from its edges).
     vec2 half_texel = 0.5 / (vec2(textureSize(u_video, 0)) * scale);
     if (u_stereo != 0) s = clamp(s, half_texel, 1.0 - half_texel);
-    f_color = textureLod(u_video, offset + s * scale, 0.0);  // an sRGB texture samples as linear
+    f_color = textureLod(u_video, offset + s * scale, u_lod);  // an sRGB texture samples as linear
 }
