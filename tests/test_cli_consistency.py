@@ -35,15 +35,17 @@ def test_video_flag_keeps_the_scene_files_layout(tmp_path, capsys):
     assert built.video.layout == "top-bottom"
     code, _, err = run(capsys, "still", scene, "--video", image, "--size", "64x32", "-o", tmp_path / "a.png")
     assert code == 0, err
-    # --set still decides: a mono layout over this 1:1 image is refused, naming the image, not the
-    # scene file (which did not name it), and how to fix it.
+    # --set still decides: a mono layout over this 1:1 image is taken as one 128x128 eye (any aspect
+    # is the whole sphere, issue 24), and one info line says what auto would have picked.
     code, _, err = run(capsys, "still", scene, "--video", image, "--set", "video.layout=mono",
-                       "-o", tmp_path / "b.png")
-    assert code == 2 and len(err) == 1
-    assert err[0].startswith(f"uwmr: error: {image}: frame is 128x128 after layout 'mono'")
-    assert "mine.toml" not in err[0] and "--set video.layout=top-bottom" in err[0]
-    # Without a scene file the video is taken as mono, as before.
-    assert api.build_scene(None, video=image).video.layout == "mono"
+                       "--size", "64x32", "-o", tmp_path / "b.png")
+    assert code == 0 and len(err) == 1, err
+    assert err[0] == (f"uwmr: {image}: video.layout mono (as given; auto would pick top-bottom (the frame's "
+                      "aspect, 128x128)); each eye 128x128 is the whole sphere (not 2:1: resampled)")
+    # Without a scene file the layout is the file's own (auto): this 1:1 image is top-bottom.
+    from uwmr.export import source_layout
+    built = api.build_scene(None, video=image)
+    assert built.video.layout == "auto" and source_layout(built) == "top-bottom"
 
 
 def scene_of(tmp_path, text, name="s.toml"):
@@ -131,17 +133,18 @@ def tiny_video(path, seconds=1.0, fps=10, w=128, h=64):
 def test_detect_sun_takes_the_same_layout_and_time_rules_as_still(tmp_path, capsys):
     import json
     stereo = sun_png(tmp_path / "tb.png", layout="top-bottom")
+    # Issue 24: with no layout given, auto takes this 1:1 frame as top-bottom (and says so).
     code, _, err = run(capsys, "detect-sun", stereo)
-    assert code == 2 and len(err) == 1 and "--set video.layout=top-bottom" in err[0]  # its own option
-    for flags in (["--set", "video.layout=top-bottom"], ["--layout", "top-bottom"]):  # --layout: an alias
+    assert code == 0 and len(err) == 1 and "video.layout top-bottom (the frame's aspect, 256x256)" in err[0]
+    for flags in ([], ["--set", "video.layout=top-bottom"], ["--layout", "top-bottom"]):  # --layout: an alias
         code, out, err = run(capsys, "detect-sun", stereo, *flags, "--json")
         assert code == 0, err
         sun = json.loads(out)
         assert sun["found"] and abs(sun["elevation_deg"] - 45) < 2 and abs(sun["azimuth_deg"] - 90) < 2
     code, _, err = run(capsys, "detect-sun", stereo, "--set", "fog.end=3")
     assert code == 2 and err == ["uwmr: error: --set fog.end: detect-sun reads only video.layout, "
-                                 "video.eye, video.start, lighting.itm, lighting.itm_max_luminance, "
-                                 "lighting.sun_threshold_sigma"]
+                                 "video.eye, video.start, video.orientation, lighting.itm, "
+                                 "lighting.itm_max_luminance, lighting.sun_threshold_sigma"]
     video = tiny_video(tmp_path / "v.mp4", seconds=1.0)
     for cmd in (["detect-sun", video], ["still", "--video", video, "--size", "64x32", "-o", tmp_path / "s.png"]):
         code, _, err = run(capsys, *cmd, "--time", "-3")

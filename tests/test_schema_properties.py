@@ -328,6 +328,7 @@ def envs(tmp_path_factory):
                         "left-right": np.concatenate([eye, eye], 1)}.items():
         paths[layout] = folder / f"{layout}.png"
         Image.fromarray(img).save(paths[layout])
+    paths["auto"] = paths["top-bottom"]  # auto reads this 1:1 file as top-bottom by its aspect
     return paths
 
 

@@ -84,7 +84,8 @@ def test_the_command_line_takes_its_choices_and_ranges_from_the_schema():
     subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
     opts = {(cmd, o): a for cmd, p in subs.items() for a in p._actions for o in a.option_strings}
     assert tuple(opts["render", "--stereo"].choices) == meta("camera.stereo")["choices"] == STEREO_LAYOUTS
-    assert tuple(opts["detect-sun", "--layout"].choices) == meta("video.layout")["choices"] == STEREO_LAYOUTS
+    # video.layout adds "auto" (the file's metadata, else its aspect: issue 24) to the layouts.
+    assert tuple(opts["detect-sun", "--layout"].choices) == meta("video.layout")["choices"] == ("auto", *STEREO_LAYOUTS)
     assert tuple(opts["still", "--mode"].choices) == MODES
     assert tuple(opts["view", "--projection"].choices) == meta("camera.projection")["choices"]
     assert STEREO_LAYOUTS == STEREO_MODES  # the st3d box's stereo modes (video.spherical)

@@ -85,7 +85,9 @@ WATER_USED = When(lambda s, o: s.caustics.enabled or s.godrays.enabled,
                   "caustics.enabled = false and godrays.enabled = false",
                   "the water surface and caustic map serve only these")
 CAUSTICS_ON = _switch("caustics")
-STEREO_SOURCE = When(lambda s, o: s.video.layout != "mono", 'video.layout = "mono"',
+# auto may find a stereo file; with no video at all it is mono.
+STEREO_SOURCE = When(lambda s, o: s.video.layout != "mono" and (s.video.layout != "auto" or bool(s.video.path)),
+                     'video.layout = "mono"',
                      "it picks the eye of a stereo source")
 STEREO_OUTPUT = When(lambda s, o: s.camera.stereo != "mono", 'camera.stereo = "mono"',
                      "it separates the eyes of a stereo output")

@@ -133,9 +133,8 @@ class VideoSource:
     Raises
     ------
     uwmr.errors.InputError
-        For a bad layout or eye, or a file that is missing, empty, of an unknown type, named for
-        another kind of content, unreadable, without a decodable video frame, too small, or not 2:1
-        equirectangular.
+        For a bad layout or eye, or a file that is missing, empty, not a video FFmpeg opens, named
+        for another kind of content, without a decodable frame, too small, or not equirectangular.
 
     Notes
     -----
@@ -211,7 +210,7 @@ class VideoSource:
         """The layout in use for whole frames of ``width`` x ``height`` (``auto``: the metadata's,
         else the aspect's), checked against what the metadata says the file holds."""
         meta, auto, why = source_info(self.path, width, height)
-        self.metadata, self.pose = meta, meta.pose
+        self.metadata, self.pose, self._auto = meta, meta.pose, auto
         if self.requested_layout == "auto":
             self.layout, self.layout_reason = auto, why
             self.right_first = meta.right_first
@@ -235,8 +234,10 @@ class VideoSource:
 
     def _say(self, squeezed: bool) -> None:
         """The one info line (logger ``uwmr``) of what was found in the file and why, once a file."""
-        meta = self.metadata
-        if not (meta.source or self.layout != "mono" or squeezed or self.requested_layout != "auto"):
+        given = self.requested_layout != "auto"
+        if given and self._auto == self.layout and not squeezed:
+            return  # as given, and what auto would pick: nothing to say
+        if not given and not (self.metadata.source or self.layout != "mono" or squeezed):
             return  # a 2:1 mono file without metadata: nothing to say
         ew, eh = self.eye_size
         pose = ""
