@@ -318,3 +318,26 @@ def test_the_sun_of_a_rotated_hdr_sky_with_its_orientation_is_the_level_skys(ctx
         r.release()
     # Measured 0.01-0.03°; without the orientation 22-38° off (where the tilted file shows it).
     assert angle(got, want) <= 1.0 and angle(plain, want) > 10.0, (angle(got, want), angle(plain, want))
+
+
+def test_the_windows_level_view_draws_the_worlds_horizon_over_the_levelled_frame(ctx):
+    from uwmr.render.pipeline import Renderer
+    from uwmr.viewer.debug import DebugViews
+    scene = api.build_scene(mode="naive", size="64x36", overrides=["video.orientation=[0, 0, 30]"])
+    scene.objects = []
+    r, views = Renderer(ctx, scene), DebugViews(ctx)
+    try:
+        r.render(smooth_panorama(256, 128, 10), 0.0)
+        views.update(r)
+        tex = views.textures["level (horizon)"]
+        img = np.frombuffer(tex.read(), np.uint8).reshape(tex.height, tex.width, 4)[..., :3].astype(int)
+        magenta = (img[..., 0] > 240) & (img[..., 1] < 70) & (img[..., 2] > 190)
+        assert magenta[63:65].mean(axis=1).max() > 0.95  # the horizon: the middle row, all round
+        assert magenta[:56].mean() == 0 and magenta[72:].mean() == 0
+        levelled = np.frombuffer(r.video_tex.read(), np.uint8).reshape(r.video_tex.height, r.video_tex.width, 4)
+        # The rest is the levelled frame (256 x 128, the view's own size).
+        assert r.analysis.levelled and levelled.shape == (128, 256, 4)
+        assert np.abs(img[:56] - levelled[:56, :, :3].astype(int)).max() <= 2
+    finally:
+        views.release()
+        r.release()

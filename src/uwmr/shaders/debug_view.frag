@@ -4,7 +4,8 @@
 in vec2 v_ndc;
 out vec4 f_color;
 uniform sampler2D u_src;
-uniform int u_mode;      // 0 normals, 1 height, 2 caustics, 3 linear colour, 4 linear HDR, 5 the frame
+uniform int u_mode;      // 0 normals, 1 height, 2 caustics, 3 linear colour, 4 linear HDR, 5 the frame,
+                         // 6 the levelled frame with the world's horizon and the four cardinal azimuths
 uniform float u_scale;   // height: metres to half the grey range
 uniform vec2 u_sun_uv;   // mode 5: where the detected sun is (u, v from the top); x < 0 for none
 
@@ -18,6 +19,12 @@ void main() {
     else if (u_mode == 2) c = vec3(sqrt(clamp(texture(u_src, uv).r / 4.0, 0.0, 1.0)));
     else if (u_mode == 3) c = linear_to_srgb(texture(u_src, suv).rgb);
     else if (u_mode == 4) { vec3 h = texture(u_src, suv).rgb; c = linear_to_srgb(h / (1.0 + h)); }
+    else if (u_mode == 6) {
+        c = linear_to_srgb(texture(u_src, suv).rgb);
+        float h = abs(suv.y - 0.5) * 128.0, v = abs(fract(suv.x * 4.0 + 0.5) - 0.5) * 64.0;
+        if (h < 0.6) c = vec3(1.0, 0.2, 0.8);                              // the horizon
+        else if (v < 0.5 && h < 8.0) c = mix(c, vec3(1.0, 0.2, 0.8), 0.7);  // ticks at 0, ±90, 180°
+    }
     else {
         c = linear_to_srgb(texture(u_src, suv).rgb);
         if (u_sun_uv.x >= 0.0) {

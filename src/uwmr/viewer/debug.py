@@ -1,5 +1,6 @@
 """Debug views of the toolkit window: the water surface, the caustic map, the IBL and fog textures,
-the frame with the detected sun marked and the lit/shadow pairs the sun's energy is measured from
+the frame with the detected sun marked, the levelled frame with the world's horizon drawn (set
+video.orientation until the footage's horizon lies on it) and the lit/shadow pairs the sun's energy is measured from
 (:mod:`uwmr.analysis.shadows`), as small 8-bit textures the panel shows."""
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ VIEWS = {  # name: (size, mode)
     "IBL radiance": ((128, 64), 4),
     "fog texture": ((128, 64), 3),
     "frame and sun": ((256, 128), 5),
+    "level (horizon)": ((256, 128), 6),  # the levelled frame, the world's horizon drawn
     "shadow pairs": ((256, 128), None),  # drawn on the CPU (draw_pairs)
 }
 
@@ -60,7 +62,8 @@ class DebugViews:
         sun_uv = direction_to_uv(np.asarray(sun.direction)) if sun is not None and sun.found else (-1.0, -1.0)
         sources = {"water normal": renderer.water.tex, "water height": renderer.water.tex,
                    "caustic map": renderer.caustics.tex, "IBL radiance": self.ibl,
-                   "fog texture": self.fog, "frame and sun": renderer.video_tex}
+                   "fog texture": self.fog, "frame and sun": renderer.video_tex,
+                   "level (horizon)": renderer.video_tex}
         if sun is not None and sun.found and frame.lighting.specular is not None:
             from ..analysis.shadows import sun_from_shadows
 

@@ -47,6 +47,8 @@ def _field_widget(label: str, value, meta: dict, typ):
     if typ is list:
         if label.endswith("color"):
             return imgui.color_edit3(label, value)
+        if meta.get("unit") == "deg":  # video.orientation: yaw, pitch, roll sliders
+            return imgui.slider_float3(label, value, float(lo), float(hi), "%.1f°")
         return imgui.drag_float3(label, value, 0.01, float(lo if lo is not None else 0.0),
                                  float(hi if hi is not None else 0.0))
     if typ is str:
