@@ -121,7 +121,7 @@ def bad_cases(tmp_path):
     (tmp_path / "empty.mp4").write_bytes(b"")
     trunc = tiny_mp4(tmp_path / "full.mp4")
     (tmp_path / "trunc.mp4").write_bytes(trunc.read_bytes()[:600])
-    Image.new("RGB", (160, 90)).save(tmp_path / "wide.png")
+    Image.new("RGB", (160, 50)).save(tmp_path / "wide.png")  # any aspect is a sphere, but not 50 px high
     (tmp_path / "broken.gltf").write_text("{ not json")
     (tmp_path / "modeldir").mkdir()
     (tmp_path / "notes.txt").write_text("hello")
@@ -129,7 +129,7 @@ def bad_cases(tmp_path):
         ("missing video", ["--video", tmp_path / "nope.mp4"], "nope.mp4: no such file"),
         ("empty video", ["--video", tmp_path / "empty.mp4"], "empty.mp4"),
         ("truncated video", ["--video", tmp_path / "trunc.mp4"], "trunc.mp4"),
-        ("not 2:1", ["--video", tmp_path / "wide.png"], "2:1"),
+        ("not 2:1, under 64 px high", ["--video", tmp_path / "wide.png"], "under 64 pixels high"),
         ("wrong extension", ["--video", tmp_path / "notes.txt"], "notes.txt"),
         ("unknown --set key", ["--set", "lighting.sunshine=2"], "lighting.sunshine: unknown parameter"),
         ("out of range", ["--set", "lighting.ambient_intensity=-3"], "lighting.ambient_intensity"),
