@@ -341,3 +341,22 @@ def test_the_windows_level_view_draws_the_worlds_horizon_over_the_levelled_frame
     finally:
         views.release()
         r.release()
+
+
+def test_the_headset_takes_googles_layout(google_file, tmp_path):
+    """`uwmr xr --runtime simulated` with the st3d file and no --set: each eye's background from its
+    own squeezed half (the simulated headset's eyes look the same way, so the left eye shows the
+    top half's colours and the right the bottom's)."""
+    from .xr_util import run_xr, simulated_manifest
+    simulated_manifest()
+    proc = run_xr(["--runtime", "simulated", "--video", google_file, "--frames", "2", "--record", tmp_path / "rec",
+                   "--set", "lighting.mode=naive"])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "video.layout top-bottom (the file's V2 st3d/sv3d boxes)" in proc.stderr
+    left, right = (np.asarray(Image.open(sorted((tmp_path / "rec").glob(f"frame_*_{e}.png"))[-1]).convert("RGB"),
+                              float) for e in ("left", "right"))
+    frame = decoded_first_frame(google_file)[..., :3].astype(float)
+    # The mean colour of each half of the file (the eyes see most of the sphere's middle band).
+    top, bottom = frame[135:405].reshape(-1, 3).mean(0), frame[675:945].reshape(-1, 3).mean(0)
+    assert np.abs(left.reshape(-1, 3).mean(0) - top).sum() < np.abs(left.reshape(-1, 3).mean(0) - bottom).sum()
+    assert np.abs(right.reshape(-1, 3).mean(0) - bottom).sum() < np.abs(right.reshape(-1, 3).mean(0) - top).sum()
