@@ -360,3 +360,49 @@ def test_the_headset_takes_googles_layout(google_file, tmp_path):
     top, bottom = frame[135:405].reshape(-1, 3).mean(0), frame[675:945].reshape(-1, 3).mean(0)
     assert np.abs(left.reshape(-1, 3).mean(0) - top).sum() < np.abs(left.reshape(-1, 3).mean(0) - bottom).sum()
     assert np.abs(right.reshape(-1, 3).mean(0) - bottom).sum() < np.abs(right.reshape(-1, 3).mean(0) - top).sum()
+
+
+# ------------------------------------------------------------------------------------- camera matching
+def anisotropic_footage(sx, sy, seed=0, h=240, w=320, noise=3.0):
+    """Footage blurred by σ_x, σ_y apart (source px), as a squeezed eye is (camera_footage's scene)."""
+    from scipy import ndimage
+
+    from .camera_footage import SS, sharp_scene
+    img, rng = sharp_scene(h, w, seed), np.random.default_rng(seed + 1000)
+    out = np.stack([ndimage.gaussian_filter(img[..., c], (sy * SS, sx * SS))[SS // 2::SS, SS // 2::SS]
+                    for c in range(3)], -1)
+    return np.clip(out + noise * rng.standard_normal(out.shape) + 0.5, 0, 255).astype(np.uint8)
+
+
+def test_camera_matching_measures_the_blur_along_x_and_y_apart():
+    from uwmr.analysis.camera_match import estimate_camera
+    for (sx, sy), seed in [((2.0, 1.0), 0), ((1.2, 2.4), 1)]:
+        bx, by = estimate_camera(anisotropic_footage(sx, sy, seed)).blur_xy
+        # Measured (1.84, 1.12) and (1.24, 2.19): within 20 % of each axis's σ.
+        assert abs(bx / sx - 1) < 0.2 and abs(by / sy - 1) < 0.2, (sx, sy, bx, by)
+    bx, by = estimate_camera(anisotropic_footage(1.5, 1.5, 2)).blur_xy
+    assert bx == by  # isotropic footage: one σ (ratios measured 0.95-1.03, under ANISOTROPY)
+
+
+def test_a_squeezed_eyes_blur_reaches_the_objects_along_x_and_y_apart(ctx):
+    """The separable blur of the camera-matching pass takes σ_x and σ_y apart (the numpy reference,
+    camera_grain.apply_reference, with (2, 1) px), and the settings carry the estimate's pair in the
+    file's own pixels."""
+    from uwmr.analysis import camera_grain as cg
+    from uwmr.render.camera_match import CameraMatch, manual_estimate
+
+    from .test_camera_match_apply import LEVELS, _run_gpu, _scene, _settings
+    h, w = 48, 96
+    bg, layer = _scene(h, w)
+    s = _settings(size=(w, h))
+    s.sigma, s.blur_xy = np.zeros_like(s.sigma), (2.0, 1.0)  # no grain: the blur alone
+    out = _run_gpu(ctx, bg, layer, s)
+    layer16 = layer.astype(np.float16).astype(np.float64)
+    ref = cg.apply_reference(bg, layer16, (2.0, 1.0), np.zeros((h, w, 3)), LEVELS, s.sigma, s.chol, wrap_x=True)
+    iso = cg.apply_reference(bg, layer16, 2.0, np.zeros((h, w, 3)), LEVELS, s.sigma, s.chol, wrap_x=True)
+    assert np.abs(out - ref).max() < 2e-3 and np.abs(out - iso).max() > 0.02
+    scene = api.build_scene(mode="naive", size="64x36")
+    est = manual_estimate(0.0, 2.0)
+    est.blur_xy = (2.0, 1.0)
+    got = CameraMatch.settings(scene, est, False, 0.0, 0, (512, 128))
+    assert got.blur_xy == (2.0, 1.0) and got.blur_src == 2.0 and got.src_size == (512, 128)

@@ -130,8 +130,10 @@ def gaussian_taps(sigma: float) -> np.ndarray:
 
 
 def blur_layer(layer: np.ndarray, sigma: float, wrap_x: bool = False) -> np.ndarray:
-    """Separable Gaussian of an (h, w, 4) layer by texel taps (edges clamp; ``wrap_x``: x wraps)."""
-    w = gaussian_taps(sigma)
+    """Separable Gaussian of an (h, w, 4) layer by texel taps (edges clamp; ``wrap_x``: x wraps);
+    ``sigma`` one σ or (σ_x, σ_y) apart (a squeezed eye's blur)."""
+    sx, sy = (sigma, sigma) if np.isscalar(sigma) else sigma
+    w = gaussian_taps(sx)
     r = len(w) // 2
     h, wd = layer.shape[:2]
     out = np.zeros_like(layer, dtype=np.float64)
@@ -141,6 +143,8 @@ def blur_layer(layer: np.ndarray, sigma: float, wrap_x: bool = False) -> np.ndar
         out += wi * layer[:, c]
     res = np.zeros_like(out)
     rows = np.arange(h)
+    w = gaussian_taps(sy)
+    r = len(w) // 2
     for i, wi in enumerate(w):
         res += wi * out[np.clip(rows + i - r, 0, h - 1)]
     return res

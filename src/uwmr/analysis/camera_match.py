@@ -78,7 +78,9 @@ class CameraEstimate:
     brightness: :meth:`noise_at` interpolates and holds the ends); ``correlation`` the channels'
     3×3 noise correlation; ``blur_top`` / ``blur_bottom`` / ``blur`` the equivalent Gaussian σ
     in source pixels of the top half, the bottom half and all of it (NaN: no edge found);
-    ``edges`` the edges fitted per half; ``size`` the frame's (width, height).
+    ``edges`` the edges fitted per half; ``size`` the frame's (width, height); ``blur_xy`` the σ
+    along the frame's x and y apart (source px; both ``blur`` unless the edges across x and across y
+    differ by more than :data:`ANISOTROPY` — a squeezed eye is blurred differently along each).
     """
 
     levels: list
@@ -90,6 +92,7 @@ class CameraEstimate:
     blur_bottom: float
     edges: list = field(default_factory=lambda: [0, 0])
     size: tuple = (0, 0)
+    blur_xy: tuple = (float("nan"), float("nan"))
 
     def noise_at(self, level, channel: int | None = None) -> np.ndarray:
         """σ (code values) at brightness ``level`` (code values) of ``channel`` (0-2), or of luma."""
@@ -312,10 +315,31 @@ def _median(sig: np.ndarray) -> float:
     return float(np.median(sig)) if len(sig) else float("nan")
 
 
-def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000):
-    """Equivalent Gaussian σ (source px) of an (h, w, 3) code-value image: (all, top, bottom, counts)."""
+#: The blur along x and y is taken apart when their edges' σ differ by more than this factor (below
+#: it, the difference is the estimate's own scatter: measured 0.95-1.03 on isotropic footage).
+ANISOTROPY = 1.25
+#: Fewest edges across x and across y each for their blur to be taken apart.
+MIN_XY_EDGES = 12
+
+
+def _blur_xy(blur: float, sig: np.ndarray, nx: np.ndarray) -> tuple:
+    """(σ_x, σ_y): ``blur`` scaled by the ratio of the edges across x (|n_x| > 0.9) to those across
+    y (|n_y| > 0.9), their geometric mean ``blur``; ``(blur, blur)`` when the ratio is within
+    :data:`ANISOTROPY` or either side has fewer than :data:`MIN_XY_EDGES`."""
+    across_x, across_y = sig[np.abs(nx) > 0.9], sig[np.abs(nx) < np.sqrt(1 - 0.81)]
+    if min(len(across_x), len(across_y)) < MIN_XY_EDGES or not np.isfinite(blur):
+        return blur, blur
+    r = float(np.median(across_x) / np.median(across_y))
+    if 1 / ANISOTROPY <= r <= ANISOTROPY:
+        return blur, blur
+    return blur * np.sqrt(r), blur / np.sqrt(r)
+
+
+def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000, xy: bool = False):
+    """Equivalent Gaussian σ (source px) of an (h, w, 3) code-value image: (all, top, bottom,
+    counts), and with ``xy`` (σ_x, σ_y) after them (:func:`_blur_xy`)."""
     h = img.shape[0]
-    sig_all, top_all = [], []
+    sig_all, top_all, nx_all = [], [], []
     tiles = _tiles(*img.shape[:2])
     for ys, xs in tiles:
         y = img[ys, xs] @ LUMA
@@ -325,13 +349,15 @@ def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000):
         sig, ok, _ = _fit_edges(y, rows, cols, nrm, noise)
         sig_all.append(sig[ok])
         top_all.append((rows[ok] + ys.start) < h / 2)
+        nx_all.append(nrm[ok, 1])
     sig = np.concatenate(sig_all) if sig_all else np.zeros(0)
     top = np.concatenate(top_all) if top_all else np.zeros(0, bool)
     halves = [_median(sig[m]) for m in (top, ~top) if m.sum() >= MIN_EDGES]
     # Soft content (clouds, light shafts) only ever widens an edge: the sharper half's σ is the
     # camera's (the coral photo: 2.2 px over its cloudy top, 0.5 px over the reef below).
     blur = min(halves) if halves else _median(sig)
-    return blur, _median(sig[top]), _median(sig[~top]), [int(top.sum()), int((~top).sum())]
+    out = blur, _median(sig[top]), _median(sig[~top]), [int(top.sum()), int((~top).sum())]
+    return (*out, _blur_xy(blur, sig, np.concatenate(nx_all) if nx_all else np.zeros(0))) if xy else out
 
 
 #: The last few estimates by the frame's content: a still (and every render, preview and chunk of
@@ -356,7 +382,7 @@ def _estimate(image: np.ndarray) -> CameraEstimate:
     levels, sigma, sigma_luma, corr = estimate_noise(img)
     ok = np.isfinite(sigma_luma)
     noise = float(np.median(sigma_luma[ok])) if ok.any() else 1.0
-    blur, top, bottom, counts = estimate_blur(img, noise)
+    blur, top, bottom, counts, blur_xy = estimate_blur(img, noise, xy=True)
     return CameraEstimate(levels=levels.tolist(), sigma=sigma.tolist(), sigma_luma=sigma_luma.tolist(),
                           correlation=corr.tolist(), blur=blur, blur_top=top, blur_bottom=bottom,
-                          edges=counts, size=(img.shape[1], img.shape[0]))
+                          edges=counts, size=(img.shape[1], img.shape[0]), blur_xy=tuple(map(float, blur_xy)))

@@ -30,7 +30,8 @@ def manual_estimate(noise: float, blur: float) -> CameraEstimate:
     levels = (np.arange(NLF_BINS) + 0.5) * 256.0 / NLF_BINS
     return CameraEstimate(levels=levels.tolist(), sigma=[[noise] * 3] * NLF_BINS,
                           sigma_luma=[noise * float(np.linalg.norm([0.299, 0.587, 0.114]))] * NLF_BINS,
-                          correlation=np.eye(3).tolist(), blur=blur, blur_top=blur, blur_bottom=blur)
+                          correlation=np.eye(3).tolist(), blur=blur, blur_top=blur, blur_bottom=blur,
+                          blur_xy=(blur, blur))
 
 
 def cholesky(corr) -> np.ndarray:
@@ -54,8 +55,9 @@ class MatchSettings:
     strength: float
     frame: int
     seed: int
-    src_size: tuple           # the uploaded frame's (w, h)
+    src_size: tuple           # the file's frame (w, h) as uploaded (its pixels: the estimate's)
     mipmapped: bool
+    blur_xy: tuple | None = None  # the blur σ along the source's x and y (None: blur_src both)
 
 
 class CameraMatch:
@@ -101,9 +103,11 @@ class CameraMatch:
         shaders scale the blur by the view's magnification of the source at each pixel."""
         cm = scene.camera_match
         blur = est.blur if np.isfinite(est.blur) else 0.0
+        xy = tuple(cm.strength * (b if np.isfinite(b) else blur) for b in est.blur_xy)
         sigma = np.nan_to_num(est.nlf_table(), nan=0.0)
-        return MatchSettings(cm.strength * blur, own, np.asarray(est.levels, float), sigma, cholesky(est.correlation),
-                             cm.strength, int(frame), int(scene.output.seed), tuple(src_size), mipmapped)
+        return MatchSettings(cm.strength * max(blur, *xy), own, np.asarray(est.levels, float), sigma,
+                             cholesky(est.correlation), cm.strength, int(frame), int(scene.output.seed),
+                             tuple(src_size), mipmapped, xy)
 
 
 def object_spheres(draws, grow: float = 1.25) -> list:
@@ -208,7 +212,7 @@ class CameraMatchPass:
         equirect = frame.projection == "equirect"
         own = CUBE_RESAMPLE_VARIANCE if equirect else 0.0
         s = CameraMatch.settings(frame.scene, frame.camera_match, frame.video_mipmapped, own,
-                                 frame.grain_frame, frame.video_tex.size)
+                                 frame.grain_frame, frame.file_size or frame.video_tex.size)
         camera = None if equirect else targets.eye_cameras[0]
         # Only the pixels the objects can cover (their bounding spheres, grown by the blur's reach):
         # the passes cost per pixel, and the fish of a frame cover a small part of it.
@@ -219,12 +223,13 @@ class CameraMatchPass:
             spheres = [(np.zeros(3), 1.0)]
         if equirect:
             vp = targets.eye_viewport
-            k = vp[2] / (frame.video_tex.width * frame.src_region[2])
+            k = max(vp[2] / (s.src_size[0] * frame.src_region[2]), vp[3] / (s.src_size[1] * frame.src_region[3]))
             reach = 3.0 * math.sqrt((s.blur_src * k) ** 2 + k * k / 6.0) + 3.0
             rect = equirect_rect(spheres, vp, reach, frame.scene.camera.ipd)
         else:
             tan_y = camera.tan_half()[1]
-            k = size[1] / (2.0 * tan_y) / (frame.video_tex.height * frame.src_region[3] / math.pi)
+            k = max(size[1] / (2.0 * tan_y) / (s.src_size[1] * frame.src_region[3] / math.pi),
+                    size[0] / (2.0 * camera.tan_half()[0]) / (s.src_size[0] * frame.src_region[2] / (2 * math.pi)))
             k *= 1.0 + tan_y * tan_y  # the magnification grows towards the edges of the view
             reach = 3.0 * math.sqrt((s.blur_src * k) ** 2 + k * k / 6.0) + 3.0
             rect = perspective_rect(spheres, camera, size, reach)
@@ -242,7 +247,7 @@ class CameraMatchPass:
 
     def _common(self, p, s: MatchSettings, layout: int, wrap_x: bool, region, camera, size) -> None:
         # The blur's σ is computed per pixel from the view's magnification of the source.
-        set_uniform(p, "u_blur_src", float(s.blur_src))
+        set_uniform(p, "u_blur_xy", tuple(float(v) for v in (s.blur_xy or (s.blur_src, s.blur_src))))
         set_uniform(p, "u_own", float(s.own))
         set_uniform(p, "u_mipmapped", int(s.mipmapped))
         set_uniform(p, "u_src_region", tuple(float(v) for v in region))

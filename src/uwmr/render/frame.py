@@ -128,6 +128,7 @@ class Frame:
     #: The footage's grain and blur the objects get (a CameraEstimate), None: camera matching off.
     camera_match: object = None
     grain_frame: int = 0             # the grain's frame index: a function of t (split renders)
+    file_size: tuple = None          # the uploaded frame's (w, h): video_tex's, unless levelled
 
 
 @dataclass

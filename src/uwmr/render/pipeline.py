@@ -352,7 +352,8 @@ class Renderer:
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,
                       effects=effects, fog_tex=self.analysis.fog_tex, caustic_tex=self.caustics.tex,
                       video_mipmapped=self.video_mipmapped, soft_shadows=L.soft_shadows,
-                      godrays_bilateral=scene.godrays.bilateral, draws=draws)
+                      godrays_bilateral=scene.godrays.bilateral, draws=draws,
+                      file_size=tuple(self.analysis.file_tex.size))
         with timed("camera_estimate"):
             frame.camera_match = self.camera_estimate(t, draws)
             frame.grain_frame = int(round((t - scene.video.start) * scene.output.fps))

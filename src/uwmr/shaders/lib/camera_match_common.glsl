@@ -7,7 +7,7 @@ uniform ivec2 u_size;       // the layer's size (texels)
 uniform vec4 u_src_region;  // the eye's part of the source frame (uv offset, scale; v from the top)
 uniform vec2 u_src_size;    // the source frame's size (texels)
 uniform int u_mipmapped;    // the background minifies through the mip chain
-uniform float u_blur_src;   // the footage's blur σ (source px) times the strength
+uniform vec2 u_blur_xy;     // the footage's blur σ along the source's x and y (px) times the strength
 uniform float u_own;        // the objects' own resampling variance (output px²)
 
 // (x, y, w, h) of the eye holding texel p, in texels (GL rows from the bottom).
@@ -49,15 +49,18 @@ mat2 source_jacobian(vec2 src) {
     return mat2(dx, dy);
 }
 
-// The blur σ (output px) along output axis `axis` (0 x, 1 y): the footage's σ through the local
-// magnification, plus the background's resampling (bilinear tent 1/6 source px², or a mip level's
-// box and tap, about 1/4 output px²), less the objects' own (uwmr.analysis.camera_grain.output_blur).
+// The blur σ (output px) along output axis `axis` (0 x, 1 y): the footage's σ along the source's x
+// and y (apart: a squeezed eye is blurred differently along each) through the local magnification,
+// plus the background's resampling (bilinear tent 1/6 source px², or a mip level's box and tap,
+// about 1/4 output px²), less the objects' own (uwmr.analysis.camera_grain.output_blur).
 float blur_sigma(mat2 D, int axis) {
     mat2 J = inverse(D);  // output px per source px
-    float k = length(vec2(J[0][axis], J[1][axis]));
+    vec2 j = vec2(J[0][axis], J[1][axis]);  // this output axis per source x, per source y
+    float k = length(j);
     float footprint = max(length(D[0]), length(D[1]));
     float resample = (u_mipmapped == 1 && footprint > 1.0) ? 0.25 : k * k / 6.0;
-    return sqrt(max((u_blur_src * k) * (u_blur_src * k) + resample - u_own, 0.0));
+    vec2 b = j * u_blur_xy;
+    return sqrt(max(dot(b, b) + resample - u_own, 0.0));
 }
 
 // The Gaussian weight of offset i for σ (σ < 0.2: no blur).
