@@ -247,7 +247,8 @@ def cmd_camera(args) -> int:
         noise = ", ".join(f"{est.noise_at(v):.2f} at {int(v)}" for v in levels)
         print(f"noise (luma σ, 8-bit levels): {noise}")
         print(f"blur (Gaussian σ, source px): {est.blur:.2f} (top half {est.blur_top:.2f}, bottom half "
-              f"{est.blur_bottom:.2f}; {est.edges[0]} + {est.edges[1]} edges)")
+              f"{est.blur_bottom:.2f}; {est.edges[0]} + {est.edges[1]} edges)"
+              + (" along x {:.2f}, along y {:.2f}".format(*est.blur_xy) if est.blur_xy[0] != est.blur_xy[1] else ""))
     return 0
 
 

@@ -12,9 +12,9 @@ Read, in this order (the first that is present wins):
 
 Without a layout in the metadata, ``auto`` guesses from the frame's aspect as 360° players do:
 1:1 top-bottom, 4:1 left-right, otherwise mono. :func:`source_info` caches its answer per file
-(path, size and modification time) and logs one info line (logger ``uwmr``) when it found
-something: metadata, a stereo guess, or an eye that is not 2:1; a 2:1 mono file without metadata
-is silent, as before.
+(path, size and modification time); :class:`uwmr.video.VideoSource` logs the one info line
+(logger ``uwmr``) when the file gave something: metadata, a stereo guess, an eye that is not 2:1,
+or an explicit layout other than auto's; a 2:1 mono file without metadata is silent, as before.
 """
 
 from __future__ import annotations
