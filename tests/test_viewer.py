@@ -274,16 +274,15 @@ def test_clip_controls_and_picking_follow_the_posed_mesh(state, tmp_path):
 
 def _startup_cases(tmp_path):
     """(arguments, the file or key the one error line must name) for bad start-up inputs."""
-    from PIL import Image
-    flat = small_video(tmp_path / "flat.mp4", w=64, h=36)  # 16:9, not equirect
-    square = tmp_path / "square.jpg"  # a top-bottom stereo photo given without its layout
-    Image.fromarray(np.full((128, 128, 3), 90, np.uint8)).save(square)
+    flat = small_video(tmp_path / "flat.mp4", w=64, h=36)  # 16:9 and under 64 px high
+    notes = tmp_path / "notes.dat"  # not a video FFmpeg can open (a 1:1 photo is auto top-bottom now)
+    notes.write_text("not a video\n")
     scene = tmp_path / "gone.toml"
     scene.write_text('[video]\npath = "gone.mp4"\n')
     return [(["--video", str(tmp_path / "nosuch.mp4")], "nosuch.mp4: no such file"),
             (["--model", str(tmp_path / "nosuch.glb")], "nosuch.glb: no such model file"),
-            (["--video", str(flat)], "flat.mp4: frame is 64x36"),
-            (["--video", str(square)], "--set video.layout=top-bottom"),
+            (["--video", str(flat)], "flat.mp4: each eye is 64x36"),
+            (["--video", str(notes)], "notes.dat: unsupported file type '.dat'"),
             ([str(scene)], "gone.toml: video.path:")]
 
 
