@@ -244,6 +244,8 @@ def test_the_level_pass_is_its_numpy_reference_and_is_skipped_when_not_needed(ct
         err = np.abs(got - want)
         # Measured (llvmpipe): max 1.0, mean 0.3 levels (8-bit storage of the levelled eye).
         assert err.max() <= 2.0, err.max()
+        # Camera matching's grain and blur stay in the file's own pixels (its estimate's).
+        assert r.prepare(None, 0.0).frame.file_size == (256, 72)
         scene.video.orientation = [0.0, 0.0, 0.0]
         r.upload(smooth_panorama(256, 128, 8))
         assert not r.analysis.levelled and r.video_tex is r.analysis.file_tex
