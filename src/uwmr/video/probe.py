@@ -27,7 +27,7 @@ from pathlib import Path
 
 from uwmr.errors import InputError
 
-__all__ = ["SourceInfo", "aspect_layout", "file_metadata", "matroska_metadata", "source_info"]
+__all__ = ["SourceInfo", "aspect_layout", "file_metadata", "info_line", "matroska_metadata", "source_info"]
 
 log = logging.getLogger("uwmr")
 
@@ -196,3 +196,20 @@ def source_info(path, width: int, height: int) -> tuple:
     p = Path(path)
     st = p.stat()
     return _cached(str(p.resolve()), st.st_size, st.st_mtime_ns, int(width), int(height))
+
+
+def info_line(source, squeezed: bool):
+    """The one info line of what a :class:`~uwmr.video.VideoSource` found in its file and why, or
+    None when there is nothing to say: a 2:1 mono eye from auto without metadata, or a layout given
+    as auto would pick it."""
+    given = source.requested_layout != "auto"
+    if given and source.auto_layout == source.layout and not squeezed:
+        return None
+    if not given and not (source.metadata.source or source.layout != "mono" or squeezed):
+        return None
+    ew, eh = source.eye_size
+    pose = ""
+    if source.pose is not None and any(source.pose):
+        pose = "; its pose [{:g}, {:g}, {:g}] is the default video.orientation".format(*source.pose)
+    return (f"{source.path}: video.layout {source.layout} ({source.layout_reason}); each eye {ew}x{eh} is "
+            f"the whole sphere{' (not 2:1: resampled)' if squeezed else ''}{pose}")

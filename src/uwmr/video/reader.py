@@ -50,7 +50,7 @@ from uwmr.video.file_kinds import (
     decoder_reason,
     unsupported,
 )
-from uwmr.video.probe import log, source_info
+from uwmr.video.probe import info_line, log, source_info
 from uwmr.video.spherical import STEREO_MODES
 from uwmr.video.still_image import read_still
 
@@ -193,8 +193,8 @@ class VideoSource:
                 f"{MIN_SQUEEZED_HEIGHT} pixels high: too small to map onto the sphere; expected an eye at "
                 f"least {MIN_SQUEEZED_HEIGHT} px high (or 2:1)"
             )
-        if say:
-            self._say(squeezed)
+        if say and (line := info_line(self, squeezed)):
+            log.info(line)
         if self._pending is not None:
             warnings.warn(self._pending, stacklevel=2)
 
@@ -210,7 +210,7 @@ class VideoSource:
         """The layout in use for whole frames of ``width`` x ``height`` (``auto``: the metadata's,
         else the aspect's), checked against what the metadata says the file holds."""
         meta, auto, why = source_info(self.path, width, height)
-        self.metadata, self.pose, self._auto = meta, meta.pose, auto
+        self.metadata, self.pose, self.auto_layout = meta, meta.pose, auto
         if self.requested_layout == "auto":
             self.layout, self.layout_reason = auto, why
             self.right_first = meta.right_first
@@ -231,20 +231,6 @@ class VideoSource:
         if self.layout == "top-bottom":
             return width, height // 2
         return (width // 2, height) if self.layout == "left-right" else (width, height)
-
-    def _say(self, squeezed: bool) -> None:
-        """The one info line (logger ``uwmr``) of what was found in the file and why, once a file."""
-        given = self.requested_layout != "auto"
-        if given and self._auto == self.layout and not squeezed:
-            return  # as given, and what auto would pick: nothing to say
-        if not given and not (self.metadata.source or self.layout != "mono" or squeezed):
-            return  # a 2:1 mono file without metadata: nothing to say
-        ew, eh = self.eye_size
-        pose = ""
-        if self.pose is not None and any(self.pose):
-            pose = "; its pose [{:g}, {:g}, {:g}] is the default video.orientation".format(*self.pose)
-        log.info(f"{self.path}: video.layout {self.layout} ({self.layout_reason}); each eye {ew}x{eh} is the whole "
-                 f"sphere{' (not 2:1: resampled)' if squeezed else ''}{pose}")
 
     def _open_video(self) -> np.ndarray:
         try:
