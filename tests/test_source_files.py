@@ -214,13 +214,16 @@ def test_a_rotated_frame_with_its_orientation_gives_the_level_view(ctx, level_pn
     assert np.abs(got - want).max() <= 4.0 and np.abs(plain - want).max() > 20.0
 
 
-def test_the_files_prhd_pose_is_the_default_orientation(ctx, level_png, tmp_path):
+def test_the_files_prhd_pose_is_the_default_orientation(ctx, level_png, tmp_path, caplog):
     _, pano = level_png
     o = (25, 10, -20)
     rot = np.clip(linear_to_srgb(rotated(srgb_to_linear(pano[..., :3]), o)) * 255 + 0.5, 0, 255).astype(np.uint8)
     posed = spherical_mp4(tmp_path / "posed.mp4", rot, stereo="mono", pose=o)
-    with VideoSource(posed, layout="auto") as source:
+    with caplog.at_level("INFO", logger="uwmr"), VideoSource(posed, layout="auto") as source:
         assert source.pose == pytest.approx(o)
+    assert [r.getMessage() for r in caplog.records] == [
+        f"{posed}: video.layout mono (the file's V2 st3d/sv3d boxes); each eye 512x256 is the whole sphere; "
+        "its pose [25, 10, -20] is the default video.orientation"]
     level = write_video(tmp_path / "level.mp4", [pano] * 2)  # the same codec for both
     want = background(level, 30, 10, 60.0, ctx=ctx)
     assert np.abs(background(posed, 30, 10, 60.0, ctx=ctx) - want).max() <= 6.0
