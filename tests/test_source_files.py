@@ -411,3 +411,26 @@ def test_a_squeezed_eyes_blur_reaches_the_objects_along_x_and_y_apart(ctx):
     est.blur_xy = (2.0, 1.0)
     got = CameraMatch.settings(scene, est, False, 0.0, 0, (512, 128))
     assert got.blur_xy == (2.0, 1.0) and got.blur_src == 2.0 and got.src_size == (512, 128)
+
+
+def test_a_split_render_of_a_tilted_squeezed_stereo_file_is_one_process(ctx, tmp_path):
+    """Chunks of a split render (no Ray needed) resolve the layout and pose and level each frame
+    as one process does: the joined frames are its frames."""
+    from uwmr.distributed.chunk import render_chunk
+    from uwmr.distributed.join import join_chunks
+    from uwmr.video.spherical import inject_spherical
+
+    from .distributed_util import decoded, max_difference, sun_video
+    eyes = decoded(sun_video(tmp_path / "sun.mp4", frames=6, audio=False))
+    frames = [np.concatenate([np.asarray(Image.fromarray(e.astype(np.uint8)).resize((192, 64)))] * 2) for e in eyes]
+    src = inject_spherical(write_video(tmp_path / "tb.mp4", frames), stereo="top-bottom", pose=(10, 5, 15))
+    scene = api.build_scene(video=str(src), size="160x90", fps=10,
+                            overrides=["output.crf=0", "output.quality=fast", "caustics.update_every=2"])
+    one = api.render_video(scene, tmp_path / "one.mp4", frames=6, ctx=ctx)
+    with api.open_video(scene) as source:
+        times = api.frame_times(scene, source, 6)
+        assert (source.layout, source.pose) == ("top-bottom", (10.0, 5.0, 15.0))
+    parts = [tmp_path / f"c{k}.mp4" for k in range(2)]
+    for part, (a, b) in zip(parts, [(0, 3), (3, 6)]):
+        render_chunk(scene, times, a, b, part)
+    assert max_difference(one, join_chunks(parts, tmp_path / "joined.mp4", scene.output.fps)) <= 1
