@@ -382,10 +382,10 @@ def anisotropic_footage(sx, sy, seed=0, h=240, w=320, noise=3.0):
 def test_camera_matching_measures_the_blur_along_x_and_y_apart():
     from uwmr.analysis.camera_match import estimate_camera
     for (sx, sy), seed in [((2.0, 1.0), 0), ((1.2, 2.4), 1)]:
-        bx, by = estimate_camera(anisotropic_footage(sx, sy, seed)).blur_xy
-        # Measured (1.84, 1.12) and (1.24, 2.19): within 20 % of each axis's σ.
+        bx, by = estimate_camera(anisotropic_footage(sx, sy, seed, 160, 240)).blur_xy
+        # Measured (1.93, 1.17) and (1.35, 2.24): within 20 % of each axis's σ.
         assert abs(bx / sx - 1) < 0.2 and abs(by / sy - 1) < 0.2, (sx, sy, bx, by)
-    bx, by = estimate_camera(anisotropic_footage(1.5, 1.5, 2)).blur_xy
+    bx, by = estimate_camera(anisotropic_footage(1.5, 1.5, 2, 160, 240)).blur_xy
     assert bx == by  # isotropic footage: one σ (ratios measured 0.95-1.03, under ANISOTROPY)
 
 
