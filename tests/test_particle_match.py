@@ -304,7 +304,7 @@ def test_panel_lines_and_debug_rings(footage):
     ys, xs = np.nonzero(ringed[..., 0])
     np.testing.assert_allclose(np.hypot(xs - 10, ys - 10), 3.0, atol=0.75)
     rgba = np.dstack([frames[FRAMES - 1], np.full(frames[0].shape[:2], 255, np.uint8)])
-    renderer = SimpleNamespace(last_frame=frame, uploaded_image=rgba, source_region=lambda eye: (0, 0, 1, 1))
+    renderer = SimpleNamespace(last_frame=frame, last_image=rgba, source_region=lambda eye: (0, 0, 1, 1))
     view = particle_view(renderer)
     assert view.shape == (128, 256, 4)
     red = (view[..., 0] == 255) & (view[..., 1] == 64)

@@ -62,6 +62,8 @@ def build_scene(scene_path=None, video=None, models=(), overrides=(), camera=Non
             keep_fish = video is not None and not models
             scene.objects = [_demo_object(o) for o in scene.objects] if keep_fish else []
             scene.base_dir = Path.cwd() if video is not None else scene.base_dir
+            if video is not None:  # the user's video is packed as its own metadata or aspect say
+                scene.video.layout = "auto"
     if video is not None:
         # The scene file's video.layout (and eye) stay: the new video is packed as its own was.
         scene.video.path = str(Path(video).resolve())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 import warnings
 from pathlib import Path
@@ -204,7 +205,9 @@ def _frame_of(args, command: str, keys: tuple):
 
 def cmd_detect_sun(args) -> int:
     from .analysis import detect_sun
+    from .export import levelled_frame
     scene, image = _frame_of(args, "detect-sun", DETECT_SUN_KEYS)
+    image = levelled_frame(scene, image)  # level and 2:1, as the renderer's analysis sees it
     L = scene.lighting
     sun = detect_sun(image, itm=L.itm and not args.no_itm, max_luminance=L.itm_max_luminance,
                      sigma_k=L.sun_threshold_sigma)
@@ -244,7 +247,8 @@ def cmd_camera(args) -> int:
         noise = ", ".join(f"{est.noise_at(v):.2f} at {int(v)}" for v in levels)
         print(f"noise (luma σ, 8-bit levels): {noise}")
         print(f"blur (Gaussian σ, source px): {est.blur:.2f} (top half {est.blur_top:.2f}, bottom half "
-              f"{est.blur_bottom:.2f}; {est.edges[0]} + {est.edges[1]} edges)")
+              f"{est.blur_bottom:.2f}; {est.edges[0]} + {est.edges[1]} edges)"
+              + (" along x {:.2f}, along y {:.2f}".format(*est.blur_xy) if est.blur_xy[0] != est.blur_xy[1] else ""))
         print(f"blur from: {est.blur_from} ({est.blur_why})")
     return 0
 
@@ -430,6 +434,13 @@ def cmd_xr(args) -> int:
     return run_xr(args, _scene)
 
 
+class _InfoLines(logging.Handler):
+    """The library's info lines (logger ``uwmr``: what a video's metadata says) as ``uwmr: ...`` on stderr."""
+
+    def emit(self, record):
+        print(f"uwmr: {record.getMessage()}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     parser = build_parser({"render": cmd_render, "still": cmd_still, "view": cmd_view, "textures": cmd_textures,
                            "detect_sun": cmd_detect_sun, "camera": cmd_camera, "demo": cmd_demo,
@@ -448,6 +459,10 @@ def main(argv=None) -> int:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread (an embedding program): leave its handler alone
         pass
+    info = _InfoLines(logging.INFO)
+    logger = logging.getLogger("uwmr")
+    logger.addHandler(info)
+    logger.setLevel(logging.INFO)
     try:
         with warnings.catch_warnings(record=True) as caught:
             try:
@@ -464,6 +479,7 @@ def main(argv=None) -> int:
         print("uwmr: interrupted; the partial output was removed and nothing was written", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
+        logger.removeHandler(info)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

@@ -6,6 +6,7 @@ make before any work (the output path, the frame times, the source).
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from pathlib import Path
@@ -52,13 +53,69 @@ def frame_times(scene: Scene, source, frames=None, duration=None) -> list:
     return [scene.video.start + i / fps for i in range(frames)]
 
 
+@functools.lru_cache(maxsize=32)
+def _source_facts(path: str, layout: str, size: int, mtime: int) -> tuple:
+    from .video import VideoSource
+    with VideoSource(path, layout=layout, require_equirect=False, whole=True, say=False) as source:
+        return source.layout, source.pose
+
+
+def source_facts(scene: Scene) -> tuple:
+    """``(layout, pose)`` of the scene's video: ``video.layout`` with ``auto`` resolved (the file's
+    metadata, else its aspect: :mod:`uwmr.video.probe`) and the (yaw, pitch, roll) its metadata
+    gives, or None; cached per file version. A file that cannot be read gives ``("mono", None)``
+    for ``auto`` here: opening it (:func:`open_video`) says what is wrong."""
+    layout = scene.video.layout
+    fallback = ("mono" if layout == "auto" else layout, None)
+    if not scene.video.path:
+        return fallback
+    try:
+        path = Path(scene.resolve(scene.video.path))
+        st = path.stat()
+        return _source_facts(str(path), layout, st.st_size, st.st_mtime_ns)
+    except (InputError, OSError):
+        return fallback
+
+
+def source_orientation(scene: Scene) -> tuple:
+    """The filming camera's [yaw, pitch, roll]: ``video.orientation`` when given or not all 0, else
+    the file's own pose (a V2 ``prhd``), else level (as ``Renderer.orientation``)."""
+    given = scene.video.orientation
+    pose = None if any(given) or "video.orientation" in scene.given else source_facts(scene)[1]
+    return tuple(float(a) for a in (pose or given))
+
+
+def levelled_frame(scene: Scene, image, max_width: int = 1024):
+    """``image`` (one eye of the scene's video) as the renderer's analysis sees it: level (its
+    :func:`source_orientation`) and 2:1, at most ``max_width`` wide (numpy,
+    :func:`uwmr.analysis.equirect.level_frame`); the frame itself when it is both already."""
+    import numpy as np
+
+    from .analysis.color import linear_to_srgb, srgb_to_linear
+    from .analysis.equirect import level_frame
+    h, w = image.shape[:2]
+    orientation = source_orientation(scene)
+    if abs(w - 2 * h) <= 2 and not any(orientation):
+        return image
+    ow = min(max(w, 2 * h), max_width)
+    if image.dtype != np.uint8:
+        return level_frame(image, orientation, ow, ow // 2).astype(np.float32)
+    out = linear_to_srgb(level_frame(srgb_to_linear(image), orientation, ow, ow // 2))
+    return np.clip(out * 255.0 + 0.5, 0, 255).astype(np.uint8)
+
+
+def source_layout(scene: Scene) -> str:
+    """The stereo layout of the scene's video, ``auto`` resolved (:func:`source_facts`)."""
+    return source_facts(scene)[0]
+
+
 def needs_packed_source(scene: Scene) -> bool:
     """The whole stereo-packed frame is uploaded: a stereo equirect output from a stereo source
     (each eye's background from its own half), or a headset eye (``camera.fov_angles``) of a
     stereo source, drawn as ``uwmr xr`` draws it (the light from the left eye, the background
-    from ``video.eye``'s half)."""
+    from ``video.eye``'s half). ``video.layout = auto`` is what the file says (source_layout)."""
     c = scene.camera
-    if scene.video.layout == "mono":
+    if source_layout(scene) == "mono":
         return False
     headset_eye = any(c.fov_angles) and c.projection == "perspective" and c.stereo == "mono"
     return (c.projection == "equirect" and c.stereo != "mono") or headset_eye
@@ -78,8 +135,8 @@ def open_video(scene: Scene, packed: bool = False):
         still = Path(scene.video.path).suffix.lower() in STILL_EXTENSIONS
         decode = "software" if still else decoder_for(scene)[0]
         if packed:
-            return VideoSource(scene.resolve(scene.video.path), layout="mono", loop=scene.video.loop,
-                               require_equirect=False, decode=decode)
+            return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout, loop=scene.video.loop,
+                               decode=decode, whole=True)
         return VideoSource(scene.resolve(scene.video.path), layout=scene.video.layout,
                            eye=scene.video.eye, loop=scene.video.loop, decode=decode)
     except InputError as exc:
@@ -99,8 +156,9 @@ def make_renderer(ctx, scene: Scene):
     from .render.budget import capped
     from .render.pipeline import Renderer
     renderer = Renderer(ctx, scene)
+    layout, renderer.options.file_pose = source_facts(scene)
     if needs_packed_source(scene):
-        renderer.options.packed_source = scene.video.layout
+        renderer.options.packed_source = layout
     changed = capped(scene, renderer.software)
     if changed:
         where = " on a software renderer" if scene.output.quality == "auto" else ""

@@ -91,7 +91,9 @@ class CameraEstimate:
     in source pixels of the top half, the bottom half and all of it (NaN: no edge found);
     ``edges`` the edges fitted per half; ``blur_from`` which half's σ ``blur`` is (``"top"``,
     ``"bottom"``, ``"all"`` or ``"none"``) and ``blur_why`` why, in words; ``size`` the frame's
-    (width, height).
+    (width, height); ``blur_xy`` the σ along the frame's x and y apart (source px; both ``blur``
+    unless the edges across x and across y differ by more than :data:`ANISOTROPY` — a squeezed eye
+    is blurred differently along each).
     """
 
     levels: list
@@ -105,6 +107,7 @@ class CameraEstimate:
     size: tuple = (0, 0)
     blur_from: str = "none"
     blur_why: str = ""
+    blur_xy: tuple = (float("nan"), float("nan"))
 
     def noise_at(self, level, channel: int | None = None) -> np.ndarray:
         """σ (code values) at brightness ``level`` (code values) of ``channel`` (0-2), or of luma."""
@@ -360,11 +363,31 @@ def choose_half(sig_top: np.ndarray, sig_bottom: np.ndarray) -> tuple[str, str]:
     return "none", "no edge fitted"
 
 
-def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000):
-    """Equivalent Gaussian σ (source px) of an (h, w, 3) code-value image:
-    (all, top, bottom, counts, which half, why)."""
+#: The blur along x and y is taken apart when their edges' σ differ by more than this factor (below
+#: it, the difference is the estimate's own scatter: measured 0.95-1.03 on isotropic footage).
+ANISOTROPY = 1.25
+#: Fewest edges across x and across y each for their blur to be taken apart.
+MIN_XY_EDGES = 12
+
+
+def _blur_xy(blur: float, sig: np.ndarray, nx: np.ndarray) -> tuple:
+    """(σ_x, σ_y): ``blur`` scaled by the ratio of the edges across x (|n_x| > 0.9) to those across
+    y (|n_y| > 0.9), their geometric mean ``blur``; ``(blur, blur)`` when the ratio is within
+    :data:`ANISOTROPY` or either side has fewer than :data:`MIN_XY_EDGES`."""
+    across_x, across_y = sig[np.abs(nx) > 0.9], sig[np.abs(nx) < np.sqrt(1 - 0.81)]
+    if min(len(across_x), len(across_y)) < MIN_XY_EDGES or not np.isfinite(blur):
+        return blur, blur
+    r = float(np.median(across_x) / np.median(across_y))
+    if 1 / ANISOTROPY <= r <= ANISOTROPY:
+        return blur, blur
+    return blur * np.sqrt(r), blur / np.sqrt(r)
+
+
+def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000, xy: bool = False):
+    """Equivalent Gaussian σ (source px) of an (h, w, 3) code-value image: (all, top, bottom,
+    counts, which half, why), and with ``xy`` (σ_x, σ_y) after them (:func:`_blur_xy`)."""
     h = img.shape[0]
-    sig_all, top_all = [], []
+    sig_all, top_all, nx_all = [], [], []
     tiles = _tiles(*img.shape[:2])
     for ys, xs in tiles:
         y = img[ys, xs] @ LUMA
@@ -374,12 +397,13 @@ def estimate_blur(img: np.ndarray, noise: float = 1.0, max_points: int = 4000):
         sig, ok, _ = _fit_edges(y, rows, cols, nrm, noise)
         sig_all.append(sig[ok])
         top_all.append((rows[ok] + ys.start) < h / 2)
+        nx_all.append(nrm[ok, 1])
     sig = np.concatenate(sig_all) if sig_all else np.zeros(0)
     top = np.concatenate(top_all) if top_all else np.zeros(0, bool)
     which, why = choose_half(sig[top], sig[~top])
     blur = {"top": _median(sig[top]), "bottom": _median(sig[~top])}.get(which, _median(sig))
-    return (blur, _median(sig[top]), _median(sig[~top]), [int(top.sum()), int((~top).sum())],
-            which, why)
+    out = blur, _median(sig[top]), _median(sig[~top]), [int(top.sum()), int((~top).sum())], which, why
+    return (*out, _blur_xy(blur, sig, np.concatenate(nx_all) if nx_all else np.zeros(0))) if xy else out
 
 
 #: The last few estimates by the frame's content: a still (and every render, preview and chunk of
@@ -404,7 +428,8 @@ def _estimate(image: np.ndarray) -> CameraEstimate:
     levels, sigma, sigma_luma, corr = estimate_noise(img)
     ok = np.isfinite(sigma_luma)
     noise = float(np.median(sigma_luma[ok])) if ok.any() else 1.0
-    blur, top, bottom, counts, which, why = estimate_blur(img, noise)
+    blur, top, bottom, counts, which, why, blur_xy = estimate_blur(img, noise, xy=True)
     return CameraEstimate(levels=levels.tolist(), sigma=sigma.tolist(), sigma_luma=sigma_luma.tolist(),
                           correlation=corr.tolist(), blur=blur, blur_top=top, blur_bottom=bottom,
-                          edges=counts, size=(img.shape[1], img.shape[0]), blur_from=which, blur_why=why)
+                          edges=counts, size=(img.shape[1], img.shape[0]), blur_from=which, blur_why=why,
+                          blur_xy=tuple(map(float, blur_xy)))

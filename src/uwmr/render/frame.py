@@ -132,6 +132,7 @@ class Frame:
     particle_auto: object = None
     #: The footage's particle estimate behind them (analysis.particles.ParticleEstimate), or None.
     particle_estimate: object = None
+    file_size: tuple = None          # the uploaded frame's (w, h): video_tex's, unless levelled
 
 
 @dataclass

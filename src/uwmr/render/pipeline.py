@@ -205,13 +205,31 @@ class Renderer:
         scene = self.effective_scene()
         packed, eye = self._view_source(scene, view)
         self._last_image = image
-        self.analysis.upload(image, lambda tex: self.analysis.minification(
-            scene, tex.width, source_region(packed, 0), eye))
+        self.analysis.upload(image, self._minification_of(scene, packed, eye), packed, self.orientation(scene))
+
+    def _minification_of(self, scene, packed, eye):
+        return lambda tex: self.analysis.minification(scene, tex.width, source_region(packed, 0), eye)
+
+    def relevel(self, view: View | None = None) -> None:
+        """The uploaded frame kept (a still, a video frame shown again): levelled again when the
+        orientation or the packing changed since (the window's sliders); nothing to do otherwise."""
+        scene = self.effective_scene()
+        packed, eye = self._view_source(scene, view)
+        self.analysis.level_for(packed, self.orientation(scene), self._minification_of(scene, packed, eye))
 
     @property
     def last_image(self):
         """The video frame uploaded last (as given to :meth:`upload`)."""
         return self._last_image
+
+    def orientation(self, scene=None) -> tuple:
+        """The filming camera's [yaw, pitch, roll] the frames are levelled by: ``video.orientation``
+        when given or not all 0, else the file's own pose (:attr:`options` ``file_pose``)."""
+        scene = scene or self.effective_scene()
+        given = scene.video.orientation
+        if any(given) or "video.orientation" in scene.given or self.options.file_pose is None:
+            return tuple(float(a) for a in given)
+        return tuple(float(a) for a in self.options.file_pose)
 
     @property
     def video_mipmapped(self) -> bool:
@@ -239,6 +257,8 @@ class Renderer:
         scene = self.effective_scene()
         if image is not None or self.video_tex is None:
             self.upload(image)
+        else:
+            self.relevel()
         small = self.analysis.expand(scene, self.analysis.analysis_image(scene, self.source_region(0)))
         self.analysis.lighting_for(scene, small, t)
 
@@ -285,11 +305,6 @@ class Renderer:
         if not self._wants_estimate(draws):
             return None
         return self.camera_match.update(self.scene, t, self.first_eye(self._last_image))
-
-    @property
-    def uploaded_image(self):
-        """The last video frame uploaded (as given: ``(h, w, 4)`` uint8 or float), or None."""
-        return self._last_image
 
     def particle_lead_in(self, first: int, times) -> list:
         """Output frames a chunk starting at ``first`` feeds :meth:`prime_particles` first."""
@@ -348,6 +363,8 @@ class Renderer:
         with timed("upload"):
             if image is not None or self.video_tex is None:
                 self.upload(image, view)
+            else:
+                self.relevel(view)
         draws = self.cache.draws(scene, t, self.options.pose_hook)
         with timed("ibl"):
             if light is None:
@@ -383,7 +400,8 @@ class Renderer:
                       L.ambient_intensity, shadows, light_vp, specular_lods, lighting, sun,
                       effects=effects, fog_tex=self.analysis.fog_tex, caustic_tex=self.caustics.tex,
                       video_mipmapped=self.video_mipmapped, soft_shadows=L.soft_shadows,
-                      godrays_bilateral=scene.godrays.bilateral, draws=draws)
+                      godrays_bilateral=scene.godrays.bilateral, draws=draws,
+                      file_size=tuple(self.analysis.file_tex.size))
         with timed("camera_estimate"):
             frame.camera_match = self.camera_match.of(scene, light.camera) if draws else None
             frame.grain_frame = int(round((t - scene.video.start) * scene.output.fps))
@@ -458,31 +476,9 @@ class Renderer:
         return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
 
     def textures(self) -> dict:
-        """The textures generated for the last rendered frame, as float32 numpy arrays.
-
-        ``ibl_radiance`` (32, 64, 3) linear radiance that lights the objects (sun region removed, the
-        sun is the directional light), ``fog`` (8, 16, 3) linear fog colours, ``water_height`` (N, N)
-        metres above the mean surface, ``water_normal`` (N, N, 3), ``caustics`` (R, R) relative light,
-        and ``sun`` (a dict). Rows of the water and caustic maps follow world z, columns world x.
-        The water and caustic maps are rendered here when the frame's mode did not need them.
-        """
-        frame = self.last_frame
-        scene = frame.scene
-        if not frame.effects.water:
-            self.water.draw(scene.water, frame.t)
-            self.caustics.draw(self.water.tex, scene.water, scene.caustics, frame.sun_dir)
-        height, normal = self.water.read()
-        sun = frame.sun.to_dict() if frame.sun is not None else {}
-        sun["direction_used"] = [float(v) for v in frame.sun_dir]
-        sun["irradiance_used"] = [float(v) for v in frame.sun_irradiance]
-        return {
-            "ibl_radiance": np.asarray(frame.lighting.radiance, np.float32),
-            "fog": np.asarray(self.fog, np.float32),
-            "water_height": height,
-            "water_normal": normal,
-            "caustics": self.caustics.read(),
-            "sun": sun,
-        }
+        """The textures generated for the last rendered frame (:func:`uwmr.render.textures.frame_textures`)."""
+        from .textures import frame_textures
+        return frame_textures(self)
 
     def release(self) -> None:
         self.schedule.release()

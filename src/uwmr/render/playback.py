@@ -136,7 +136,8 @@ class LightWorker:
 
 def light_key(scene, packed) -> tuple:
     """What a frame's light depends on besides the frame: a change makes it again."""
-    return (repr(scene.lighting), repr(scene.fog), scene.camera_match.mode, packed)
+    return (repr(scene.lighting), repr(scene.fog), scene.camera_match.mode, packed,
+            tuple(scene.video.orientation))
 
 
 class Playback:
@@ -225,6 +226,7 @@ class Playback:
             self.shown = n
             self._start_analysis(scene, n, self.decoder.time_of(n) if not self.decoder.still else t, packed)
         elif key != self._key and r.video_tex is not None:
+            r.relevel(view)  # a new orientation (the window's sliders): the kept frame levelled again
             self._start_analysis(scene, self.shown, t, packed, new=False)  # a changed parameter
             wait = True
         self._key = key
