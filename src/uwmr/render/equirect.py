@@ -7,10 +7,12 @@ the background is the source frame's own pixel in that direction (no resampling 
 the output has the source's size), darkened by the ground shadows, with the cube layers over it.
 God rays are marched per equirect direction and upsampled against the layers' distances.
 
-Stereo (omni-directional stereo, approximated per face): each of the four side faces is rendered
-from an eye moved ``camera.ipd / 2`` along that face's right vector (left eye to the left); the top
-and bottom faces from the centre, where ODS has no disparity. A stereo source (video.layout
-top-bottom or left-right) gives each eye its own half as the background.
+Stereo is omni-directional stereo (ODS, :mod:`uwmr.render.ods`): the six faces of each eye stay at
+the camera, and the eye's :class:`~uwmr.render.ods.Ods` (its signed half baseline and the pole fade)
+goes with its cameras through the schedule, so the camera passes draw every vertex where its own
+ODS ray sees it and the composite starts each pixel's ground-shadow ray at its ODS eye. The faces
+see the same moved geometry, so they agree at the seams. A stereo source (video.layout top-bottom
+or left-right) gives each eye its own half as the background.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 from ..gl.utils import LINEAR, NEAREST, set_uniform
 from ..scene import STEREO_CODES
 from .camera import Camera
+from .ods import Ods, bind_ods
 from .passes import EYE, BackgroundPass
 from .units import Unit
 from .view import EyePlan, Shot, SurfacePlan, source_region
@@ -37,11 +40,11 @@ def face_size(width: int) -> int:
     return int(min(2048, max(16, round(width / 4))))
 
 
-def eye_offsets(stereo: str, ipd: float) -> list:
-    """Per eye, the eye's sideways offset (m) along each face's right vector (0 for top/bottom)."""
+def eye_ods(stereo: str, ipd: float, fade=(60.0, 90.0)) -> list:
+    """Per eye, its ODS (``None`` for a mono image: every direction seen from the camera)."""
     if stereo == "mono":
-        return [0.0]
-    return [-ipd / 2.0, ipd / 2.0]
+        return [None]
+    return [Ods(ipd / 2.0, tuple(fade)).eye(i) for i in (0, 1)]
 
 
 def eye_viewports(stereo: str, width: int, height: int) -> list:
@@ -79,15 +82,10 @@ class CubeLayers:
     def tan_half(self) -> float:
         return (self.size + 2 * MARGIN) / self.size
 
-    def cameras(self, eye_offset: float, near: float, far: float) -> list:
+    def cameras(self, near: float, far: float) -> list:
+        """The six faces, at the camera (an ODS eye moves the vertices, not the faces)."""
         fov = 2.0 * math.degrees(math.atan(self.tan_half))
-        cams = []
-        for i, (yaw, pitch) in enumerate(FACES):
-            c = Camera(yaw, pitch, fov, 1.0, near, far)
-            if i < 4 and eye_offset:
-                c.position = tuple(np.asarray(c.right) * eye_offset)
-            cams.append(c)
-        return cams
+        return [Camera(yaw, pitch, fov, 1.0, near, far) for yaw, pitch in FACES]
 
     def viewport(self, i: int) -> tuple:
         tile = self.size + 2 * MARGIN
@@ -139,6 +137,7 @@ class CompositePass:
         targets.layers.bind(p, targets.eye_cameras)
         set_uniform(p, "u_out_size", tuple(float(v) for v in targets.size))
         set_uniform(p, "u_stereo", STEREO_CODES[frame.stereo])
+        bind_ods(p, frame.ods)  # each pixel's ground-shadow ray from its ODS eye
         bg.variants.fullscreen(p).render(vertices=3)
         fbo.viewport = (0, 0) + tuple(targets.size)
 
@@ -162,11 +161,13 @@ class EquirectLayout:
         viewports = eye_viewports(view.stereo, w, h)
         self.layers.resize(face_size(viewports[0][2]))
         eyes = []
-        for eye, (offset, vp) in enumerate(zip(eye_offsets(view.stereo, view.ipd), viewports)):
-            cams = self.layers.cameras(offset, frame.camera.near, frame.camera.far)
+        odss = eye_ods(view.stereo, view.ipd, view.ods_fade)
+        for eye, (ods, vp) in enumerate(zip(odss, viewports)):
+            cams = self.layers.cameras(frame.camera.near, frame.camera.far)
             shots = [Shot(c, self.layers.viewport(i), (0.0, 0.0, 0.0, 0.0)) for i, c in enumerate(cams)]
-            eyes.append(EyePlan(shots, source_region(options.packed_source, eye), vp, eye))
-        return [SurfacePlan(frame.camera, (w, h), eyes, view.target, (0, 0, w, h))]
+            eyes.append(EyePlan(shots, source_region(options.packed_source, eye), vp, eye, ods))
+        # The surface passes (god rays) get the right eye's baseline; the left eye's pixels negate it.
+        return [SurfacePlan(frame.camera, (w, h), eyes, view.target, (0, 0, w, h), odss[-1])]
 
     def resize(self, size) -> None:
         """The HDR image and its distances, ``size`` (w, h) px."""

@@ -95,7 +95,7 @@ class Effects:
 class Frame:
     """Everything the passes read for one output frame (the scene within the software budget).
 
-    The per-camera fields (``camera``, ``src_region``, ``projection``) are set by the schedule for
+    The per-camera fields (``camera``, ``src_region``, ``projection``, ``ods``) are set by the schedule for
     each camera it draws through (``dataclasses.replace``: the rest is shared)."""
 
     scene: Scene
@@ -125,6 +125,9 @@ class Frame:
     water_t: float = 0.0             # the time of the water drawn (caustics.update_every slots)
     projection: str = "perspective"  # of the view being drawn: "perspective" or "equirect"
     stereo: str = "mono"             # an equirect view's packing of its eyes
+    #: The omni-directional stereo of the eye (camera and eye passes) or surface being drawn (an
+    #: ``render.ods.Ods``), None: every ray from the camera (mono, perspective, a headset eye).
+    ods: object = None
     #: The footage's grain and blur the objects get (a CameraEstimate), None: camera matching off.
     camera_match: object = None
     grain_frame: int = 0             # the grain's frame index: a function of t (split renders)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..gl import shaders
 from ..gl.utils import LINEAR, set_uniform
 from ..scene import STEREO_CODES
+from .ods import bind_ods
 from .passes import SURFACE, bind_caustics, bind_view
 from .units import Unit
 
@@ -69,6 +70,7 @@ class GodrayPass:
         bind_view(p, frame.camera)
         if equirect:
             set_uniform(p, "u_stereo", STEREO_CODES[frame.stereo])
+            bind_ods(p, frame.ods)  # the surface's (right eye's) baseline; None for mono
         set_uniform(p, "u_sun_dir", frame.sun_dir)
         set_uniform(p, "u_sun_irradiance", frame.sun_irradiance)
         set_uniform(p, "u_distance", g.distance)

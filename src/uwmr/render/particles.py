@@ -44,6 +44,7 @@ import numpy as np
 
 from ..gl import shaders
 from ..gl.utils import set_uniform
+from .ods import bind_ods
 from .passes import CAMERA
 
 #: Half-size R of the box around the camera that particles are spawned in, in metres. 4 m keeps
@@ -209,14 +210,17 @@ class ParticlePass:
 
     def __init__(self, ctx):
         self.ctx = ctx
-        self.prog = shaders.program(ctx, "particles.vert", "particles.frag")
-        missing = [u for u in self.UNIFORMS if u not in self.prog]
-        if missing:
-            raise RuntimeError(f"particles shader lost uniforms {missing} (unused or misspelt)")
-        self.vao = ctx.vertex_array(self.prog, [])
+        # ODS 1: an equirect stereo eye's variant (each sprite where its own ODS ray sees it).
+        self.variants = shaders.Variants(ctx, "particles.vert", "particles.frag")
+        for ods in (False, True):
+            prog = self.variants.get(ODS=ods)
+            missing = [u for u in self.UNIFORMS + (("u_ods_half", "u_ods_fade") if ods else ())
+                       if u not in prog]
+            if missing:
+                raise RuntimeError(f"particles shader lost uniforms {missing} (unused or misspelt)")
 
-    def _bind(self, frame) -> None:
-        p, prog = frame.scene.particles, self.prog
+    def _bind(self, frame, prog) -> None:
+        p = frame.scene.particles
         cycle_base, phase = particle_clock(frame.t, p.lifetime)
         width, height = self.ctx.viewport[2:]
         set_uniform(prog, "u_view_proj", frame.camera.view_proj())
@@ -238,6 +242,8 @@ class ParticlePass:
         sh = prog["u_sh"]
         rows = np.asarray(frame.sh9, np.float32).reshape(9, 3)[: sh.array_length]
         sh.write(np.ascontiguousarray(rows).tobytes())
+        if frame.ods is not None:
+            bind_ods(prog, frame.ods)
 
     def resize(self, size) -> None:
         pass
@@ -270,18 +276,18 @@ class ParticlePass:
         if n <= 0:
             return
         ctx, fbo = self.ctx, self.ctx.fbo
-        self._bind(frame)
+        prog = self.variants.get(ODS=frame.ods is not None)
+        self._bind(frame, prog)
         ctx.enable(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = "<"
         ctx.blend_func = moderngl.ONE, moderngl.ONE
         fbo.depth_mask = False  # test against the objects, but a speck hides nothing behind it
         try:
-            self.vao.render(moderngl.TRIANGLES, vertices=6 * n, first=6 * int(first))
+            self.variants.fullscreen(prog).render(moderngl.TRIANGLES, vertices=6 * n, first=6 * int(first))
         finally:
             fbo.depth_mask = True
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
             ctx.disable(ctx.BLEND)
 
     def release(self) -> None:
-        self.vao.release()
-        self.prog.release()
+        self.variants.release()

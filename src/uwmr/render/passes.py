@@ -14,6 +14,7 @@ import numpy as np
 from ..gl import shaders
 from ..gl.utils import LINEAR, set_uniform
 from .camera import look_at
+from .ods import bind_ods
 from .units import Unit
 
 #: When the schedule runs a pass: once per frame (before any camera), for each camera of a view,
@@ -253,9 +254,11 @@ class ObjectPass:
         naive = frame.scene.lighting.mode == "naive"
         p = self.variants.get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
                               FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
-                              SOFT_SHADOWS=frame.soft_shadows, **flags)
+                              SOFT_SHADOWS=frame.soft_shadows, ODS=frame.ods is not None, **flags)
         if p.glo not in bound:
             bound.add(p.glo)
+            if frame.ods is not None:  # an equirect stereo eye: each vertex from its own eye
+                bind_ods(p, frame.ods)
             set_uniform(p, "u_shadow_map", Unit.SHADOW_MAP)
             set_uniform(p, "u_specular", Unit.SPECULAR)
             set_uniform(p, "u_specular_lods", frame.specular_lods)

@@ -178,7 +178,7 @@ class Renderer:
         scene = scene or self.effective_scene()
         c = scene.camera
         if c.projection == "equirect":
-            return View.equirect(c.stereo, c.ipd, self.out_fbo)
+            return View.equirect(c.stereo, c.ipd, self.out_fbo, c.ods_fade)
         ew, eh = self._eye_size(scene, self._size)
         cam = scene_camera(c, ew / eh)
         if c.stereo == "mono":

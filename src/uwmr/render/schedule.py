@@ -13,7 +13,7 @@ view, each eye of a surface and each camera of an eye, as their ``stage`` says::
 
 A perspective view (the flat view, a stereo pair, a headset's eyes) has one surface per eye with
 one shot each; an equirect view has one surface with one eye (mono) or two (stereo), six shots
-each. How a view becomes surfaces, and the targets they draw into, is its layout's job
+each, and a stereo one's eyes carry their omni-directional stereo (``ods``) to every pass. How a view becomes surfaces, and the targets they draw into, is its layout's job
 (:class:`~uwmr.render.perspective.PerspectiveLayout`, :class:`~uwmr.render.equirect.EquirectLayout`).
 """
 
@@ -86,14 +86,14 @@ class Schedule:
                     fbo.viewport = shot.viewport
                     fbo.use()
                     fbo.clear(*shot.clear, depth=1.0, viewport=shot.viewport)
-                    f = dataclasses.replace(frame, camera=shot.camera, src_region=e.src_region)
+                    f = dataclasses.replace(frame, camera=shot.camera, src_region=e.src_region, ods=e.ods)
                     for p in camera:
                         self._run(p, f, targets)
-                f = dataclasses.replace(frame, src_region=e.src_region)
+                f = dataclasses.replace(frame, src_region=e.src_region, ods=e.ods)
                 for p in eye:
                     self._run(p, f, targets)
             targets.godrays = None
-            f = dataclasses.replace(frame, camera=plan.camera)
+            f = dataclasses.replace(frame, camera=plan.camera, ods=plan.ods)
             for p in surface:
                 self._run(p, f, targets)
         return targets

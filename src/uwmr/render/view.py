@@ -50,6 +50,8 @@ class View:
     stereo, ipd :
         An equirect view's packing of its eyes (``mono``, ``top-bottom``, ``left-right``) and the
         distance between them (m).
+    ods_fade : tuple
+        A stereo equirect view's pole fade (start, end elevations, deg; :mod:`uwmr.render.ods`).
     """
 
     eyes: list = field(default_factory=list)
@@ -57,11 +59,14 @@ class View:
     projection: str = "perspective"
     stereo: str = "mono"
     ipd: float = 0.0
+    ods_fade: tuple = (60.0, 90.0)
 
     @classmethod
-    def equirect(cls, stereo: str = "mono", ipd: float = 0.064, target=None) -> "View":
-        """The full sphere as an equirect image filling ``target`` (both eyes packed as ``stereo``)."""
-        return cls([], target, "equirect", stereo, ipd)
+    def equirect(cls, stereo: str = "mono", ipd: float = 0.064, target=None,
+                 ods_fade=(60.0, 90.0)) -> "View":
+        """The full sphere as an equirect image filling ``target`` (both eyes packed as ``stereo``,
+        omni-directional stereo with the pole fade ``ods_fade``)."""
+        return cls([], target, "equirect", stereo, ipd, tuple(ods_fade))
 
 
 @dataclass
@@ -106,24 +111,28 @@ class Shot:
 @dataclass
 class EyePlan:
     """An eye of a surface: its shots, its part of the source frame (uv) and, for an equirect
-    eye, the viewport of its composite in the surface."""
+    eye, the viewport of its composite in the surface and its omni-directional stereo (``ods``, an
+    :class:`~uwmr.render.ods.Ods`; ``None``: every direction seen from the camera)."""
 
     shots: list
     src_region: tuple = (0.0, 0.0, 1.0, 1.0)
     viewport: tuple | None = None
     index: int = 0
+    ods: object = None
 
 
 @dataclass
 class SurfacePlan:
     """What the surface passes draw: ``camera`` (its view rays), ``size`` (px), the eyes drawn into
-    it, and where the output goes (``out`` framebuffer, ``out_viewport``)."""
+    it, where the output goes (``out`` framebuffer, ``out_viewport``) and a stereo equirect
+    surface's ODS (``ods``: the right eye's; the left eye's pixels negate the baseline)."""
 
     camera: Camera
     size: tuple
     eyes: list = field(default_factory=list)
     out: object = None
     out_viewport: tuple | None = None
+    ods: object = None
 
 
 def source_region(packed: str | None, eye: int = 0) -> tuple:

@@ -105,6 +105,9 @@ def _check(scene: Scene) -> Scene:
     c, o = scene.camera, scene.output
     if any(c.fov_angles):
         _check_fov_angles(c)
+    if c.ods_fade[1] < c.ods_fade[0]:
+        raise ParameterError(f"camera.ods_fade: {c.ods_fade!r} needs start <= end (elevations in degrees, "
+                             "e.g. [60, 90])")
     if c.projection == "equirect":
         want = EQUIRECT_ASPECT[c.stereo]
         if o.width != want * o.height:

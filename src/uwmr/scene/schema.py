@@ -89,6 +89,8 @@ STEREO_OUTPUT = When(lambda s, o: s.camera.stereo != "mono", 'camera.stereo = "m
                      "it separates the eyes of a stereo output")
 NOT_EQUIRECT = When(lambda s, o: s.camera.projection != "equirect", 'camera.projection = "equirect"',
                     "the 360° frame has every direction")
+EQUIRECT = When(lambda s, o: s.camera.projection == "equirect", 'camera.projection = "perspective"',
+                "a perspective stereo pair has two real eyes")
 SWIMS = When(lambda s, o: o.animation != "none", 'objects.{i}.animation = "none"',
              "set objects.{i}.animation=swim to use {them}")
 CLIP_PLAYS = When(lambda s, o: o.clip.strip().lower() != "none", 'objects.{i}.clip = "none"',
@@ -98,8 +100,8 @@ MATCH_MANUAL = When(lambda s, o: s.camera_match.mode == "manual", 'camera_match.
 MATCH_AUTO = When(lambda s, o: s.camera_match.mode == "auto", 'camera_match.mode = "{scene.camera_match.mode}"',
                   "only the auto mode re-estimates")
 ORDER = (NOT_NAIVE, NAIVE, SUN_GIVEN, SUN_DETECTED, SHADOWS, ITM, NOT_MR360, FOG_ON, GODRAYS_ON, PARTICLES_ON,
-         WATER_USED, CAUSTICS_ON, STEREO_SOURCE, STEREO_OUTPUT, MATCH_MANUAL, MATCH_AUTO, NOT_EQUIRECT, SWIMS,
-         CLIP_PLAYS)
+         WATER_USED, CAUSTICS_ON, STEREO_SOURCE, STEREO_OUTPUT, MATCH_MANUAL, MATCH_AUTO, NOT_EQUIRECT,
+         EQUIRECT, SWIMS, CLIP_PLAYS)
 UNDERWATER = (NOT_NAIVE, NOT_MR360)
 
 
@@ -132,6 +134,10 @@ class CameraParams:
                         choices=STEREO_LAYOUTS)
     ipd: float = param(0.064, "distance between the eyes for stereo output", unit="m", lo=0.0, hi=1.0,
                        when=(STEREO_OUTPUT,))
+    ods_fade: list = param([60.0, 90.0], "stereo 360° (omni-directional): exact below the first "
+                           "elevation, the eyes' baseline faded by a smooth step to 0 at the second, "
+                           "so looking up or down has no swirl", unit="deg", lo=0.0, hi=90.0, length=2,
+                           when=(STEREO_OUTPUT, EQUIRECT))
     # A headset eye's view (what `uwmr xr --record` writes per eye), for a still of it.
     fov_angles: list = param([0.0, 0.0, 0.0, 0.0], "all 0 uses yaw/pitch/fov; else a headset eye's "
                              "asymmetric field of view [left, right, up, down] as OpenXR's XrFovf "

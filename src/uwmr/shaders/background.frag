@@ -8,6 +8,7 @@
 #ifdef EQUIRECT
 #include "lib/equirect.glsl"
 #include "lib/cube_layers.glsl"
+#include "lib/ods.glsl"
 uniform vec2 u_out_size;        // the whole output (both eyes), px
 #endif
 uniform vec4 u_src_region;      // this eye's part of the source frame: offset.xy, scale.zw (uv)
@@ -39,6 +40,7 @@ void main() {
     vec3 d = equirect_dir(e);
     vec2 uv = u_src_region.xy + e * u_src_region.zw;
     vec2 dx = dFdx(uv), dy = dFdy(uv);
+    vec3 o = ods_origin(d, u_ods_half);  // this direction's eye (the camera for a mono image)
 #else
     vec3 d = view_dir(v_ndc);
     vec2 e = dir_to_equirect(d);
@@ -58,12 +60,13 @@ void main() {
     vec3 c = textureLod(u_video, uv, 0.0).rgb;
 #endif
 #ifndef EQUIRECT
+    vec3 o = vec3(0.0);  // the ground rays start at the 360° camera's centre, as they always have
     f_plain = vec4(c, 1.0);
 #endif
 
 #if SHADOWS_ON == 1
     if (d.y < -1e-4) {
-        vec3 ground = d * (u_ground_height / d.y);
+        vec3 ground = o + d * ((u_ground_height - o.y) / d.y);
         float cos_sun = max(u_sun_dir.y, 0.0);
         vec3 e_amb = u_ground_ambient;  // sh_irradiance(+y) * ambient, once on the CPU
         vec3 e_sun = u_sun_irradiance * cos_sun;
@@ -72,7 +75,7 @@ void main() {
         float strength = u_shadow_strength;
         // A shadow far away is inside the same fog as the object that casts it.
 #if FOG_ON == 1
-        strength *= 1.0 - fog_amount(length(ground));
+        strength *= 1.0 - fog_amount(length(ground - o));
 #endif
         c *= mix(vec3(1.0), ratio, strength);
     }

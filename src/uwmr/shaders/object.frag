@@ -15,6 +15,12 @@ in vec4 v_color;   // glTF COLOR_0 (linear), multiplies the base colour
 out vec4 f_color;
 
 uniform vec3 u_cam_pos;
+#if ODS == 1
+in vec3 v_eye;     // the ODS eye of this point (an equirect stereo eye)
+#define EYE_POS v_eye
+#else
+#define EYE_POS u_cam_pos
+#endif
 uniform vec4 u_base_color;
 uniform float u_metallic, u_roughness;
 uniform sampler2D u_base_tex, u_mr_tex, u_normal_tex;
@@ -24,7 +30,7 @@ uniform float u_alpha_cutoff;
 uniform vec3 u_emissive;            // glTF emissiveFactor (linear), light the surface gives off
 uniform sampler2D u_emissive_tex;   // sRGB, multiplies u_emissive (EMISSIVE_TEX)
 // Compile-time flags (uwmr.gl.shaders.Variants): NAIVE, CAUSTICS_ON, FOG_ON, SHADOWS_ON,
-// EMISSIVE_TEX, SKINNED and VERTEX_COLORS (the vertex stage).
+// EMISSIVE_TEX, SKINNED, VERTEX_COLORS and ODS (the vertex stage).
 uniform float u_naive_ambient;
 uniform sampler2D u_specular;   // radiance of the frame (linear, with mips) for glossy reflections
 uniform float u_specular_lods;
@@ -69,7 +75,7 @@ void main() {
     rough = clamp(rough, 0.03, 1.0);
 
     vec3 n = normalize(v_normal);
-    vec3 v = normalize(u_cam_pos - v_world);
+    vec3 v = normalize(EYE_POS - v_world);
     if (!gl_FrontFacing) n = -n;  // double-sided materials show their back faces lit correctly
     if (u_has_normal_tex == 1) {
         vec3 t = normalize(v_tangent.xyz - n * dot(n, v_tangent.xyz));
@@ -118,7 +124,7 @@ void main() {
     }
     color += emissive;
 #if FOG_ON == 1
-    color = apply_fog(color, v_world - u_cam_pos);  // lib/fog.glsl
+    color = apply_fog(color, v_world - EYE_POS);  // lib/fog.glsl
 #endif
     f_color = vec4(color, 1.0);
 }

@@ -3,6 +3,9 @@
 // Position, fade and hash are uwmr.render.particles.particle_state line for line: keep them equal.
 #include "lib/common.glsl"
 #include "lib/lighting.glsl"
+#if ODS == 1
+#include "lib/ods.glsl"
+#endif
 
 uniform mat4 u_view_proj;
 uniform vec3 u_cam_pos;      // centre of the spawn box (the camera, the origin)
@@ -66,6 +69,9 @@ void main() {
     float s_fade = sin(PI * age);
     float alpha = s_fade * s_fade;  // 0 at birth and death: the rebirth jump is invisible
 
+#if ODS == 1
+    pos -= ods_eye(pos - u_cam_pos);  // an equirect stereo eye: where its own ODS ray sees it
+#endif
     vec4 clip = u_view_proj * vec4(pos, 1.0);
     if (alpha <= 0.0 || clip.w <= 0.0) {
         gl_Position = vec4(2.0, 2.0, 2.0, 1.0);  // all six corners equal: nothing is rasterised

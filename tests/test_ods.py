@@ -1,0 +1,116 @@
+"""Stereo 360° output is omni-directional stereo (issue 25): the numpy reference against the ODS
+geometry, and a field of small spheres at every 15° of azimuth (every cube seam among them) and
+elevations -60..80 whose disparity between the eyes is 2 asin(f · ipd / 2r) and whose area is the
+same everywhere (nothing cut at the seams).
+
+The field is rendered once at 1536x1536 top-bottom with ipd = 0.12 m (tests/ods_field.py). The
+precision: the cube faces are rasterised without antialiasing (a face pixel is 90°/384 = 0.23° at
+this size), so a sphere's centroid is good to ~0.03° of true angle and its area to ~2 %; the
+smallest disparity in the field, 3.4° at 4 m on the equator (0.25° of true angle at 80° elevation,
+faded), makes the 5 % check ≥ 1.8x the measured error (worst 2.8 % disparity, 3.1 % area, in the
+figures of docs/PERFORMANCE.md). At 1024 px the same field's worst sphere was 9 % off: too coarse.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uwmr import api
+from uwmr.errors import ParameterError
+from uwmr.render.ods import Ods, disparity, fade, ods_eye, ods_origin
+from uwmr.scene import apply_override
+
+from .ods_field import direction, eyes, field_scene, measure, placements, solid_angle
+
+IPD = 0.12
+WIDTH = 1536
+
+
+def test_the_reference_eye_sees_each_point_along_its_own_ods_ray():
+    """For random points: the left eye's e(p) is on the circle of radius ipd/2, at right angles to
+    the ray p − e (tangent), on its left; the ray's direction has azimuth φ + asin(ipd / 2r), and
+    the per-pixel origin of that direction is e again."""
+    rng = np.random.default_rng(3)
+    p = rng.normal(size=(200, 3)) * 3.0
+    p[:, 1] *= 0.3  # below the fade, mostly
+    r = np.hypot(p[:, 0], p[:, 2])
+    keep = (r > 0.2) & (np.abs(np.arctan2(p[:, 1], r)) < math.radians(59.0))
+    p, r = p[keep], r[keep]
+    for half, sign in ((-0.05, 1.0), (0.05, -1.0)):
+        e = ods_eye(p, Ods(half))
+        ray = p - e
+        np.testing.assert_allclose(np.hypot(e[:, 0], e[:, 2]), 0.05, rtol=1e-9)
+        np.testing.assert_allclose(e[:, 1], 0.0)
+        np.testing.assert_allclose((e[:, [0, 2]] * ray[:, [0, 2]]).sum(-1), 0.0, atol=1e-9)
+        right = np.stack([-ray[:, 2], np.zeros(len(p)), ray[:, 0]], -1)
+        assert np.all(np.sign((e * right).sum(-1)) == -sign)  # the left eye on the ray's left
+        phi_p, phi = np.arctan2(p[:, 0], -p[:, 2]), np.arctan2(ray[:, 0], -ray[:, 2])
+        want = sign * np.arcsin(0.05 / r)
+        np.testing.assert_allclose((phi - phi_p + np.pi) % (2 * np.pi) - np.pi, want, atol=1e-9)
+        d = ray / np.linalg.norm(ray, axis=1, keepdims=True)
+        np.testing.assert_allclose(ods_origin(d, half), e, atol=1e-9)
+    np.testing.assert_allclose(disparity(p, 0.1), 2 * np.arcsin(0.05 / r))
+
+
+def test_the_pole_fade_is_a_smooth_step_from_start_to_end():
+    el = np.radians([0.0, 59.9, 60.0, 67.5, 75.0, 82.5, 90.0, -75.0])
+    np.testing.assert_allclose(fade(el, 60.0, 90.0), [1, 1, 1, 0.84375, 0.5, 0.15625, 0, 0.5], atol=1e-6)
+    p = np.array([direction(0.0, 75.0) * 2.0])
+    r = 2.0 * math.cos(math.radians(75.0))
+    np.testing.assert_allclose(disparity(p, 0.064), 2 * np.arcsin(0.5 * 0.032 / r))
+
+
+def test_ods_fade_needs_start_before_end(tmp_path):
+    scene = api.build_scene(overrides=["camera.projection=equirect", 'camera.stereo="top-bottom"'])
+    with pytest.raises(ParameterError, match=r"camera\.ods_fade: .*start <= end"):
+        apply_override(scene, "camera.ods_fade=[80, 70]")
+    apply_override(scene, "camera.ods_fade=[70, 70]")  # a hard cut at 70° is allowed
+
+
+@pytest.fixture(scope="module")
+def field(ctx, tmp_path_factory):
+    """The sphere field's two eyes, each sphere's measured centroid offset and solid angle."""
+    tmp = tmp_path_factory.mktemp("ods_field")
+    places = placements()
+    img = api.render_still(field_scene(tmp, WIDTH, places, ipd=IPD), None, ctx=ctx)
+    left, right = eyes(img)
+    full = float(np.percentile(left[left > 0.05], 99))  # a fully covered pixel (flat naive shading)
+    p = np.array([direction(a, e) * d for a, e, d, _ in places])
+    want = disparity(p, IPD)
+    ml, mr = measure(left, places, full, want / 2), measure(right, places, full, -want / 2)
+    return places, want, ml, mr
+
+
+def test_every_sphere_has_the_ods_disparity_and_the_fade_above_60_degrees(field):
+    """Left minus right azimuth of each sphere's centroid within 5 % of 2 asin(f · ipd / 2r) —
+    f = 1 up to 60°, the smooth step above — at every azimuth, elevation and distance."""
+    places, want, ml, mr = field
+    got = ml[:, 0] - mr[:, 0]
+    rel = got / want - 1.0
+    worst = int(np.argmax(np.abs(rel)))
+    assert np.abs(rel).max() < 0.05, (places[worst], math.degrees(got[worst]), math.degrees(want[worst]))
+    # The field covers what the issue asks: every cube seam, -60..60 and the fade, three distances.
+    az = {a % 360 for a, e, _, _ in places if abs(e) <= 45}
+    assert {45, 135, 225, 315} <= az and len(az) == 24
+    assert {e for _, e, _, _ in places} >= {-60, 0, 60, 70, 80}
+    assert len({d for _, _, d, _ in places}) == 3
+    faded = [i for i, (_, e, _, _) in enumerate(places) if abs(e) > 60]
+    unfaded = 2 * np.arcsin(IPD / 2 / np.array([places[i][2] * math.cos(math.radians(places[i][1]))
+                                                  for i in faded]))
+    assert np.all(got[faded] < 0.9 * unfaded)  # the fade is there (f ≤ 0.74 above 70°)
+
+
+def test_no_sphere_is_cut_at_any_azimuth(field):
+    """Each sphere's solid angle in each eye (over its own 2π(1 − cos ρ)) within 5 % of the mean
+    of the spheres at the face centres (0°, 90°, 180°, -90° on the equator)."""
+    places, _, ml, mr = field
+    sa = solid_angle(places)
+    centre = [i for i, (a, e, _, _) in enumerate(places) if e == 0 and a % 90 == 0]
+    ref = np.mean(np.concatenate([ml[centre, 1], mr[centre, 1]]) / np.concatenate([sa[centre]] * 2))
+    for name, m in (("left", ml), ("right", mr)):
+        ratio = m[:, 1] / sa / ref
+        worst = int(np.argmax(np.abs(ratio - 1)))
+        assert np.abs(ratio - 1).max() < 0.05, (name, places[worst], ratio[worst])
