@@ -148,12 +148,18 @@ def test_three_workers_give_the_frames_of_one_process(ctx, runtime, tmp_path, vi
 
 
 def test_equirect_stereo_export_with_audio_and_metadata(ctx, runtime, tmp_path, video):
+    """Omni-directional stereo (a wide ipd and a pole fade, so the eyes differ by whole pixels) split
+    over Ray gives the one process's frames."""
     from uwmr.video.spherical import read_spherical
+
+    from .distributed_util import decoded
     scene = scene_for(video, "camera.projection=equirect", 'camera.stereo="top-bottom"',
-                      "video.start=0.2", size="128x128")
+                      "video.start=0.2", "camera.ipd=0.3", "camera.ods_fade=[30, 80]", size="128x128")
     one = api.render_video(scene, tmp_path / "one.mp4", frames=12, ctx=ctx)
     split = api.render_video(scene, tmp_path / "split.mp4", frames=12, workers=3, chunk_frames=4)
     assert max_difference(one, split) <= 1
+    first = decoded(one)[0].astype(int)
+    assert np.abs(first[:64] - first[64:]).max() > 40  # the eyes see the fish from their own sides
     assert read_spherical(split) == read_spherical(one)
     assert read_spherical(split)["v2"]["stereo_mode"] == "top-bottom"
     # The audio from video.start, once: as long as the video, as in the one-process render.

@@ -286,16 +286,16 @@ def test_top_cube_face_puts_objects_at_their_azimuths(ctx, tmp_path):
 
 
 def test_each_stereo_eye_sees_a_near_object_from_its_own_side(ctx, tmp_path):
-    """camera.ipd = 0.3 m, a ball 1.2 m straight ahead: the left eye (at −ipd/2 along the face's
-    right vector) sees it atan(0.15 / 1.2) = 7.1° right of centre, the right eye as far left —
-    each eye measured alone, in a left-right equirect."""
+    """camera.ipd = 0.3 m, a ball 1.2 m straight ahead: the left eye (its ODS ray tangent to the
+    circle of radius ipd/2, on the left) sees it asin(0.15 / 1.2) = 7.2° right of centre, the right
+    eye as far left — each eye measured alone, in a left-right equirect."""
     w, h = 768, 192  # each eye 384x192
     model = sphere_model(tmp_path / "ball.glb", radius=0.12, color=(250, 250, 250, 255))
     scene = _equirect(tmp_path, [ObjectParams(model=str(model), position=[0.0, 0.0, -1.2])], (w // 2, h),
                       out_width=w, stereo="left-right", ipd=0.3)
     img = api.render_still(scene, None, ctx=ctx)[..., :3].astype(int)
     src = np.asarray(Image.open(tmp_path / "env.png").convert("RGB")).astype(int)
-    want = math.degrees(math.atan2(0.15, 1.2))
+    want = math.degrees(math.asin(0.15 / 1.2))
     for eye, sign in ((img[:, : w // 2], 1.0), (img[:, w // 2:], -1.0)):
         mask = np.abs(eye - src).max(-1) > 30
         d = equirect_directions(w // 2, h)[mask].mean(0)

@@ -114,3 +114,21 @@ def test_no_sphere_is_cut_at_any_azimuth(field):
         ratio = m[:, 1] / sa / ref
         worst = int(np.argmax(np.abs(ratio - 1)))
         assert np.abs(ratio - 1).max() < 0.05, (name, places[worst], ratio[worst])
+
+
+def test_ods_fade_sets_where_the_baseline_fades(ctx, tmp_path):
+    """camera.ods_fade = [20, 50] (not the default): a sphere on the equator keeps the full ODS
+    disparity, one at 35° half of it (the smooth step's middle), one at 55° none (under 5 % of the
+    unfaded value); 1024x1024 top-bottom, ipd 0.12 m, spheres 1.5 m away."""
+    rad = math.radians(4.0)
+    places = [(0.0, 0.0, 1.5, rad), (90.0, 35.0, 1.5, rad), (-90.0, 55.0, 1.5, rad)]
+    img = api.render_still(field_scene(tmp_path, 1024, places, ipd=IPD, ods_fade=[20.0, 50.0]), None, ctx=ctx)
+    left, right = eyes(img)
+    full = float(np.percentile(left[left > 0.05], 99))
+    p = np.array([direction(a, e) * d for a, e, d, _ in places])
+    unfaded = disparity(p, IPD, (90.0, 90.0))
+    want = disparity(p, IPD, (20.0, 50.0))
+    np.testing.assert_allclose(want / unfaded, [1.0, 0.5, 0.0], atol=2e-3)  # asin is ~linear here
+    got = measure(left, places, full, want / 2)[:, 0] - measure(right, places, full, -want / 2)[:, 0]
+    assert abs(got[0] / want[0] - 1) < 0.05 and abs(got[1] / want[1] - 1) < 0.05, np.degrees(got)
+    assert abs(got[2]) < 0.05 * unfaded[2], np.degrees(got)

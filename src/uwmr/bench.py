@@ -165,9 +165,10 @@ def bench_frame() -> np.ndarray:
     return np.concatenate([rgb, np.full(rgb.shape[:2] + (1,), 255, np.uint8)], axis=2)
 
 
-def bench_scene(size: str, models: int, grid: int, triangles: int):
-    """The demo's look with ``models`` bench fish swimming in front of the camera."""
-    scene = build_scene(size=size)
+def bench_scene(size: str, models: int, grid: int, triangles: int, overrides=()):
+    """The demo's look with ``models`` bench fish swimming in front of the camera (``overrides``:
+    ``section.key=value`` strings, e.g. an equirect stereo view)."""
+    scene = build_scene(size=size, overrides=list(overrides))
     apply_override(scene, f"caustics.grid={int(grid)}")
     # The scene as asked: the software budget would cap the grid (the export run keeps "auto").
     apply_override(scene, 'output.quality="full"')
@@ -210,15 +211,16 @@ def _time_scene(ctx, scene, objects, model, image, frames: int, warmup: int) -> 
 
 def run_bench(size: str = "1280x720", frames: int = 10, warmup: int = 2, grids=(256, 128),
               models=(4, 20), triangles: int = 14000, export: bool = False,
-              export_frames: int = 90) -> dict:
-    """Time the bench scene once per (model count, caustic grid); a JSON-ready dict."""
+              export_frames: int = 90, overrides=()) -> dict:
+    """Time the bench scene once per (model count, caustic grid); a JSON-ready dict
+    (``overrides``: ``section.key=value`` strings for the scene, e.g. its projection)."""
     ctx = create_context()
     model = bench_model(triangles)
     image = bench_frame()
     runs = []
     for n in models:
         for grid in grids:
-            scene, objects = bench_scene(size, n, grid, triangles)
+            scene, objects = bench_scene(size, n, grid, triangles, overrides)
             run = _time_scene(ctx, scene, objects, model, image, frames, warmup)
             run.update(models=int(n), caustic_grid=int(grid), triangles_per_model=model.triangle_count)
             runs.append(run)
@@ -230,6 +232,7 @@ def run_bench(size: str = "1280x720", frames: int = 10, warmup: int = 2, grids=(
         "height": h,
         "triangles_per_model": model.triangle_count,
         "frames": frames,
+        "view": list(overrides),
         "runs": runs,
         "paper_table1_ms": PAPER_TABLE1,
     }

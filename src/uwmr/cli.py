@@ -281,8 +281,10 @@ def cmd_bench(args) -> int:
         return _bench_skinning(args)
     if args.workers is not None:
         return _bench_workers(args, _int_list(args.workers, "--workers"))
+    view = [f"camera.{k}={v}" for k, v in (("projection", args.projection), ("stereo", args.stereo)) if v]
     result = run_bench(size=args.size, frames=args.frames, grids=grids, models=models,
-                       triangles=args.triangles, export=args.export, export_frames=args.export_frames)
+                       triangles=args.triangles, export=args.export, export_frames=args.export_frames,
+                       overrides=view)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

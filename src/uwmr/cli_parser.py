@@ -189,6 +189,11 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
                    help="instead, time a headset session on the simulated runtime (make xr-runtime): "
                         "ms per stereo frame, per-frame and per-eye parts, frames missed, at the "
                         "runtime's eye size and at 1832x1920 (Quest 3)")
+    p.add_argument("--projection", choices=meta("camera.projection")["choices"],
+                   help="time this projection (default perspective); equirect needs a 2:1 --size, or "
+                        "1:1 / 4:1 with --stereo")
+    p.add_argument("--stereo", choices=meta("camera.stereo")["choices"],
+                   help="time stereo output packed this way (equirect: omni-directional stereo)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=commands["bench"], parser=p)
 
