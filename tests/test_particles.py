@@ -121,6 +121,28 @@ def test_gpu_image_matches_numpy_reference(gl, kw):
     assert np.all(img[..., 3] == 0.0)  # alpha untouched
 
 
+def test_an_ods_eye_draws_each_particle_where_its_own_ray_sees_it(gl, monkeypatch):
+    """With an equirect stereo eye's ODS (issue 25) each sprite is drawn at p − e(p), e the eye whose
+    omni-directional-stereo ray reaches p (render/ods.py): the reference image of the moved
+    particles, for either eye; and the eyes differ."""
+    from uwmr.render.ods import Ods, ods_eye
+    radiance = P.ALBEDO * 1.0
+    frame = make_frame(t=123.45, seed=11, yaw=-60.0, pitch=-20.0, count=64)
+    plain = draw(gl, frame)
+    state = P.particle_state
+    images = []
+    for half in (-0.06, 0.06):
+        frame.ods = Ods(half)
+        monkeypatch.setattr(P, "particle_state", lambda p, seed, t: (
+            lambda pos, a: (pos - ods_eye(pos, Ods(half)), a))(*state(p, seed, t)))
+        ref, _, _, _ = reference_image(frame, [radiance] * 3)
+        monkeypatch.setattr(P, "particle_state", state)
+        images.append(draw(gl, frame))
+        assert ref.max() > 0.1
+        np.testing.assert_allclose(images[-1][..., :3], ref, atol=2e-4 * radiance)
+    assert np.abs(images[0] - plain).max() > 0.05 and np.abs(images[0] - images[1]).max() > 0.05
+
+
 def test_render_is_deterministic_and_seeded(gl):
     a = draw(gl, make_frame())
     assert a.max() > 0

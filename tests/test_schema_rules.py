@@ -76,6 +76,12 @@ def test_rules_that_matter():
     assert why_inactive(s, "water.amplitude") == "caustics.enabled = false and godrays.enabled = false"
     s.godrays.enabled = True
     assert is_active(s, "caustics.grid") and not is_active(s, "caustics.intensity")  # the god rays use the map
+    # The pole fade is an omni-directional-stereo parameter: a stereo equirect output's only.
+    assert why_inactive(s, "camera.ods_fade") == 'camera.stereo = "mono"'
+    s.camera.stereo = "top-bottom"
+    assert why_inactive(s, "camera.ods_fade") == 'camera.projection = "perspective"'
+    s.camera.projection = "equirect"
+    assert is_active(s, "camera.ods_fade")
 
 
 def test_the_command_line_takes_its_choices_and_ranges_from_the_schema():

@@ -219,7 +219,7 @@ class ParticlePass:
             if missing:
                 raise RuntimeError(f"particles shader lost uniforms {missing} (unused or misspelt)")
 
-    def _bind(self, frame, prog) -> None:
+    def _bind(self, frame, prog, ods=None) -> None:
         p = frame.scene.particles
         cycle_base, phase = particle_clock(frame.t, p.lifetime)
         width, height = self.ctx.viewport[2:]
@@ -242,8 +242,8 @@ class ParticlePass:
         sh = prog["u_sh"]
         rows = np.asarray(frame.sh9, np.float32).reshape(9, 3)[: sh.array_length]
         sh.write(np.ascontiguousarray(rows).tobytes())
-        if frame.ods is not None:
-            bind_ods(prog, frame.ods)
+        if ods is not None:
+            bind_ods(prog, ods)
 
     def resize(self, size) -> None:
         pass
@@ -276,8 +276,9 @@ class ParticlePass:
         if n <= 0:
             return
         ctx, fbo = self.ctx, self.ctx.fbo
-        prog = self.variants.get(ODS=frame.ods is not None)
-        self._bind(frame, prog)
+        ods = getattr(frame, "ods", None)  # an equirect stereo eye's (a test's frame may have none)
+        prog = self.variants.get(ODS=ods is not None)
+        self._bind(frame, prog, ods)
         ctx.enable(ctx.DEPTH_TEST | ctx.BLEND)
         ctx.depth_func = "<"
         ctx.blend_func = moderngl.ONE, moderngl.ONE

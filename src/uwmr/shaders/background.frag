@@ -40,7 +40,6 @@ void main() {
     vec3 d = equirect_dir(e);
     vec2 uv = u_src_region.xy + e * u_src_region.zw;
     vec2 dx = dFdx(uv), dy = dFdy(uv);
-    vec3 o = ods_origin(d, u_ods_half);  // this direction's eye (the camera for a mono image)
 #else
     vec3 d = view_dir(v_ndc);
     vec2 e = dir_to_equirect(d);
@@ -60,12 +59,16 @@ void main() {
     vec3 c = textureLod(u_video, uv, 0.0).rgb;
 #endif
 #ifndef EQUIRECT
-    vec3 o = vec3(0.0);  // the ground rays start at the 360° camera's centre, as they always have
     f_plain = vec4(c, 1.0);
 #endif
 
 #if SHADOWS_ON == 1
     if (d.y < -1e-4) {
+#ifdef EQUIRECT
+        vec3 o = ods_origin(d, u_ods_half);  // this direction's eye (the camera for a mono image)
+#else
+        vec3 o = vec3(0.0);  // the ground rays start at the 360° camera's centre, as they always have
+#endif
         vec3 ground = o + d * ((u_ground_height - o.y) / d.y);
         float cos_sun = max(u_sun_dir.y, 0.0);
         vec3 e_amb = u_ground_ambient;  // sh_irradiance(+y) * ambient, once on the CPU

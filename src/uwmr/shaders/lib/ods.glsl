@@ -32,6 +32,6 @@ vec3 ods_eye(vec3 p) {
 // right angles to d's horizontal part (on its left for the left eye).
 vec3 ods_origin(vec3 d, float half_ipd) {
     float rh = length(d.xz);
-    if (rh < 1e-6) return vec3(0.0);
+    if (half_ipd == 0.0 || rh < 1e-6) return vec3(0.0);
     return (half_ipd * ods_fade(atan(d.y, rh)) / rh) * vec3(-d.z, 0.0, d.x);
 }
