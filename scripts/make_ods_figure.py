@@ -39,31 +39,31 @@ def eye_strip(eye: np.ndarray, label: str) -> Image.Image:
     return img
 
 
-def scatter(want, got, els) -> Image.Image:
-    """Measured against the formula (deg), coloured by elevation, the identity and ±5 % lines."""
+def ratio_plot(az, want, got, els) -> Image.Image:
+    """Measured over formula per sphere against its azimuth, coloured by elevation, with the ±5 %
+    band and the cube seams."""
     w, h, m = PANEL_W, 300, 40
     img = Image.new("RGB", (w, h), (20, 20, 24))
     d = ImageDraw.Draw(img)
-    top = max(want.max(), got.max()) * 1.05
+    lo, hi = 0.9, 1.1
 
-    def xy(a, b):
-        return m + a / top * (w - 2 * m), h - m - b / top * (h - 2 * m)
+    def xy(a, r):
+        return m + (a + 180) / 360 * (w - 2 * m), h - m - (r - lo) / (hi - lo) * (h - 2 * m)
 
-    for k, col in ((1.0, (200, 200, 200)), (1.05, (90, 90, 90)), (0.95, (90, 90, 90))):
-        d.line([xy(0, 0), xy(top / max(k, 1), top / max(k, 1) * k)], fill=col)
-    for a, b, e in zip(want, got, els):
-        t = (abs(e) - 0) / 80
-        col = (int(80 + 175 * t), int(200 - 120 * t), int(255 - 200 * t)) if abs(e) <= 60 else (255, 90, 60)
-        x, y = xy(a, b)
+    for a in (-135, -45, 45, 135):
+        d.line([xy(a, lo), xy(a, hi)], fill=(90, 60, 60))
+    for r, col in ((1.0, (200, 200, 200)), (0.95, (110, 110, 110)), (1.05, (110, 110, 110))):
+        d.line([xy(-180, r), xy(180, r)], fill=col)
+        d.text((4, xy(0, r)[1] - 6), f"{r:.2f}", fill=(170, 170, 170))
+    for a, wv, g, e in zip(az, want, got, els):
+        t = min(abs(e), 60) / 60
+        col = (int(60 + 195 * t), int(160 + 60 * t), int(255 - 195 * t)) if abs(e) <= 60 else (255, 70, 60)
+        x, y = xy(((a + 180) % 360) - 180, float(np.clip(g / wv, lo, hi)))
         d.ellipse([x - 2, y - 2, x + 2, y + 2], fill=col)
-    d.text((m, 8), "measured disparity (deg, left - right) against 2 asin(f ipd / 2r); "
-           "blue..yellow: |elevation| 0..60, red: in the pole fade (70, 80)", fill=(230, 230, 230))
-    d.text((w - m - 60, h - m + 8), "formula (deg)", fill=(200, 200, 200))
-    for v in range(0, int(top) + 1, 5):
-        x, y = xy(v, 0)
-        d.text((x - 4, h - m + 4), str(v), fill=(160, 160, 160))
-        x, y = xy(0, v)
-        d.text((8, y - 6), str(v), fill=(160, 160, 160))
+    d.text((m, 8), "measured disparity / 2 asin(f ipd / 2r), per sphere, against its azimuth (-180..180 deg)",
+           fill=(230, 230, 230))
+    d.text((m, 22), "blue..yellow: elevation 0..±60, red: in the pole fade (±70, 80); red lines: cube seams",
+           fill=(200, 200, 200))
     return img
 
 
@@ -92,7 +92,7 @@ def main() -> int:
     fig = Image.new("RGB", (PANEL_W, PANEL_W + 300), (0, 0, 0))
     fig.paste(eye_strip(left, "left eye"), (0, 0))
     fig.paste(eye_strip(right, "right eye (cube seams in red)"), (0, PANEL_W // 2))
-    fig.paste(scatter(np.degrees(want), np.degrees(got), [e for _, e, _, _ in places]), (0, PANEL_W))
+    fig.paste(ratio_plot([a for a, _, _, _ in places], want, got, [e for _, e, _, _ in places]), (0, PANEL_W))
     fig.save(args.out, optimize=True)
     print(f"wrote {args.out}")
     return 0
