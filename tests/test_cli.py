@@ -190,6 +190,24 @@ def test_bench_json_reports_the_table1_rows_per_grid():
     assert result["paper_table1_ms"]["total"] == 0.429
 
 
+def test_bench_times_a_stereo_equirect_view():
+    """--projection/--stereo (issue 25: the ODS before/after at 3840x3840 in docs/PERFORMANCE.md):
+    the equirect composite runs, the perspective background does not; a frame of the wrong shape
+    is one line naming the size."""
+    import json
+    code, out, err = run_cli("bench", "--json", "--frames", "1", "--size", "128x128", "--grids", "16",
+                             "--models", "1", "--triangles", "800", "--projection", "equirect",
+                             "--stereo", "top-bottom")
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["view"] == ["camera.projection=equirect", "camera.stereo=top-bottom"]
+    (run,) = result["runs"]
+    assert run["passes_ms"]["composite"] > 0 and run["passes_ms"]["background"] < run["passes_ms"]["composite"]
+    code, _, err = run_cli("bench", "--frames", "1", "--size", "160x90", "--projection", "equirect",
+                           "--stereo", "top-bottom")
+    assert code == 2 and "output.width/height" in err and len(err.strip().splitlines()) == 1
+
+
 @pytest.mark.parametrize("args, needle", [(["--grids", "a,b"], "--grids"), (["--frames", "0"], "--frames"),
                                           (["--models", "-1"], "--models"), (["--triangles", "5"], "--triangles"),
                                           (["--size", "axb"], "size")])
