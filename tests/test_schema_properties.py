@@ -87,6 +87,8 @@ def finite(lo=None, hi=None, **kw):
 #: A list whose elements constrain each other (camera.fov_angles: left < right, down < up, or all
 #: 0): its in-range values, and its widest valid value for the bounds tests.
 FOV = ("camera", "fov_angles")
+#: camera.ods_fade = [start, end] elevations: start <= end.
+ODS_FADE = ("camera", "ods_fade")
 
 
 def fov_angles(lo, hi):
@@ -101,6 +103,8 @@ def in_range(row, small=False):
     lo, hi, t = meta["lo"], meta["hi"], kind(default)
     if (section, name) == FOV:
         return fov_angles(lo, hi)
+    if (section, name) == ODS_FADE:  # [start, end]: start <= end
+        return st.tuples(finite(lo, hi), finite(lo, hi)).map(sorted)
     if t is bool:
         return st.booleans()
     if t is int and meta["choices"]:  # a number from a few (output.bit_depth)
