@@ -132,3 +132,44 @@ def test_ods_fade_sets_where_the_baseline_fades(ctx, tmp_path):
     got = measure(left, places, full, want / 2)[:, 0] - measure(right, places, full, -want / 2)[:, 0]
     assert abs(got[0] / want[0] - 1) < 0.05 and abs(got[1] / want[1] - 1) < 0.05, np.degrees(got)
     assert abs(got[2]) < 0.05 * unfaded[2], np.degrees(got)
+
+
+def test_the_ground_shadow_has_the_ods_disparity_of_the_ground(ctx, tmp_path):
+    """The composite's ground plane (the objects' shadows) is seen along each pixel's own ODS ray:
+    a sphere's shadow straight below it (sun overhead) shows in each eye at the azimuth of its
+    ground point from that eye, φ ± asin(ipd / 2r), like the objects (not from the camera's centre,
+    which would leave the shadow without depth under a stereo fish)."""
+    from PIL import Image
+
+    from uwmr.analysis.color import srgb_to_linear
+    from uwmr.analysis.equirect import equirect_directions
+    from uwmr.scene import ObjectParams, scene_from_dict
+
+    from .ods_field import field_model
+    Image.fromarray(np.full((64, 128, 3), 128, np.uint8)).save(tmp_path / "grey.png")
+    centre = np.array([0.0, -0.9, -1.5])  # 0.6 m above the ground plane (y = -1.5), 1.5 m ahead
+    az0, el0 = 0.0, math.degrees(math.atan2(centre[1], 1.5))
+    model = field_model(tmp_path / "ball.glb", [(az0, el0, float(np.linalg.norm(centre)), math.radians(6.0))])
+    w = 1024
+    scene = scene_from_dict({"video": {"path": "grey.png"}, "camera_match": {"mode": "off"},
+                             "lighting": {"mode": "mr360", "itm": False, "detect_sun": False,
+                                          "sun_direction": [0.0, 1.0, 0.0], "manual_sun_irradiance": 5.0},
+                             "output": {"width": w, "height": w},
+                             "camera": {"projection": "equirect", "stereo": "top-bottom", "ipd": IPD}},
+                            base_dir=tmp_path)
+    scene.objects = [ObjectParams(model=str(model), position=[0.0, 0.0, 0.0])]
+    img = api.render_still(scene, None, ctx=ctx)[..., :3].astype(float) / 255.0
+    lin = srgb_to_linear(img).mean(-1)
+    bg = float(srgb_to_linear(np.array(128 / 255.0)))
+    d = equirect_directions(w, w // 2)
+    az = np.arctan2(d[..., 0], -d[..., 2])
+    ground = np.array([0.0, -1.5, -1.5])
+    toward = d @ (ground / np.linalg.norm(ground)) > math.cos(math.radians(12.0))
+    ball = d @ (centre / np.linalg.norm(centre)) > math.cos(math.radians(9.0))
+    got = []
+    for eye in (lin[: w // 2], lin[w // 2:]):
+        dark = np.clip(1.0 - eye / bg, 0.0, 1.0) * (toward & ~ball)
+        assert dark.sum() > 20, "the shadow must be in view"
+        got.append(float((dark * az).sum() / dark.sum()))
+    want = 2 * math.asin(IPD / 2 / 1.5)
+    assert got[0] - got[1] == pytest.approx(want, rel=0.05), (math.degrees(got[0] - got[1]), math.degrees(want))
