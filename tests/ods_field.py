@@ -67,14 +67,15 @@ def field_scene(tmp_path, width: int, places=None, stereo: str = "top-bottom", *
     """The sphere field as a ``width``-px-wide equirect ``stereo`` still over a black source."""
     places = placements() if places is None else places
     Image.fromarray(np.zeros((64, 128, 3), np.uint8)).save(tmp_path / "black.png")
-    model = field_model(tmp_path / "field.glb", places)
     height = {"top-bottom": width, "left-right": width // 4, "mono": width // 2}[stereo]
     scene = scene_from_dict({"video": {"path": "black.png"},
                              "lighting": {"mode": "naive", "naive_ambient": 1.0, "itm": False, "shadows": False},
                              "camera_match": {"mode": "off"},
                              "output": {"width": width, "height": height},
                              "camera": {"projection": "equirect", "stereo": stereo, **camera}}, base_dir=tmp_path)
-    scene.objects = [ObjectParams(model=str(model), position=[0.0, 0.0, 0.0])]
+    if places:
+        model = field_model(tmp_path / "field.glb", places)
+        scene.objects = [ObjectParams(model=str(model), position=[0.0, 0.0, 0.0])]
     return scene
 
 

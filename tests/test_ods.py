@@ -173,3 +173,67 @@ def test_the_ground_shadow_has_the_ods_disparity_of_the_ground(ctx, tmp_path):
         got.append(float((dark * az).sum() / dark.sum()))
     want = 2 * math.asin(IPD / 2 / 1.5)
     assert got[0] - got[1] == pytest.approx(want, rel=0.05), (math.degrees(got[0] - got[1]), math.degrees(want))
+
+
+def strip_model(path, r0, r1, y, half_span_deg):
+    """A flat strip at height ``y`` between horizontal distances r0 and r1 (at its ends), reaching
+    ±half_span_deg of azimuth: two long triangles (double-sided, flat white)."""
+    import trimesh
+    a = math.radians(half_span_deg)
+    corners = np.array([[r * math.sin(s * a), y, -r * math.cos(s * a)] for r in (r0, r1) for s in (-1, 1)])
+    mesh = trimesh.Trimesh(corners, [[0, 1, 3], [0, 3, 2]], process=False)
+    mesh.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(
+        baseColorFactor=[250, 250, 250, 255], metallicFactor=0.0, roughnessFactor=1.0, doubleSided=True))
+    mesh.export(path)
+    return corners
+
+
+def strip_coverage(corners, width, height, half_ipd, rows, samples=4):
+    """Numpy reference of the strip in an ODS equirect eye: the share of each pixel (of ``rows``)
+    whose ODS ray (``ods_origin``) hits the flat quadrilateral, ``samples``² rays a pixel."""
+    k = (np.arange(samples) + 0.5) / samples
+    x = (np.arange(width)[:, None] + k[None, :]).ravel() / width
+    y = (rows[:, None] + k[None, :]).ravel() / height
+    phi, theta = 2 * np.pi * (x[None, :] - 0.5), np.pi * (0.5 - y[:, None])
+    d = np.stack(np.broadcast_arrays(np.sin(phi) * np.cos(theta), np.sin(theta), -np.cos(phi) * np.cos(theta)), -1)
+    o = ods_origin(d, half_ipd)
+    quad = corners[[0, 1, 3, 2]][:, [0, 2]]
+    turn = np.sign((quad[1] - quad[0])[0] * (quad[2] - quad[1])[1] - (quad[1] - quad[0])[1] * (quad[2] - quad[1])[0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (corners[0, 1] - o[..., 1]) / d[..., 1]
+        hit = (o + t[..., None] * d)[..., [0, 2]]
+        inside = t > 0
+        for i in range(4):
+            a, b = quad[i], quad[(i + 1) % 4]
+            side = (b[0] - a[0]) * (hit[..., 1] - a[1]) - (b[1] - a[1]) * (hit[..., 0] - a[0])
+            inside &= side * turn > 0
+    return inside.reshape(len(rows), samples, width, samples).mean((1, 3))
+
+
+def test_long_edges_bend_as_ods_bends_them(ctx, tmp_path):
+    """A strip 0.4 m from the vertical axis and 0.5 m above the camera spanning 80° of azimuth in
+    two triangles: ODS turns the eye with each point's azimuth, so its straight edges must bend
+    (moved vertices alone would draw them straight: 0.35° low on average, 0.64° at worst). Each
+    eye's strip against the numpy ray-traced ODS image (ods_origin per ray, 16 rays a pixel): its
+    elevation per column within 0.05° on average, 0.1° mean absolute, 0.25° at worst (a face pixel
+    is 0.35° at 1024 px), and the coverage the same to 3 %."""
+    from uwmr.scene import ObjectParams
+    corners = strip_model(tmp_path / "strip.glb", 0.38, 0.42, 0.5, 40.0)
+    w = 1024
+    scene = field_scene(tmp_path, w, [], ipd=IPD)
+    scene.objects = [ObjectParams(model=str(tmp_path / "strip.glb"), position=[0.0, 0.0, 0.0])]
+    img = api.render_still(scene, None, ctx=ctx)
+    h = w // 2
+    rows = np.arange(int(h * (0.5 - 65 / 180)), int(h * (0.5 - 40 / 180)))
+    el = 90.0 - (rows + 0.5) * 180.0 / h
+    for eye, half in zip(eyes(img), (-IPD / 2, IPD / 2)):
+        got = np.clip(eye[rows] / eye.max(), 0, 1)
+        ref = strip_coverage(corners, w, h, half, rows)
+        cols = np.nonzero(ref.sum(0) > 0.8 * ref.sum(0).max())[0]  # its columns, not its slanted ends
+        assert len(cols) > 100
+        cg = (got[:, cols] * el[:, None]).sum(0) / got[:, cols].sum(0)
+        cr = (ref[:, cols] * el[:, None]).sum(0) / ref[:, cols].sum(0)
+        err = cg - cr  # without the tessellation: -0.35° on average, 0.64° at worst
+        assert abs(err.mean()) < 0.05 and np.abs(err).mean() < 0.1 and np.abs(err).max() < 0.25, (
+            half, err.mean(), np.abs(err).mean(), np.abs(err).max())
+        assert abs(got.sum() / ref.sum() - 1) < 0.03

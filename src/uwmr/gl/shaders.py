@@ -51,11 +51,15 @@ def _numbered(src: str) -> str:
 
 
 def program(ctx: moderngl.Context, vertex: str, fragment: str | None = None,
-            defines: dict | None = None, **kwargs) -> moderngl.Program:
-    """Compile and link a program from shader files; on error raise with the numbered source."""
+            defines: dict | None = None, tess: tuple | None = None, **kwargs) -> moderngl.Program:
+    """Compile and link a program from shader files (``tess``: the tessellation control and
+    evaluation shaders' files); on error raise with the numbered source."""
     sources = {"vertex_shader": compose(vertex, defines)}
     if fragment:
         sources["fragment_shader"] = compose(fragment, defines)
+    if tess:
+        sources["tess_control_shader"] = compose(tess[0], defines)
+        sources["tess_evaluation_shader"] = compose(tess[1], defines)
     try:
         prog = ctx.program(**sources, **kwargs)
     except moderngl.Error as exc:
@@ -84,8 +88,9 @@ class Variants:
     features are compile-time ``#define``s instead, and each combination is its own program.
     """
 
-    def __init__(self, ctx: moderngl.Context, vertex: str, fragment: str, defines: dict | None = None):
-        self.ctx, self.vertex, self.fragment = ctx, vertex, fragment
+    def __init__(self, ctx: moderngl.Context, vertex: str, fragment: str, defines: dict | None = None,
+                 tess: tuple | None = None):
+        self.ctx, self.vertex, self.fragment, self.tess = ctx, vertex, fragment, tess
         self.base = dict(defines or {})
         self._programs: dict = {}
         self._vaos: dict = {}
@@ -94,7 +99,8 @@ class Variants:
         """The program with ``NAME 1`` for each true flag and ``NAME 0`` for each false one."""
         key = tuple(sorted((k, int(bool(v))) for k, v in flags.items()))
         if key not in self._programs:
-            self._programs[key] = program(self.ctx, self.vertex, self.fragment, {**self.base, **dict(key)})
+            self._programs[key] = program(self.ctx, self.vertex, self.fragment, {**self.base, **dict(key)},
+                                          self.tess)
         return self._programs[key]
 
     def fullscreen(self, prog: moderngl.Program):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import moderngl
 import numpy as np
 
 from ..gl import shaders
@@ -241,6 +242,8 @@ class ObjectPass:
     def __init__(self, ctx):
         self.ctx = ctx
         self.variants = shaders.Variants(ctx, "object.vert", "object.frag")
+        # An equirect stereo eye's: long edges split, each point moved to its ODS ray (render/ods.py).
+        self.ods_variants = shaders.Variants(ctx, "object.vert", "object.frag", tess=("object.tesc", "object.tese"))
 
     def resize(self, size) -> None:
         pass
@@ -252,7 +255,7 @@ class ObjectPass:
         """The variant for this frame and ``flags`` (per draw and primitive), with the frame's
         uniforms set the first time it is used in this pass."""
         naive = frame.scene.lighting.mode == "naive"
-        p = self.variants.get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
+        p = (self.ods_variants if frame.ods is not None else self.variants).get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
                               FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
                               SOFT_SHADOWS=frame.soft_shadows, ODS=frame.ods is not None, **flags)
         if p.glo not in bound:
@@ -280,6 +283,7 @@ class ObjectPass:
         targets.shadow_depth.use(Unit.SHADOW_MAP)
         targets.specular.use(Unit.SPECULAR)
         bound: set = set()
+        mode = moderngl.PATCHES if frame.ods is not None else moderngl.TRIANGLES  # object.tesc's patches
         for draw in frame.draws:
             placed = set()  # the programs this draw's placement is bound on
             for k, prim in enumerate(draw.gpu.primitives):
@@ -310,11 +314,12 @@ class ObjectPass:
                     ctx.disable(ctx.CULL_FACE)
                 else:
                     ctx.enable(ctx.CULL_FACE)
-                draw.vao(ctx, p, k).render()
+                draw.vao(ctx, p, k).render(mode)
         ctx.disable(ctx.CULL_FACE)
 
     def release(self):
         self.variants.release()
+        self.ods_variants.release()
 
 
 class OutputPass:

@@ -1,11 +1,8 @@
 // Objects: model -> world (skinned, undulated); outputs world position and tangent frame.
 #include "lib/common.glsl"
 #include "lib/object_vertex.glsl"
-#if ODS == 1
-#include "lib/ods.glsl"
-uniform vec3 u_cam_pos;
-out vec3 v_eye;    // the omni-directional-stereo eye that sees this vertex (lib/ods.glsl)
-#endif
+// ODS 1 (an equirect stereo eye): the world position goes on to object.tesc / object.tese, which
+// split long edges and draw each point where its own omni-directional-stereo ray sees it.
 
 in vec3 in_pos;
 in vec3 in_normal;
@@ -35,10 +32,7 @@ void main() {
     v_color = in_color;
 #endif
 #if ODS == 1
-    // Drawn where its own ODS ray sees it: the same moved vertex in every cube face (no seams).
-    vec3 e = ods_eye(w.xyz - u_cam_pos);
-    v_eye = u_cam_pos + e;
-    gl_Position = u_view_proj * vec4(w.xyz - e, 1.0);
+    gl_Position = w;  // projected in object.tese
 #else
     gl_Position = u_view_proj * w;
 #endif
