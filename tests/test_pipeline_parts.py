@@ -42,7 +42,9 @@ def test_every_shipped_shader_compiles(ctx):
         shaders.program(ctx, vert, frag).release()
     # An equirect stereo eye's objects: tessellated (ODS 1), skinned and with vertex colours too.
     for flags in ({"ODS": 1}, {"ODS": 1, "SKINNED": 1, "VERTEX_COLORS": 1, "EMISSIVE_TEX": 1}):
-        shaders.program(ctx, "object.vert", "object.frag", flags, ("object.tesc", "object.tese")).release()
+        shaders.program(ctx, "object.vert", "object.frag", flags).release()
+        shaders.program(ctx, "object.vert", "object.frag", {**flags, "TESS": 1},
+                        ("object.tesc", "object.tese")).release()
 
 
 def test_euler_xyz_applies_x_then_y_then_z():

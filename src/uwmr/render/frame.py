@@ -35,6 +35,14 @@ class Draw:
     def skinned(self) -> bool:
         return self.skin is not None
 
+    def bounding_sphere(self, grow: float = 1.25) -> tuple:
+        """(centre, radius) (m, world) around the object in any pose of its clip, grown for its
+        undulation and skinning."""
+        b = self.gpu.model.clip_bounds(self.clip)
+        m = self.pose.model_matrix
+        c = m[:3, :3] @ ((b[0] + b[1]) / 2) + m[:3, 3]
+        return c, grow * 0.5 * float(np.linalg.norm(b[1] - b[0])) * self.pose.scale
+
     def bind_object(self, prog) -> None:
         m = self.pose.model_matrix
         set_uniform(prog, "u_model", m)

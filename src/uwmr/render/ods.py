@@ -76,6 +76,18 @@ def disparity(p, ipd: float, fade_deg=(60.0, 90.0)) -> np.ndarray:
     return 2.0 * np.arcsin(np.minimum(f * ipd / 2.0 / r, 1.0))
 
 
+#: An object whose bounding sphere comes within this horizontal distance (m) of the camera's
+#: vertical axis has its edges split in an ODS eye (shaders/object.tesc): unsplit, a 0.5 m fish's
+#: edges bend by ≤ 0.07° beyond it (benchmarks/ods_edge_error.py; a 3840-px pixel is 0.094°), by
+#: up to 0.43° nearer. Tessellating costs ~7x the object pass on llvmpipe, so only there.
+NEAR_AXIS = 0.5
+
+
+def near_axis(centre, radius: float) -> bool:
+    """Whether an object (bounding sphere) comes within :data:`NEAR_AXIS` of the vertical axis."""
+    return math.hypot(float(centre[0]), float(centre[2])) - float(radius) < NEAR_AXIS
+
+
 def bind_ods(prog, ods: Ods | None) -> None:
     """Uniforms of ``lib/ods.glsl`` (``None``: no stereo, every ray from the camera)."""
     set_uniform(prog, "u_ods_half", float(ods.half) if ods is not None else 0.0)

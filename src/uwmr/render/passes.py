@@ -15,7 +15,7 @@ import numpy as np
 from ..gl import shaders
 from ..gl.utils import LINEAR, set_uniform
 from .camera import look_at
-from .ods import bind_ods
+from .ods import bind_ods, near_axis
 from .units import Unit
 
 #: When the schedule runs a pass: once per frame (before any camera), for each camera of a view,
@@ -243,7 +243,8 @@ class ObjectPass:
         self.ctx = ctx
         self.variants = shaders.Variants(ctx, "object.vert", "object.frag")
         # An equirect stereo eye's: long edges split, each point moved to its ODS ray (render/ods.py).
-        self.ods_variants = shaders.Variants(ctx, "object.vert", "object.frag", tess=("object.tesc", "object.tese"))
+        self.ods_variants = shaders.Variants(ctx, "object.vert", "object.frag", {"TESS": 1},
+                                             tess=("object.tesc", "object.tese"))
 
     def resize(self, size) -> None:
         pass
@@ -251,11 +252,11 @@ class ObjectPass:
     def enabled(self, frame) -> bool:
         return True
 
-    def _program(self, frame, bound: set, **flags):
+    def _program(self, frame, bound: set, split: bool = False, **flags):
         """The variant for this frame and ``flags`` (per draw and primitive), with the frame's
         uniforms set the first time it is used in this pass."""
         naive = frame.scene.lighting.mode == "naive"
-        p = (self.ods_variants if frame.ods is not None else self.variants).get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
+        p = (self.ods_variants if split else self.variants).get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
                               FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
                               SOFT_SHADOWS=frame.soft_shadows, ODS=frame.ods is not None, **flags)
         if p.glo not in bound:
@@ -283,12 +284,14 @@ class ObjectPass:
         targets.shadow_depth.use(Unit.SHADOW_MAP)
         targets.specular.use(Unit.SPECULAR)
         bound: set = set()
-        mode = moderngl.PATCHES if frame.ods is not None else moderngl.TRIANGLES  # object.tesc's patches
         for draw in frame.draws:
+            # An ODS eye splits the long edges of an object near the vertical axis (render/ods.py).
+            split = frame.ods is not None and near_axis(*draw.bounding_sphere())
+            mode = moderngl.PATCHES if split else moderngl.TRIANGLES  # object.tesc's patches
             placed = set()  # the programs this draw's placement is bound on
             for k, prim in enumerate(draw.gpu.primitives):
                 m = prim.material
-                p = self._program(frame, bound, SKINNED=draw.skinned,
+                p = self._program(frame, bound, split, SKINNED=draw.skinned,
                                   VERTEX_COLORS=prim.color_vbo is not None,
                                   EMISSIVE_TEX=prim.emissive_tex is not None)
                 if p.glo not in placed:

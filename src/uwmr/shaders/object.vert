@@ -1,8 +1,14 @@
 // Objects: model -> world (skinned, undulated); outputs world position and tangent frame.
 #include "lib/common.glsl"
 #include "lib/object_vertex.glsl"
-// ODS 1 (an equirect stereo eye): the world position goes on to object.tesc / object.tese, which
-// split long edges and draw each point where its own omni-directional-stereo ray sees it.
+// ODS 1 (an equirect stereo eye): each vertex drawn where its own omni-directional-stereo ray sees
+// it (lib/ods.glsl); with TESS 1 (an object near the vertical axis) the world position goes on to
+// object.tesc / object.tese instead, which split long edges and move every point of the pieces.
+#if ODS == 1 && TESS != 1
+#include "lib/ods.glsl"
+uniform vec3 u_cam_pos;
+out vec3 v_eye;    // the ODS eye that sees this vertex
+#endif
 
 in vec3 in_pos;
 in vec3 in_normal;
@@ -31,8 +37,13 @@ void main() {
 #if VERTEX_COLORS == 1
     v_color = in_color;
 #endif
-#if ODS == 1
+#if TESS == 1
     gl_Position = w;  // projected in object.tese
+#elif ODS == 1
+    // The same moved vertex in every cube face (no seams).
+    vec3 e = ods_eye(w.xyz - u_cam_pos);
+    v_eye = u_cam_pos + e;
+    gl_Position = u_view_proj * vec4(w.xyz - e, 1.0);
 #else
     gl_Position = u_view_proj * w;
 #endif
