@@ -242,7 +242,8 @@ class ObjectPass:
     def __init__(self, ctx):
         self.ctx = ctx
         self.variants = shaders.Variants(ctx, "object.vert", "object.frag")
-        # An equirect stereo eye's: long edges split, each point moved to its ODS ray (render/ods.py).
+        # An object near the vertical axis in an equirect stereo eye: its long edges split and every
+        # point moved to its ODS ray (render/ods.py near_axis, shaders/object.tesc and .tese).
         self.ods_variants = shaders.Variants(ctx, "object.vert", "object.frag", {"TESS": 1},
                                              tess=("object.tesc", "object.tese"))
 
@@ -253,12 +254,13 @@ class ObjectPass:
         return True
 
     def _program(self, frame, bound: set, split: bool = False, **flags):
-        """The variant for this frame and ``flags`` (per draw and primitive), with the frame's
-        uniforms set the first time it is used in this pass."""
+        """The variant for this frame and ``flags`` (per draw and primitive; ``split``: the
+        tessellated one), with the frame's uniforms set the first time it is used in this pass."""
         naive = frame.scene.lighting.mode == "naive"
-        p = (self.ods_variants if split else self.variants).get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
-                              FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
-                              SOFT_SHADOWS=frame.soft_shadows, ODS=frame.ods is not None, **flags)
+        variants = self.ods_variants if split else self.variants
+        p = variants.get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
+                         FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
+                         SOFT_SHADOWS=frame.soft_shadows, ODS=frame.ods is not None, **flags)
         if p.glo not in bound:
             bound.add(p.glo)
             if frame.ods is not None:  # an equirect stereo eye: each vertex from its own eye
