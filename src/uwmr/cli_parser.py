@@ -216,6 +216,11 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
     p.add_argument("--video", type=Path, metavar="PATH",
                    help="with --live or --xr: the video to play (default: the bench's 3840x1920 "
                         "video for --live, the demo photo for --xr)")
+    p.add_argument("--projection", choices=meta("camera.projection")["choices"],
+                   help="time this projection (default perspective); equirect needs a 2:1 --size, or "
+                        "1:1 / 4:1 with --stereo")
+    p.add_argument("--stereo", choices=meta("camera.stereo")["choices"],
+                   help="time stereo output packed this way (equirect: omni-directional stereo)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=commands["bench"], parser=p)
 

@@ -35,6 +35,14 @@ class Draw:
     def skinned(self) -> bool:
         return self.skin is not None
 
+    def bounding_sphere(self, grow: float = 1.25) -> tuple:
+        """(centre, radius) (m, world) around the object in any pose of its clip, grown for its
+        undulation and skinning."""
+        b = self.gpu.model.clip_bounds(self.clip)
+        m = self.pose.model_matrix
+        c = m[:3, :3] @ ((b[0] + b[1]) / 2) + m[:3, 3]
+        return c, grow * 0.5 * float(np.linalg.norm(b[1] - b[0])) * self.pose.scale
+
     def bind_object(self, prog) -> None:
         m = self.pose.model_matrix
         set_uniform(prog, "u_model", m)
@@ -95,7 +103,7 @@ class Effects:
 class Frame:
     """Everything the passes read for one output frame (the scene within the software budget).
 
-    The per-camera fields (``camera``, ``src_region``, ``projection``) are set by the schedule for
+    The per-camera fields (``camera``, ``src_region``, ``projection``, ``ods``) are set by the schedule for
     each camera it draws through (``dataclasses.replace``: the rest is shared)."""
 
     scene: Scene
@@ -125,6 +133,9 @@ class Frame:
     water_t: float = 0.0             # the time of the water drawn (caustics.update_every slots)
     projection: str = "perspective"  # of the view being drawn: "perspective" or "equirect"
     stereo: str = "mono"             # an equirect view's packing of its eyes
+    #: The omni-directional stereo of the eye (camera and eye passes) or surface being drawn (an
+    #: ``render.ods.Ods``), None: every ray from the camera (mono, perspective, a headset eye).
+    ods: object = None
     #: The footage's grain and blur the objects get (a CameraEstimate), None: camera matching off.
     camera_match: object = None
     grain_frame: int = 0             # the grain's frame index: a function of t (split renders)

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import math
 
+import moderngl
 import numpy as np
 
 from ..gl import shaders
 from ..gl.utils import LINEAR, set_uniform
 from .camera import look_at
+from .ods import bind_ods, near_axis
 from .units import Unit
 
 #: When the schedule runs a pass: once per frame (before any camera), for each camera of a view,
@@ -262,6 +264,10 @@ class ObjectPass:
     def __init__(self, ctx):
         self.ctx = ctx
         self.variants = shaders.Variants(ctx, "object.vert", "object.frag")
+        # An object near the vertical axis in an equirect stereo eye: its long edges split and every
+        # point moved to its ODS ray (render/ods.py near_axis, shaders/object.tesc and .tese).
+        self.ods_variants = shaders.Variants(ctx, "object.vert", "object.frag", {"TESS": 1},
+                                             tess=("object.tesc", "object.tese"))
 
     def resize(self, size) -> None:
         pass
@@ -269,15 +275,18 @@ class ObjectPass:
     def enabled(self, frame) -> bool:
         return True
 
-    def _program(self, frame, bound: set, **flags):
-        """The variant for this frame and ``flags`` (per draw and primitive), with the frame's
-        uniforms set the first time it is used in this pass."""
+    def _program(self, frame, bound: set, split: bool = False, **flags):
+        """The variant for this frame and ``flags`` (per draw and primitive; ``split``: the
+        tessellated one), with the frame's uniforms set the first time it is used in this pass."""
         naive = frame.scene.lighting.mode == "naive"
-        p = self.variants.get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
-                              FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
-                              SOFT_SHADOWS=frame.soft_shadows, **flags)
+        variants = self.ods_variants if split else self.variants
+        p = variants.get(NAIVE=naive, CAUSTICS_ON=frame.effects.caustics and not naive,
+                         FOG_ON=frame.effects.fog and not naive, SHADOWS_ON=frame.shadows,
+                         SOFT_SHADOWS=frame.soft_shadows, ODS=frame.ods is not None, **flags)
         if p.glo not in bound:
             bound.add(p.glo)
+            if frame.ods is not None:  # an equirect stereo eye: each vertex from its own eye
+                bind_ods(p, frame.ods)
             set_uniform(p, "u_shadow_map", Unit.SHADOW_MAP)
             set_uniform(p, "u_specular", Unit.SPECULAR)
             set_uniform(p, "u_specular_lods", frame.specular_lods)
@@ -300,10 +309,13 @@ class ObjectPass:
         targets.specular.use(Unit.SPECULAR)
         bound: set = set()
         for draw in frame.draws:
+            # An ODS eye splits the long edges of an object near the vertical axis (render/ods.py).
+            split = frame.ods is not None and near_axis(*draw.bounding_sphere())
+            mode = moderngl.PATCHES if split else moderngl.TRIANGLES  # object.tesc's patches
             placed = set()  # the programs this draw's placement is bound on
             for k, prim in enumerate(draw.gpu.primitives):
                 m = prim.material
-                p = self._program(frame, bound, SKINNED=draw.skinned,
+                p = self._program(frame, bound, split, SKINNED=draw.skinned,
                                   VERTEX_COLORS=prim.color_vbo is not None,
                                   EMISSIVE_TEX=prim.emissive_tex is not None)
                 if p.glo not in placed:
@@ -329,11 +341,12 @@ class ObjectPass:
                     ctx.disable(ctx.CULL_FACE)
                 else:
                     ctx.enable(ctx.CULL_FACE)
-                draw.vao(ctx, p, k).render()
+                draw.vao(ctx, p, k).render(mode)
         ctx.disable(ctx.CULL_FACE)
 
     def release(self):
         self.variants.release()
+        self.ods_variants.release()
 
 
 class OutputPass:

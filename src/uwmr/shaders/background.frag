@@ -8,6 +8,7 @@
 #ifdef EQUIRECT
 #include "lib/equirect.glsl"
 #include "lib/cube_layers.glsl"
+#include "lib/ods.glsl"
 uniform vec2 u_out_size;        // the whole output (both eyes), px
 #endif
 uniform vec4 u_src_region;      // this eye's part of the source frame: offset.xy, scale.zw (uv)
@@ -63,7 +64,12 @@ void main() {
 
 #if SHADOWS_ON == 1
     if (d.y < -1e-4) {
-        vec3 ground = d * (u_ground_height / d.y);
+#ifdef EQUIRECT
+        vec3 o = ods_origin(d, u_ods_half);  // this direction's eye (the camera for a mono image)
+#else
+        vec3 o = vec3(0.0);  // the ground rays start at the 360° camera's centre, as they always have
+#endif
+        vec3 ground = o + d * ((u_ground_height - o.y) / d.y);
         float cos_sun = max(u_sun_dir.y, 0.0);
         vec3 e_amb = u_ground_ambient;  // sh_irradiance(+y) * ambient, once on the CPU
         vec3 e_sun = u_sun_irradiance * cos_sun;
@@ -72,7 +78,7 @@ void main() {
         float strength = u_shadow_strength;
         // A shadow far away is inside the same fog as the object that casts it.
 #if FOG_ON == 1
-        strength *= 1.0 - fog_amount(length(ground));
+        strength *= 1.0 - fog_amount(length(ground - o));
 #endif
         c *= mix(vec3(1.0), ratio, strength);
     }
