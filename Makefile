@@ -16,7 +16,7 @@ help:
 	@echo "make demo   - set up and render the built-in demo scene to $(DEMO_OUT)"
 	@echo "make test   - set up and run the whole test suite"
 	@echo "make check  - the quick tier (under 2 minutes): no window, Ray, headset runtime or long encodes"
-	@echo "make xr-runtime - build the simulated OpenXR runtime (Monado) into .cache/xr-runtime/"
+	@echo "make xr-runtime - build the simulated OpenXR runtime (Monado) into ~/.cache/uwmr/xr-runtime/ (shared by clones)"
 	@echo "make clean  - remove the virtual environment and outputs"
 
 # The packages of $(1) that dpkg does not list as installed (none off Debian/Ubuntu).
@@ -54,7 +54,8 @@ test-deps:
 	fi
 
 # The simulated OpenXR runtime for `uwmr xr --runtime simulated` and the headset tests: Monado built
-# from Debian's source package (sha256 checked) into .cache/xr-runtime/, reused when present. Its
+# from Debian's source package (sha256 checked) into ~/.cache/uwmr/xr-runtime/ (every clone of the user
+# shares it; UWMR_XR_RUNTIME_CACHE names another folder), reused when present. Its
 # build packages are installed as root, or the command is printed.
 xr-runtime:
 	@sh scripts/xr_runtime.sh
@@ -74,14 +75,18 @@ demo: system-deps $(STAMP)
 test: system-deps test-deps $(STAMP)
 	$(BIN)/ruff check src tests scripts benchmarks
 	@sh scripts/xr_runtime.sh || echo "xr-runtime: not built; the headset tests will be skipped"
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(PARALLEL)
+
+# Two test workers (pytest-xdist): the Ray tests in one of them, one after another, and so the
+# headset's (tests/conftest.py); measured 494 s against 724 s in one process on 2 idle cores.
+PARALLEL := -n 2 --dist loadgroup
 
 # The quick tier a developer runs after every change (README "Development"): the tests not marked
 # slow, window, ray or xr (tests/conftest.py SLOW_TESTS names the slow ones by measured time).
 QUICK := not slow and not window and not ray and not xr
 check: system-deps $(STAMP)
 	$(BIN)/ruff check src tests scripts benchmarks
-	$(BIN)/python -m pytest -q -m "$(QUICK)"
+	$(BIN)/python -m pytest -q -m "$(QUICK)" $(PARALLEL)
 
 clean:
 	rm -rf $(VENV) out

@@ -1,4 +1,4 @@
-"""Regenerate docs/effects.png: one frame of the demo with no underwater effects (MR360), each effect
+"""Regenerate docs/effects.jpg: one frame of the demo with no underwater effects (MR360), each effect
 alone, and all together (the paper's Figure 1), plus the caustics under a sun behind the camera,
 a crop close to a fish with camera matching off and on (issue 19), and particles matched to the
 footage (issue 26): generated footage of the coral panorama with particles, the ones the estimate
@@ -51,7 +51,7 @@ def main() -> int:
     parser.add_argument("--set", action="append", default=["camera.fov=55", "camera.yaw=12", "camera.pitch=-4"],
                         dest="overrides", metavar="KEY=VALUE",
                         help="scene overrides (default: a 55° view of the fish)")
-    parser.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "effects.png")
+    parser.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "effects.jpg")
     args = parser.parse_args()
     ctx = create_context()
 
@@ -87,7 +87,7 @@ def main() -> int:
     sheet.paste(tiles[9], (2 * w, 2 * h))
     sheet.paste(tiles[10], (0, 3 * h))
     sheet.paste(tiles[11], (2 * w, 3 * h))
-    sheet.save(args.output, optimize=True)
+    sheet.save(args.output, quality=90, optimize=True)  # a JPEG: the photo sheet is 1.9 MB as a PNG
     print(f"wrote {args.output}")
     return 0
 

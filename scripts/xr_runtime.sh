@@ -13,7 +13,16 @@ VERSION=25.0.0
 SHA256=ddfa1899078173bea3db98034dc8b990df727a169f490896570ff6e3bda72113
 TARNAME="monado_${VERSION}+dfsg.orig.tar.xz"
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
-CACHE=${UWMR_XR_RUNTIME_CACHE:-$ROOT/.cache/xr-runtime}
+# The build is shared by every clone of this user (as pip's cache is): a clean clone does not build
+# it again. UWMR_XR_RUNTIME_CACHE names another folder; without a writable home, the clone's .cache/.
+USER_CACHE=${XDG_CACHE_HOME:-${HOME:-/nonexistent}/.cache}/uwmr/xr-runtime
+if [ -n "${UWMR_XR_RUNTIME_CACHE:-}" ]; then
+  CACHE=$UWMR_XR_RUNTIME_CACHE
+elif mkdir -p "$USER_CACHE" 2>/dev/null && [ -w "$USER_CACHE" ]; then
+  CACHE=$USER_CACHE
+else
+  CACHE=$ROOT/.cache/xr-runtime
+fi
 BUILD=$CACHE/build-$VERSION
 JSON=$BUILD/openxr_monado-dev.json
 JOBS=${JOBS:-$(nproc 2>/dev/null || echo 2)}

@@ -25,36 +25,10 @@ NO_GL_FILES = {"test_analysis.py", "test_architecture.py", "test_fog_reference.p
 CTX_ONLY_FILES = {"test_lighting_reference.py"}
 
 
-#: Tests of ten seconds or more on a loaded 2-core machine (measured, issue 27): marked ``slow``, so
-#: that ``make check`` (``-m "not slow and not window and not ray and not xr"``) stays a quick tier.
-#: An entry is a test's id up to where it stops (a whole test, or one parameter case of it).
-SLOW_TESTS = (
-    "test_schema_properties.py::test_every_parameter_at_its_bounds_renders_finite",
-    "test_schema_properties.py::test_all_parameters_at_once_at_their_bounds_render_finite",
-    "test_schema_properties.py::test_in_range_values_render_finite",
-    "test_readme.py::test_still_and_the_readme_set_examples",
-    "test_readme.py::test_bench",
-    "test_readme.py::test_rigged_model_and_the_animated_example",
-    "test_readme.py::test_demo",
-    "test_interrupts.py::test_interrupted_export_leaves_the_output_untouched",
-    "test_gltf.py::test_gpu_posed_vertices_equal_the_reference_on_generated_files[chain_of_300_joints]",
-    "test_viewer.py::test_export_runs_while_the_window_keeps_drawing",
-    "test_cli.py::test_bad_input_gets_one_line_and_no_output[render-.mp4]",
-    "test_cli.py::test_bad_input_gets_one_line_and_no_output[still-.png]",
-    "test_cli.py::test_bench_json_reports_the_table1_rows_per_grid",
-    "test_budget.py::test_caustic_map_updates_every_n_frames",
-    "test_camera_match_output.py::test_split_render_keeps_the_grain_of_one_process",
-    "test_lighting_reference.py::test_detect_sun_json_reports_the_energy_source",
-    "test_codecs.py::test_hevc_chunks_join_without_reencoding",
-    "test_lighting_real.py::test_shadow_estimate_abstains_on_real_ground",
-    "test_camera_match_cli.py::test_camera_on_the_coral_photo_says_which_half_and_why",
-    "test_camera_match_estimate.py::test_real_footage_estimates_are_stated",
-    # 18 cases of about 8 s: the quick tier keeps one per blur and one of signal-dependent noise.
-    *(f"test_camera_match_estimate.py::test_noise_and_blur_within_20_percent[{case}-"
-      for case in ("0.5-2.0", "0.5-10.0", "1.0-2.0", "1.0-5.0", "2.0-5.0", "2.0-10.0")),
-    "test_camera_match_estimate.py::test_noise_and_blur_within_20_percent[0.5-5.0-signal]",
-    "test_camera_match_estimate.py::test_noise_and_blur_within_20_percent[1.0-10.0-signal]",
-)
+#: Tests the quick tier leaves to ``make test`` (measured: ``tests/slow_tests.txt``), marked ``slow``
+#: so that ``make check`` (``-m "not slow and not window and not ray and not xr"``) stays quick.
+SLOW_TESTS = tuple(line.strip() for line in (Path(__file__).with_name("slow_tests.txt")).read_text().splitlines()
+                   if line.strip() and not line.startswith("#"))
 
 
 def pytest_addoption(parser):
@@ -64,11 +38,17 @@ def pytest_addoption(parser):
 def pytest_collection_modifyitems(config, items):
     """Mark ``gpu`` every test that makes an OpenGL context (EGL: a GPU or Mesa's llvmpipe), so that
     ``pytest -m "not gpu"`` runs the rest; ``ray``, ``window`` and ``slow`` are marked in the files."""
+    xdist = config.pluginmanager.hasplugin("xdist")
     for item in items:
         name = item.path.name
         test_id = item.nodeid.split("/")[-1]
         if any(test_id.startswith(slow) for slow in SLOW_TESTS):
             item.add_marker(pytest.mark.slow)
+        # With parallel workers (pytest -n, xdist's loadgroup): the Ray tests in one worker, one
+        # after another (they count the machine's Ray processes), and so the headset's.
+        for group in ("ray", "xr"):
+            if xdist and item.get_closest_marker(group) is not None:
+                item.add_marker(pytest.mark.xdist_group(group))
         if name in NO_GL_FILES:
             continue
         if name not in CTX_ONLY_FILES or "ctx" in item.fixturenames:

@@ -136,10 +136,11 @@ class RayCluster:
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGTERM)
         for p in self.procs:
-            try:
-                p.wait(timeout=30)
+            try:  # measured: `ray start --block` may take 30 s and more to go; its group is killed
+                p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=30)
 
 
 @pytest.fixture(scope="module")

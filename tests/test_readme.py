@@ -186,7 +186,7 @@ def test_still_and_the_readme_set_examples(tmp_path, capsys):
         assert code == 0 and err == "", (flags_, err)
         diff = np.abs(image(out) - base).max(-1)
         assert (diff > 2).sum() >= 3, f"{flags_} did not change the image"
-    # "Each effect can be switched off alone" (with a sun behind the camera, as in docs/effects.png,
+    # "Each effect can be switched off alone" (with a sun behind the camera, as in docs/effects.jpg,
     # so that the caustics show on the fish; the specks of the particles are a few pixels here).
     behind = ["--set", "lighting.detect_sun=false", "--set", "lighting.sun_direction=[0.3,1,0.6]"]
     run(capsys, "still", *args, *behind)
@@ -212,10 +212,12 @@ def test_still_and_the_readme_set_examples(tmp_path, capsys):
     assert np.array_equal(modes["underwater"], base)
     assert (np.abs(modes["naive"] - modes["mr360"]).max(-1) > 2).sum() >= 3
     assert (np.abs(modes["mr360"] - base).max(-1) > 2).sum() >= 3
-    # --projection equirect with no --size: the source's size (2048x1024).
-    code, _, err = run(capsys, "still", "--projection", "equirect", "-o", out)
+    # --projection equirect with no --size: the source's size (the demo photo at 1/8: 256x128).
+    small = tmp_path / "coral_small.jpg"
+    Image.open(CORAL).reduce(8).save(small)
+    code, _, err = run(capsys, "still", "--video", small, "--projection", "equirect", "-o", out)
     assert code == 0, err
-    assert Image.open(out).size == Image.open(CORAL).size
+    assert Image.open(out).size == Image.open(small).size == (256, 128)
     # --stereo left-right on a perspective view: a side-by-side preview, two eyes that differ.
     run(capsys, "still", "-o", out, "--stereo", "left-right", "--size", "192x54")
     sbs = image(out)

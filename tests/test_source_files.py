@@ -348,6 +348,7 @@ def test_the_windows_level_view_draws_the_worlds_horizon_over_the_levelled_frame
         r.release()
 
 
+@pytest.mark.xr
 def test_the_headset_takes_googles_layout(google_file, tmp_path):
     """`uwmr xr --runtime simulated` with the st3d file and no --set: each eye's background from its
     own squeezed half (the simulated headset's eyes look the same way, so the left eye shows the

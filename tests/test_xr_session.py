@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 import shutil
 import signal
@@ -324,12 +325,17 @@ def test_sound_plays_or_one_warning_line(session, tmp_path):
 
 
 def test_bench_xr_reports_both_eye_sizes():
+    """Two sessions: the runtime's eye size and one asked for with --eye-size (small here: the
+    default second size, a Quest 3's 1832x1920, is the same code at 45 times the pixels)."""
     simulated_manifest()
-    proc = subprocess.run([sys.executable, "-m", "uwmr", "bench", "--xr", "--frames", "1", "--json"],
+    from uwmr.xr.bench import QUEST3_EYE, bench_xr
+    assert inspect.signature(bench_xr).parameters["sizes"].default == (None, QUEST3_EYE) == (None, (1832, 1920))
+    proc = subprocess.run([sys.executable, "-m", "uwmr", "bench", "--xr", "--frames", "1", "--json",
+                           "--eye-size", "runtime", "--eye-size", "240x250"],
                           capture_output=True, text=True, env=xr_env(), timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(proc.stdout)
-    assert [r["eye_size"] for r in result["runs"]] == [[320, 240], [1832, 1920]]
+    assert [r["eye_size"] for r in result["runs"]] == [[320, 240], [240, 250]]
     for r in result["runs"]:  # issue 23's real-time figures, from the frames run as a headset runs them
         live = r["live"]
         assert live["frame_ms_median"] > 0 and live["render_cpu_ms_median"] > 0

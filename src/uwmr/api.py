@@ -156,11 +156,13 @@ def _demo_object(obj: ObjectParams) -> ObjectParams:
     return obj
 
 
-def parse_size(text: str) -> tuple:
+def parse_size(text: str, flag: str = "--size") -> tuple:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise ParameterError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720") from None
+        raise ParameterError(f"{flag} {text!r}: expected WIDTHxHEIGHT, e.g. 1280x720") from None
+    if flag != "--size" and min(w, h) < 1:
+        raise ParameterError(f"{flag} {text!r}: expected a positive WIDTHxHEIGHT")
     return w, h
 
 

@@ -312,8 +312,9 @@ def cmd_bench(args) -> int:
         raise ParameterError(f"--triangles {args.triangles}: expected 100 to 2000000")
     parse_size(args.size)
     if args.xr:
-        from .xr.bench import bench_xr, print_bench
-        result = bench_xr(frames=args.frames, video=args.video)
+        from .xr.bench import QUEST3_EYE, bench_xr, print_bench
+        sizes = [None if e == "runtime" else parse_size(e, "--eye-size") for e in args.eye_sizes or ()]
+        result = bench_xr(sizes=tuple(sizes) or (None, QUEST3_EYE), frames=args.frames, video=args.video)
         print(json.dumps(result, indent=2)) if args.json else print_bench(result)
         return 0
     if args.live:

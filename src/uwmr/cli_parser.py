@@ -208,6 +208,9 @@ def build_parser(commands: dict) -> argparse.ArgumentParser:
                         "ms per stereo frame, per-frame and per-eye parts, frames missed, at the "
                         "runtime's eye size and at 1832x1920 (Quest 3), and the real-time figures of "
                         "the loop as a headset runs it")
+    p.add_argument("--eye-size", action="append", metavar="WxH|runtime", dest="eye_sizes",
+                   help="with --xr: the eye sizes to time, one session each (repeat the flag; default "
+                        "the runtime's recommended size and 1832x1920)")
     p.add_argument("--live", action="store_true",
                    help="instead, play a video through the live pipeline (headset and window) on a "
                         "fake 90 Hz display clock, headless: frame time median/p99/max, the render "

@@ -37,11 +37,20 @@ def project_root() -> Path:
     return Path(__file__).resolve().parents[3]
 
 
+def runtime_caches() -> list:
+    """Where ``make xr-runtime`` builds (scripts/xr_runtime.sh): ``UWMR_XR_RUNTIME_CACHE`` alone
+    when set; else the user's cache, shared by every clone, then the clone's own ``.cache``."""
+    if "UWMR_XR_RUNTIME_CACHE" in os.environ:
+        return [Path(os.environ["UWMR_XR_RUNTIME_CACHE"])]
+    home = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return [Path(home) / "uwmr" / "xr-runtime", project_root() / ".cache" / "xr-runtime"]
+
+
 def simulated_manifest() -> Path:
-    """The manifest of the Monado that ``make xr-runtime`` built (``UWMR_XR_RUNTIME_CACHE`` may
-    point at another cache folder); raises :class:`XrUnavailableError` when it is not built."""
-    cache = Path(os.environ.get("UWMR_XR_RUNTIME_CACHE", project_root() / ".cache" / "xr-runtime"))
-    manifest = cache / f"build-{MONADO_VERSION}" / "openxr_monado-dev.json"
+    """The manifest of the Monado that ``make xr-runtime`` built (:func:`runtime_caches`); raises
+    :class:`XrUnavailableError` when it is not built."""
+    found = [c / f"build-{MONADO_VERSION}" / "openxr_monado-dev.json" for c in runtime_caches()]
+    manifest = next((m for m in found if m.is_file()), found[0])
     if not manifest.is_file():
         raise XrUnavailableError(f"--runtime simulated: the simulated runtime is not built ({manifest} "
                                  "is missing); run `make xr-runtime` in the uwmr source tree")
