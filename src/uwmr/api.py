@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from importlib import resources
 from pathlib import Path
 
@@ -204,17 +203,8 @@ def render_still(scene: Scene, out, t: float = 0.0, ctx=None) -> np.ndarray:
     out = check_output(out, (".png",)) if out is not None else None
     image, _ = _render_one(scene, t, ctx)
     if out is not None:
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part.png", dir=out.resolve().parent)
-        os.close(fd)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; the result is an ordinary file
-        try:
-            Image.fromarray(image[..., :3]).save(tmp, format="PNG")
-            os.replace(tmp, out)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        write_atomically(out, lambda tmp: Image.fromarray(image[..., :3]).save(tmp, format="PNG"),
+                         keep_suffix=True)
     return image
 
 

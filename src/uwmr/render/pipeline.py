@@ -406,8 +406,7 @@ class Renderer:
             frame.camera_match = self.camera_match.of(scene, light.camera) if draws else None
             frame.grain_frame = int(round((t - scene.video.start) * scene.output.fps))
         with timed("particle_estimate"):  # live: made on a worker and given with the light
-            live = getattr(light, "live", False)
-            frame.particle_estimate = light.particles if live else self.particle_estimate(t)
+            frame.particle_estimate = light.particles if light.live else self.particle_estimate(t)
             frame.particle_auto = auto_particles(frame.particle_estimate, scene)
         with timed("fog"):
             if light is not self._fog_used or effects.fog != self._fog_uploaded:
