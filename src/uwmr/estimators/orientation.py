@@ -20,14 +20,21 @@ step's rate), so a fast turn stays in the coarse level's basin. The drift contro
 
 **Absolute up.** Under water the surface shows it: Snell's window, the bright disc of half-angle
 48.6° about the surface normal (:func:`uwmr.analysis.snell_window.find_snell_window`), searched in
-:data:`UP_FRAMES` frames spread over the clip; each found disc's centre is brought into the first
-frame's camera by the relative track, and their robust mean fixes the first frame's pitch and
-roll (``up = "snell-window"``). Else ``up = "none"``: the track is relative to the first frame
+the frames at :func:`up_due` times (the first frame, then every :data:`UP_EVERY` s for
+:data:`UP_FRAMES` searches, then ever more rarely: a long clip costs a few more, and the same
+frames are searched whether the clip is estimated at once or frame by frame live); each found
+disc's centre is brought into the first frame's camera by the relative track, and their robust
+mean fixes the first frame's pitch and roll (``up = "snell-window"``). Else ``up = "none"``: the track is relative to the first frame
 (the metadata's gravity is the file's source, ``uwmr.video.motion``). The heading is always
 relative to the first frame (yaw 0 there): nothing in the water shows north.
 
 A clip whose every frame stays within :data:`STILL` of the first is a still camera, and its track
 is the first frame's orientation exactly (a level static camera: exactly today's frames).
+
+:class:`TrackEstimate` is the estimate one frame at a time (:meth:`~TrackEstimate.add` in order,
+:meth:`~TrackEstimate.result` the track so far): :func:`estimate_track` feeds it a clip's frames,
+the live worker (``uwmr.render.orientation_live``) the frames a few ahead of the one shown, so
+both give the same track of the same frames.
 
 Angles are ``[yaw, pitch, roll]`` in the senses of ``video.orientation``: the frame's pixel of
 camera direction ``f`` shows world direction ``R f``, ``R = Ry(-yaw) Rx(pitch) Rz(-roll)``
@@ -46,8 +53,9 @@ from ..analysis.sphere_align import LEVELS, SpherePyramid, align_rotation, rotat
 from ..errors import InputError
 from .base import Estimate, FrameRequest, Timer, is_still
 
-__all__ = ["FootageTrack", "FootageTracker", "OrientationEstimator", "estimate_track", "angles_of",
-           "up_rotation", "KEY_GROWTH", "MIN_INLIERS", "STILL", "UP_FRAMES", "WORK_WIDTH"]
+__all__ = ["FootageTrack", "FootageTracker", "OrientationEstimator", "TrackEstimate", "estimate_track",
+           "angles_of", "up_due", "up_rotation", "KEY_GROWTH", "MIN_INLIERS", "STILL", "UP_EVERY", "UP_FRAMES",
+           "WORK_WIDTH"]
 
 #: The eye width (px) the frames are read at (the alignment's finest level is ``LEVELS[-1]``).
 WORK_WIDTH = 512
@@ -67,8 +75,14 @@ MAX_KEYS, LOOP_TRIES = 16, 4
 #: track is the first frame's orientation exactly (a level one then skips the level pass and
 #: gives today's frames; the alignment's own noise is 0.01-0.03°).
 STILL = 0.1
-#: Frames (spread evenly over the clip) searched for Snell's window.
-UP_FRAMES = 8
+#: Snell's window is searched in the first frame and then every UP_EVERY seconds of video for
+#: UP_FRAMES searches, then at intervals doubling (:func:`up_due`): each search costs about 0.3 s
+#: of CPU at WORK_WIDTH, so a test's half-second clip searches once or twice and a 10-minute
+#: clip 15 times.
+UP_EVERY, UP_FRAMES = 0.5, 8
+#: A frame tracked more than this many seconds after the last (the live worker caught up after a
+#: seek or a slow stretch) starts from the last rotation, not the last step's rate.
+JUMP = 0.5
 #: Largest angle (degrees) between one frame's up and the others' median for it to count.
 UP_SPREAD = 3.0
 
@@ -122,9 +136,10 @@ class FootageTracker:
     def _predict(self, t: float) -> np.ndarray:
         """The last rotation turned on at the last step's rate (body frame) for ``t``."""
         Q1 = self.rotations[-1]
-        if len(self.rotations) < 2:
+        dt1 = t - self.times[-1]
+        if len(self.rotations) < 2 or dt1 > JUMP:
             return Q1
-        dt0, dt1 = self.times[-1] - self.times[-2], t - self.times[-1]
+        dt0 = self.times[-1] - self.times[-2]
         step = rotation_log(self.rotations[-2].T @ Q1) * (dt1 / dt0 if dt0 > 0 else 1.0)
         return Q1 @ rotvec_matrix(step)
 
@@ -200,8 +215,12 @@ class FootageTrack:
         return [[float(t), *map(float, a)] for t, a in zip(self.times, self.angles)]
 
 
-def _up_indices(n: int, count: int = UP_FRAMES) -> set:
-    return set(np.unique(np.round(np.linspace(0, n - 1, min(n, count))).astype(int)).tolist())
+def up_due(k: int) -> float:
+    """Seconds after the first frame at which the ``k``-th search for Snell's window is due (0 for
+    the first frame; every :data:`UP_EVERY` s up to :data:`UP_FRAMES`, then doubling)."""
+    if k < UP_FRAMES:
+        return k * UP_EVERY
+    return (UP_FRAMES - 1) * UP_EVERY * 2.0 ** (k - UP_FRAMES + 1)
 
 
 def _mean_up(ups: list) -> tuple[np.ndarray, int]:
@@ -216,8 +235,65 @@ def _mean_up(ups: list) -> tuple[np.ndarray, int]:
     return m / np.linalg.norm(m), int(keep.sum())
 
 
+class TrackEstimate:
+    """The footage's orientation estimated one frame at a time: :meth:`add` each frame in order
+    (one equirect eye, uint8 sRGB or float linear; its time after the last), :meth:`result` the
+    track of the frames added so far. ``up``: search Snell's window (at :func:`up_due` times)."""
+
+    def __init__(self, *, up: bool = True, levels=LEVELS):
+        self.tracker = FootageTracker(levels)
+        self.up = bool(up)
+        self.windows: list = []     # (frame index, SnellWindow[, its normal in the first frame's camera])
+        self._searches = 0
+        self._timer = Timer()
+
+    def __len__(self) -> int:
+        return len(self.tracker.rotations)
+
+    def add(self, frame, t: float) -> np.ndarray:
+        """Track one more frame at ``t`` (s); returns its ``Q`` (to the first frame's camera)."""
+        times = self.tracker.times
+        if times and float(t) <= times[-1]:
+            raise InputError("estimate_track: the frame times must increase")
+        Q = self.tracker.add(frame, t)
+        if self.up and float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
+            while float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
+                self._searches += 1                 # one search however many were due (a jump)
+            win = find_snell_window(frame)
+            i = len(self.tracker.rotations) - 1
+            self.windows.append((i, win, Q @ win.normal) if win.found else (i, win))
+        return Q
+
+    def result(self) -> FootageTrack:
+        """The track of the frames added so far (see :func:`estimate_track`)."""
+        tracker, windows = self.tracker, self.windows
+        n = len(tracker.rotations)
+        found = [w[2] for w in windows if len(w) == 3]
+        R0, up_word = np.eye(3), "none"
+        if found and 2 * len(found) >= len(windows):
+            u0, used = _mean_up(found)
+            R0, up_word = up_rotation(u0), "snell-window"
+            reason = f"up from Snell's window in {used} of {len(windows)} frames searched"
+        elif windows:
+            reason = f"no Snell's window ({windows[0][1].reason}): relative to the first frame"
+        else:
+            reason = "relative to the first frame"
+        rel = tracker.rotations
+        if n > 1 and max(_angle(Q, np.eye(3)) for Q in rel) < STILL:
+            rel = [np.eye(3)] * n                        # a still camera: exactly the first frame's
+            reason += f"; the camera did not turn (every frame within {STILL}° of the first)"
+        Rs = np.stack([R0 @ Q for Q in rel]) if n else np.zeros((0, 3, 3))
+        angles = np.stack([angles_of(R) for R in Rs]) if n else np.zeros((0, 3))
+        keys = sorted(set(tracker.anchors))
+        reason += f"; {tracker.key_count} keyframe{'s' if tracker.key_count != 1 else ''}"
+        return FootageTrack(np.asarray(tracker.times, np.float64), angles, Rs, up_word,
+                            np.asarray(tracker.residuals), keys, list(tracker.anchors), reason,
+                            self._timer(), [w[1] for w in windows])
+
+
 def estimate_track(frames, times, *, up: bool = True, levels=LEVELS) -> FootageTrack:
-    """The camera's orientation in every frame of a clip, from the footage alone.
+    """The camera's orientation in every frame of a clip, from the footage alone (a
+    :class:`TrackEstimate` fed every frame).
 
     Parameters
     ----------
@@ -236,43 +312,15 @@ def estimate_track(frames, times, *, up: bool = True, levels=LEVELS) -> FootageT
     FootageTrack
         ``times``, ``angles`` [yaw, pitch, roll] per frame, ``up`` ("snell-window" or "none").
     """
-    timer = Timer()
     times = np.asarray(times, np.float64).reshape(-1)
     if times.size and np.any(np.diff(times) <= 0):
         raise InputError("estimate_track: the frame times must increase")
-    tracker = FootageTracker(levels)
-    search = _up_indices(len(times)) if up else set()
-    windows = []
-    for i, (frame, t) in enumerate(zip(frames, times)):
-        Q = tracker.add(frame, t)
-        if i in search:
-            win = find_snell_window(frame)
-            windows.append((i, win))
-            if win.found:
-                windows[-1] = (i, win, Q @ win.normal)
-    n = len(tracker.rotations)
-    if n < len(times):
-        raise InputError(f"estimate_track: {n} frames for {len(times)} times")
-    found = [w[2] for w in windows if len(w) == 3]
-    R0, up_word = np.eye(3), "none"
-    if found and 2 * len(found) >= len(windows):
-        u0, used = _mean_up(found)
-        R0, up_word = up_rotation(u0), "snell-window"
-        reason = f"up from Snell's window in {used} of {len(windows)} frames searched"
-    elif windows:
-        reason = f"no Snell's window ({windows[0][1].reason}): relative to the first frame"
-    else:
-        reason = "relative to the first frame"
-    rel = tracker.rotations
-    if n > 1 and max(_angle(Q, np.eye(3)) for Q in rel) < STILL:
-        rel = [np.eye(3)] * n                        # a still camera: exactly the first frame's
-        reason += f"; the camera did not turn (every frame within {STILL}° of the first)"
-    Rs = np.stack([R0 @ Q for Q in rel]) if n else np.zeros((0, 3, 3))
-    angles = np.stack([angles_of(R) for R in Rs]) if n else np.zeros((0, 3))
-    keys = sorted(set(tracker.anchors))
-    reason += f"; {tracker.key_count} keyframe{'s' if tracker.key_count != 1 else ''}"
-    return FootageTrack(times[:n], angles, Rs, up_word, np.asarray(tracker.residuals), keys,
-                        list(tracker.anchors), reason, timer(), [w[1] for w in windows])
+    est = TrackEstimate(up=up, levels=levels)
+    for frame, t in zip(frames, times):
+        est.add(frame, t)
+    if len(est) < len(times):
+        raise InputError(f"estimate_track: {len(est)} frames for {len(times)} times")
+    return est.result()
 
 
 class OrientationEstimator:
