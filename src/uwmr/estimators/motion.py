@@ -32,7 +32,7 @@ from ..video.motion.orientation import OrientationTrack, read_track
 from .orientation import WORK_WIDTH, estimate_track
 
 __all__ = ["AUTO_ESTIMATES", "MAX_RATE", "estimate_footage", "footage_track", "metadata_track", "scene_track",
-           "static_track"]
+           "static_track", "wants_footage"]
 
 #: Whether ``video.motion = auto`` estimates the orientation of a video without motion metadata
 #: from its footage: no (docs/ARCHITECTURE.md "The orientation track" has the measurements: 1.1-2.2 s
@@ -181,6 +181,25 @@ def footage_track(scene: Scene, required: bool, progress=None) -> OrientationTra
             del _FOOTAGE[next(iter(_FOOTAGE))]
         _FOOTAGE[key] = track
     return _FOOTAGE[key]
+
+
+def wants_footage(scene: Scene) -> bool:
+    """Whether :func:`scene_track` comes to the footage's estimate for ``scene``: a video with no
+    ``video.track`` nor given ``video.orientation``, and ``video.motion = footage`` (or ``auto``
+    where :data:`AUTO_ESTIMATES`, the file holding no motion metadata). A live view asks, so that
+    its worker estimates the track frame by frame instead (``uwmr.render.orientation_live``).
+    Metadata with nothing sound counts as none (``scene_track`` says so when it reads it)."""
+    v = scene.video
+    if v.track or "video.orientation" in scene.given or any(v.orientation) or not _is_video(scene):
+        return False
+    if v.motion == "footage":
+        return True
+    if v.motion != "auto" or not AUTO_ESTIMATES:
+        return False
+    try:
+        return metadata_track(scene) is None
+    except InputError:
+        return True
 
 
 def scene_track(scene: Scene, progress=None) -> OrientationTrack:

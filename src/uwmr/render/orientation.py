@@ -169,15 +169,18 @@ class FrameTrack:
         return self.track.rows()
 
 
-def moving_track(scene, source=None):
+def moving_track(scene, source=None, live: bool = False):
     """The scene's orientation track (:func:`uwmr.estimators.motion.scene_track`) as the renderer
     reads it (:class:`FrameTrack`), or None when it is one fixed orientation: then the renderer
     levels every frame by that one orientation as before (``video.orientation``, the file's pose).
-    ``source``: the scene's video already open (its frame rate, length and loop are read from it)."""
+    ``source``: the scene's video already open (its frame rate, length and loop are read from it).
+    ``live`` (the window, the headset): None where the track would be the footage's estimate
+    (:func:`~uwmr.estimators.motion.wants_footage`): the live pipeline's worker makes it frame by
+    frame ahead of the one shown (:mod:`uwmr.render.orientation_live`), never before the first."""
     import warnings
 
-    from ..estimators.motion import scene_track
-    if not scene.video.path:
+    from ..estimators.motion import scene_track, wants_footage
+    if not scene.video.path or (live and wants_footage(scene)):
         return None
     with warnings.catch_warnings(record=True) as said:
         warnings.simplefilter("always")
