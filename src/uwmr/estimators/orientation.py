@@ -244,6 +244,7 @@ class TrackEstimate:
         self.tracker = FootageTracker(levels)
         self.up = bool(up)
         self.windows: list = []     # (frame index, SnellWindow[, its normal in the first frame's camera])
+        self.turned = 0.0           # the largest angle (degrees) of a frame from the first
         self._searches = 0
         self._timer = Timer()
 
@@ -256,6 +257,7 @@ class TrackEstimate:
         if times and float(t) <= times[-1]:
             raise InputError("estimate_track: the frame times must increase")
         Q = self.tracker.add(frame, t)
+        self.turned = max(self.turned, _angle(Q, np.eye(3)))
         if self.up and float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
             while float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
                 self._searches += 1                 # one search however many were due (a jump)
@@ -264,10 +266,12 @@ class TrackEstimate:
             self.windows.append((i, win, Q @ win.normal) if win.found else (i, win))
         return Q
 
-    def result(self) -> FootageTrack:
-        """The track of the frames added so far (see :func:`estimate_track`)."""
-        tracker, windows = self.tracker, self.windows
-        n = len(tracker.rotations)
+    def base(self) -> tuple:
+        """``(R0, up, still, reason)`` of the frames added so far: the first frame's camera to the
+        world (its absolute up, ``up`` the word for what fixed it), whether the camera is still
+        (every frame's rotation then the first's exactly) and one line; cheap (no frame loop),
+        so a live worker asks after every frame."""
+        windows = self.windows
         found = [w[2] for w in windows if len(w) == 3]
         R0, up_word = np.eye(3), "none"
         if found and 2 * len(found) >= len(windows):
@@ -278,17 +282,28 @@ class TrackEstimate:
             reason = f"no Snell's window ({windows[0][1].reason}): relative to the first frame"
         else:
             reason = "relative to the first frame"
-        rel = tracker.rotations
-        if n > 1 and max(_angle(Q, np.eye(3)) for Q in rel) < STILL:
-            rel = [np.eye(3)] * n                        # a still camera: exactly the first frame's
+        still = len(self) > 1 and self.turned < STILL
+        if still:
             reason += f"; the camera did not turn (every frame within {STILL}° of the first)"
-        Rs = np.stack([R0 @ Q for Q in rel]) if n else np.zeros((0, 3, 3))
+        return R0, up_word, still, reason
+
+    def rotation(self, i: int, base: tuple) -> np.ndarray:
+        """Frame ``i``'s camera-to-world rotation under ``base`` (:meth:`base`)."""
+        return base[0] if base[2] else base[0] @ self.tracker.rotations[i]
+
+    def result(self) -> FootageTrack:
+        """The track of the frames added so far (see :func:`estimate_track`)."""
+        tracker = self.tracker
+        n = len(tracker.rotations)
+        base = self.base()
+        up_word, reason = base[1], base[3]
+        Rs = np.stack([self.rotation(i, base) for i in range(n)]) if n else np.zeros((0, 3, 3))
         angles = np.stack([angles_of(R) for R in Rs]) if n else np.zeros((0, 3))
         keys = sorted(set(tracker.anchors))
         reason += f"; {tracker.key_count} keyframe{'s' if tracker.key_count != 1 else ''}"
         return FootageTrack(np.asarray(tracker.times, np.float64), angles, Rs, up_word,
                             np.asarray(tracker.residuals), keys, list(tracker.anchors), reason,
-                            self._timer(), [w[1] for w in windows])
+                            self._timer(), [w[1] for w in self.windows])
 
 
 def estimate_track(frames, times, *, up: bool = True, levels=LEVELS) -> FootageTrack:
