@@ -248,9 +248,10 @@ def run_live_bench(video=None, frames: int = 90, eye=(320, 240), display_hz: flo
     """Play ``video`` (default: the bench's 3840x1920 one) through the live pipeline of the headset
     and the window (:class:`~uwmr.render.playback.Playback`) on a fake ``display_hz`` clock paced
     to the wall, two ``eye``-sized eyes headless, for ``frames`` display frames; the first frame
-    (its light waited for once) aside. Returns :func:`~uwmr.render.playback.live_figures`."""
+    (its light waited for once) aside. Returns :func:`~uwmr.render.live_figures.live_figures`."""
     from .render.eyes import draw_eyes
-    from .render.playback import Playback, live_figures
+    from .render.live_figures import live_figures
+    from .render.playback import Playback
 
     class _Eye:  # an EyeView without importing uwmr.xr (same layer)
         def __init__(self, x):

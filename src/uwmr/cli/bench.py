@@ -92,7 +92,7 @@ def cmd_bench(args) -> int:
         return 0
     if args.live:
         from ..bench import run_live_bench
-        from ..render.playback import print_live
+        from ..render.live_figures import print_live
         result = run_live_bench(video=args.video, frames=max(9, 9 * args.frames))
         if args.json:
             print(json.dumps(result, indent=2))

@@ -404,10 +404,12 @@ class Renderer(FootageEstimates):
         self.out_tex.release()
 
 
-def make_renderer(ctx, scene: Scene) -> Renderer:
+def make_renderer(ctx, scene: Scene, live: bool = False) -> Renderer:
     """A :class:`Renderer` for ``scene``, told what its source is before any frame: the file's pose
     (``options.file_pose``) and, when its frames hold both eyes of a stereo source
-    (:func:`uwmr.video.source.needs_packed_source`), their packing (``options.packed_source``).
+    (:func:`uwmr.video.source.needs_packed_source`), their packing (``options.packed_source``);
+    with ``live`` (a headset) the footage's orientation estimate is left to the live pipeline's
+    worker (:mod:`uwmr.render.orientation_live`), not made here before the first frame.
 
     Warns (:class:`uwmr.errors.OverrideWarning`) when the software-renderer budget caps values the
     user gave."""
@@ -418,7 +420,7 @@ def make_renderer(ctx, scene: Scene) -> Renderer:
     from .budget import capped
     renderer = Renderer(ctx, scene)
     layout, renderer.options.file_pose = source_facts(scene)
-    renderer.options.orientation_track = moving_track(scene)   # a moving camera's, else None
+    renderer.options.orientation_track = moving_track(scene, live=live)   # a moving camera's, else None
     if needs_packed_source(scene):
         renderer.options.packed_source = layout
     if scene.video.path:  # the estimates read the frames they need from the source themselves

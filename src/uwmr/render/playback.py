@@ -34,6 +34,7 @@ from .view import source_region
 __all__ = ["FrameLight", "LightWorker", "Playback", "ShownEstimates"]
 
 
+
 @dataclass
 class FrameLight:
     """The light of one video frame: ``lighting`` (:func:`uwmr.analysis.analyse_frame`'s IBL, SH
@@ -206,6 +207,10 @@ class Playback:
         self._key = None
         self._reported = set()
         self.estimates_worker.at_exit = self._release_calibration
+        #: The footage's orientation track estimated ahead of the frame shown on a worker of its own
+        #: (issue 32), where the scene's track is that estimate; else None.
+        from .orientation_live import start_live
+        self.orientation = start_live(renderer, source)
 
     @property
     def late(self) -> int:
@@ -214,7 +219,7 @@ class Playback:
     def errors(self) -> list:
         """New one-line errors (the decoder's, the worker's), each reported once."""
         out = []
-        for e in (self.decoder.error, self.worker.error):
+        for e in (self.decoder.error, self.worker.error, getattr(self.orientation, "error", None)):
             if e is not None and e not in self._reported:
                 self._reported.add(e)
                 out.append(e)
@@ -376,6 +381,10 @@ class Playback:
         first = wait = self.worker.latest is None
         if image is not None and new:
             tv = self.decoder.time_of(n) if not self.decoder.still else t  # the video frame's own time
+            if self.orientation is not None:   # its track: the worker tracks a few frames after it
+                self.orientation.show(tv)
+                if first:   # the first frame is levelled with its own orientation
+                    self.orientation.wait_first()
             r.upload(image, view, tv)   # levelled with its own orientation (an orientation track)
             self.uploads += 1
             self.shown = n
@@ -415,6 +424,10 @@ class Playback:
         self.worker.close()
         self.estimates_worker.close()
         self._estimates.close()
+        if self.orientation is not None:
+            self.orientation.close()
+            if getattr(self.renderer.options.orientation_track, "track", None) is self.orientation:
+                self.renderer.options.orientation_track = None   # a new pipeline starts its own
 
     def counts(self) -> dict:
         """What the pipeline holds now (the soak runs check that none of it grows: decoded frames
@@ -435,41 +448,13 @@ class Playback:
                 "worker_s": self.worker.seconds, "decode_s": self.decoder.decode_s,
                 "estimates": self.camera_estimates, "estimate_s": self.camera_s,
                 "particle_s": self.estimates_worker.seconds,
-                "video_frames": self.decoder.taken}
+                "video_frames": self.decoder.taken, **self.orientation_stats()}
 
-
-def live_figures(frame_s, cpu_s, stats: dict) -> dict:
-    """``uwmr bench``'s real-time figures from per display frame wall and render-thread CPU
-    seconds and a :meth:`Playback.stats`: frame time median / p99 / max (ms), the render thread's
-    CPU ms a frame, late video frames, uploads and analyses per video frame, and the workers'
-    (light, decode) CPU ms per video frame."""
-    f = np.asarray(frame_s, float) * 1e3
-    c = np.asarray(cpu_s, float) * 1e3
-    shown = max(1, stats.get("video_frames", 0))
-    return {"display_frames": int(len(f)),
-            "frame_ms_median": float(np.median(f)) if len(f) else 0.0,
-            "frame_ms_p99": float(np.percentile(f, 99)) if len(f) else 0.0,
-            "frame_ms_max": float(f.max()) if len(f) else 0.0,
-            "render_cpu_ms_median": float(np.median(c)) if len(c) else 0.0,
-            "late_video_frames": int(stats.get("late", 0)),
-            "video_frames": int(stats.get("video_frames", 0)),
-            "uploads_per_video_frame": stats.get("uploads", 0) / shown,
-            "analyses_per_video_frame": stats.get("analyses", 0) / shown,
-            "light_worker_ms_per_video_frame": 1e3 * stats.get("worker_s", 0.0) / max(1, stats.get("lights", 0)),
-            "decode_ms_per_video_frame": 1e3 * stats.get("decode_s", 0.0) / shown,
-            "lights_skipped": int(stats.get("lights_skipped", 0)),
-            "estimates": int(stats.get("estimates", 0)),
-            "estimate_ms_each": 1e3 * stats.get("estimate_s", 0.0) / max(1, stats.get("estimates", 0))}
-
-
-def print_live(figures: dict, indent: str = "  ") -> None:
-    """The figures of :func:`live_figures` in a few lines."""
-    g = figures
-    print(f"{indent}display frame ms: median {g['frame_ms_median']:.1f}, p99 {g['frame_ms_p99']:.1f}, "
-          f"max {g['frame_ms_max']:.1f}; render thread CPU {g['render_cpu_ms_median']:.1f} ms a frame")
-    print(f"{indent}video frames {g['video_frames']}, late {g['late_video_frames']}; uploads "
-          f"{g['uploads_per_video_frame']:.2f} and analyses {g['analyses_per_video_frame']:.2f} a video frame "
-          f"({g['lights_skipped']} lights skipped)")
-    print(f"{indent}workers per video frame: light {g['light_worker_ms_per_video_frame']:.1f} ms CPU, "
-          f"decode {g['decode_ms_per_video_frame']:.1f} ms CPU; camera estimates {g['estimates']} "
-          f"({g['estimate_ms_each']:.0f} ms each, on the estimates worker)")
+    def orientation_stats(self) -> dict:
+        """The live orientation worker's counters (none without one): frames tracked, skipped to
+        catch up, shown before theirs was tracked (late), its CPU seconds, its lead (s)."""
+        o = self.orientation
+        if o is None:
+            return {}
+        return {"orientation_tracked": o.tracked, "orientation_skipped": o.skipped,
+                "orientation_late": o.late, "orientation_s": o.seconds, "orientation_lead_s": o.lead_s}

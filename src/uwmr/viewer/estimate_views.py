@@ -143,6 +143,22 @@ def flat_track(orientation, duration: float) -> np.ndarray:
     return np.array([[0.0, *o], [max(float(duration), 0.0), *o]])
 
 
+def shown_track(state) -> np.ndarray:
+    """The (N, 4) track the window plots for a :class:`~uwmr.viewer.state.ViewerState`: its
+    ``orientation_track`` (a track file, the metadata's), the rows the live pipeline's worker has
+    estimated from the footage so far (read again only when new ones came), or the fixed
+    ``video.orientation`` over the clip (flat)."""
+    if state.orientation_track is not None:
+        return state.orientation_track
+    live = getattr(state.playback, "orientation", None)
+    if live is not None and live.tracked:
+        kept = state.__dict__.get("_live_rows")
+        if kept is None or kept[1] != live.tracked:
+            kept = state._live_rows = (np.asarray(live.rows(), float), live.tracked)
+        return kept[0]
+    return flat_track(state.scene.video.orientation, state.duration)
+
+
 def track_at(track, t: float) -> np.ndarray:
     """[yaw, pitch, roll] (degrees) of the (N, 4) ``track`` [t, yaw, pitch, roll] at time ``t``
     (linear between its rows, held beyond its ends; yaw interpolated unwrapped, so a turn through

@@ -67,17 +67,16 @@ class ViewerState:
         self._try(self._follow_track, scene)
 
     def _follow_track(self, scene) -> None:
-        """Level each frame with the video's moving orientation track, if it has one (issue 32)."""
+        """Level each frame with the video's moving orientation track, if it has one (issue 32);
+        the footage's estimate is made live by the pipeline's worker (``Playback.orientation``)."""
         from ..render.orientation import moving_track
-        track = self.renderer.options.orientation_track = moving_track(scene, self.source)
+        track = self.renderer.options.orientation_track = moving_track(scene, self.source, live=True)
         self.orientation_track = None if track is None else np.asarray(track.rows(), float)
 
     def track(self) -> np.ndarray:
-        """:attr:`orientation_track`, or the fixed ``video.orientation`` over the clip (flat)."""
-        from .estimate_views import flat_track
-        if self.orientation_track is not None:
-            return self.orientation_track
-        return flat_track(self.scene.video.orientation, self.duration)
+        """The (N, 4) track the window plots (:func:`uwmr.viewer.estimate_views.shown_track`)."""
+        from .estimate_views import shown_track
+        return shown_track(self)
 
     def _new_renderer(self, scene):
         # The panel shows out_tex through ImGui, which must not sRGB-decode it: a plain RGBA8

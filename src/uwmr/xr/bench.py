@@ -19,11 +19,11 @@ def bench_xr(sizes=(None, QUEST3_EYE), frames: int = 20, warmup: int = 3, bindin
     """One simulated session per eye size (``None``: the runtime's recommended one) over the demo
     scene (or ``video`` under its lighting), its frames alternately profiled (the GPU finished
     after the per-frame part and after the eyes: the split) and run as a headset runs them (no GPU
-    wait: the real-time figures, :func:`~uwmr.render.playback.live_figures`); the first ``warmup``
+    wait: the real-time figures, :func:`~uwmr.render.live_figures.live_figures`); the first ``warmup``
     frames (shader compiles) are not counted."""
     from ..api import demo_scene
     from ..render.budget import is_software
-    from ..render.playback import live_figures
+    from ..render.live_figures import live_figures
     from .session import run_session
     def scene_of():
         scene = demo_scene()
@@ -70,7 +70,7 @@ def print_bench(result: dict) -> None:
               f"{r['per_eye_ms']:>12.1f}{r['missed']:>8}   {result['budget_ms']:.1f} ms")
     print("  missed: display refreshes (the runtime's nominal "
           f"{result['runs'][0]['display_hz']:.1f} Hz) that showed no new frame")
-    from ..render.playback import print_live
+    from ..render.live_figures import print_live
     for r in result["runs"]:
         w, h = r["eye_size"]
         print(f"  {w}x{h} as a headset runs it (no GPU wait):")

@@ -238,7 +238,7 @@ class FrameLoop:
         self.source = open_video(scene, packed=self.layout != "mono")
         from ..gl.count import GLObjectCounter
         self.gl_objects = GLObjectCounter(ctx)  # counts what is made from here on (a leak grows it)
-        self.renderer = make_renderer(ctx, scene)
+        self.renderer = make_renderer(ctx, scene, live=True)   # a footage track: estimated on a worker
         self.hands = HandInteraction()
         self.renderer.options.pose_hook = self.hands.interaction.pose_hook
         self.playback = Playback(self.renderer, self.source)

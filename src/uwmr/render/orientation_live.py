@@ -1,0 +1,197 @@
+"""The footage's orientation track made live, frame by frame, a few frames ahead of the one shown
+(issue 32 item 3: "live the estimate runs on a worker a few frames ahead of the shown one, never on
+the render thread"; ARCHITECTURE "A moving camera").
+
+A :class:`LiveOrientation` is a thread (``uwmr-orientation``) with a reader of its own (one eye of
+the scene's video at :data:`~uwmr.estimators.orientation.WORK_WIDTH`, as the batch estimate reads
+it) that feeds a :class:`~uwmr.estimators.orientation.TrackEstimate` the frames from
+``video.start`` on, in order, up to :data:`LEAD` frames after the one shown (:meth:`show`, called
+by :class:`~uwmr.render.playback.Playback` as each video frame is uploaded). When it falls behind
+(a slow machine, a seek forward) it skips to just after the frame shown: the track is then
+sparser there (slerped between the frames tracked), never late for long. The render thread only
+reads it (:meth:`at`: a bisection and a slerp under a lock); a frame shown before its own was
+tracked is levelled with the newest estimate and counted in :attr:`late`.
+
+It is the same estimate as the batch (:func:`uwmr.estimators.motion.footage_track`, a still's and
+an export's): the same frames tracked the same way give the same track; only the absolute up
+(Snell's window, searched at ``up_due`` times) and the still rule are of the frames tracked so
+far, so the first seconds may level by a first up that later searches refine.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import threading
+import time
+
+import numpy as np
+
+from ..estimators.orientation import WORK_WIDTH, TrackEstimate, angles_of
+from ..video.motion import quat
+from ..video.motion.orientation import euler_of, quaternion_of
+
+__all__ = ["LEAD", "LiveOrientation"]
+
+#: Video frames the worker tracks ahead of the one shown (the decoder holds four).
+LEAD = 6
+
+
+class LiveOrientation:
+    """The orientation track of the scene's video, estimated from its footage on a worker thread.
+
+    ``at(t)`` gives ``(yaw, pitch, roll)`` at video time ``t`` as an
+    :class:`~uwmr.video.motion.orientation.OrientationTrack` does (slerp between the frames
+    tracked, the ends held; before the first is tracked, ``[0, 0, 0]``); ``rows()`` the track so
+    far; ``show(t)`` tells it the time of the frame shown. Counters: :attr:`tracked`,
+    :attr:`skipped` (frames jumped over to catch up), :attr:`late`, :attr:`seconds` (the
+    worker's CPU time), :attr:`error` (one line: the track then stays as it is)."""
+
+    source = "footage"
+
+    def __init__(self, scene, fps: float, duration: float, lead: int = LEAD):
+        from ..video.source import open_video
+        self.fps, self.lead = float(fps), int(lead)
+        self.first = max(0, int(math.floor(float(scene.video.start) * self.fps + 1e-6)))
+        self.last = max(self.first, int(math.floor(float(duration) * self.fps + 1e-6)) - 1)
+        self.estimate = TrackEstimate()
+        self.up = "none"
+        self.reason = ""
+        self.tracked = self.skipped = self.late = 0
+        self.seconds = 0.0
+        self.error = None
+        self._times: list = []     # the frames tracked: their times (s) ...
+        self._q: list = []         # ... and camera-to-world quaternions (w, x, y, z)
+        self._angles: list = []
+        self._base = None          # the estimate's (R0, up, still) the angles were made under
+        self._index = -1           # the last frame tracked
+        self._shown = self.first
+        self._cv = threading.Condition()
+        self._stop = False
+        self._src = open_video(scene, say=False)
+        self._src.decode_width = WORK_WIDTH
+        self._thread = threading.Thread(target=self._run, name="uwmr-orientation", daemon=True)
+        self._thread.start()
+
+    # -- the render thread's side ------------------------------------------------------------
+    def show(self, t: float) -> None:
+        """The video frame at ``t`` is shown: track up to :attr:`lead` frames after it."""
+        k = int(math.floor(float(t) * self.fps + 1e-6))
+        with self._cv:
+            if k != self._shown:
+                self._shown = k
+                self._cv.notify_all()
+
+    def at(self, t: float) -> tuple:
+        t = float(t)
+        with self._cv:
+            n = len(self._times)
+            if n == 0:
+                self.late += 1
+                return (0.0, 0.0, 0.0)
+            if t > self._times[-1] + 0.5 / self.fps and self._index < self.last:
+                self.late += 1          # shown before its frame was tracked: the newest estimate
+            i = bisect.bisect_right(self._times, t)
+            if i == 0 or i == n or self._times[i - 1] == t:
+                return tuple(self._angles[max(0, i - 1)])
+            times, q = np.asarray(self._times[i - 1:i + 1]), np.asarray(self._q[i - 1:i + 1])
+        return tuple(float(a) for a in euler_of(quat.slerp_at(times, q, np.asarray([t])))[0])
+
+    def rows(self) -> list:
+        """``[[t, yaw, pitch, roll], ...]`` of the frames tracked so far."""
+        with self._cv:
+            return [[t, *a] for t, a in zip(self._times, self._angles)]
+
+    @property
+    def is_static(self) -> bool:
+        with self._cv:
+            return bool(self._base is not None and self._base[2] and not np.any(self._angles[0]))
+
+    @property
+    def lead_s(self) -> float:
+        """Seconds of video tracked ahead of the frame shown (negative: behind)."""
+        with self._cv:
+            return (self._index - self._shown) / self.fps if self._times else 0.0
+
+    def wait_first(self, timeout: float = 30.0) -> None:
+        """Wait until the first frame is tracked (the first frame shown levelled by it)."""
+        end = time.monotonic() + timeout
+        with self._cv:
+            while not self._times and self.error is None and not self._stop and time.monotonic() < end:
+                self._cv.wait(0.02)
+
+    def close(self) -> None:
+        with self._cv:
+            self._stop = True
+            self._cv.notify_all()
+        self._thread.join()
+        self._src.close()
+
+    # -- the worker ---------------------------------------------------------------------------
+    def _next(self):
+        """The next frame to track, or None (caught up, or stopped); under the lock."""
+        while not self._stop:
+            want = min(self._shown + self.lead, self.last)
+            if self._index < want:
+                if self._index + 1 >= self._shown or self._index < 0:
+                    return max(self._index + 1, self.first)
+                jump = min(self._shown + 1, self.last)   # behind the frame shown: catch up
+                self.skipped += jump - self._index - 1
+                return jump
+            self._cv.wait(0.05)
+        return None
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                k = self._next()
+            if k is None:
+                return
+            c0 = time.thread_time()
+            try:
+                t = k / self.fps
+                self.estimate.add(self._src.frame_at(t)[..., :3], t)
+                self._publish(k, t)
+            except Exception as exc:   # shown once by the loop; the track stays as it is
+                from ..video.prefetch import first_line
+                with self._cv:
+                    self.error = f"the orientation from the footage at {k / self.fps:.3f} s: {first_line(exc)}"
+                    self._cv.notify_all()
+                return
+            finally:
+                self.seconds += time.thread_time() - c0
+
+    def _publish(self, k: int, t: float) -> None:
+        """The frame just tracked into the track the render thread reads (every angle again when
+        the first frame's up or the still rule changed: rarely, after a Snell's window search)."""
+        est = self.estimate
+        R0, up, still, reason = est.base()
+        base = (R0, up, still)
+        again = (self._base is None or up != self._base[1] or still != self._base[2]
+                 or not np.array_equal(R0, self._base[0]))
+        made = range(len(est)) if again else range(len(est) - 1, len(est))
+        new = [tuple(float(a) for a in angles_of(est.rotation(i, base + (reason,)))) for i in made]
+        q = list(quaternion_of(np.asarray(new)))
+        with self._cv:
+            self._times.append(float(t))
+            self._q = q if again else self._q + q
+            self._angles = new if again else self._angles + new
+            self._base, self.up, self.reason = base, up, reason
+            self._index = k
+            self.tracked += 1
+            self._cv.notify_all()
+
+
+def start_live(renderer, source):
+    """A :class:`LiveOrientation` of ``renderer``'s scene over ``source`` (the live pipeline's open
+    video), set as the renderer's ``options.orientation_track`` (read at each frame's own time, a
+    :class:`~uwmr.render.orientation.FrameTrack`), when its track is the footage's estimate
+    (:func:`~uwmr.estimators.motion.wants_footage`) and no track is set yet; else None."""
+    from ..estimators.motion import wants_footage
+    from .orientation import FrameTrack
+    scene = renderer.scene
+    if renderer.options.orientation_track is not None or source.is_still or not wants_footage(scene):
+        return None
+    live = LiveOrientation(scene, source.fps, source.duration)
+    renderer.options.orientation_track = FrameTrack(live, source.fps, source.duration, source.loop)
+    return live
