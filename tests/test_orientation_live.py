@@ -119,25 +119,51 @@ def test_the_live_pipeline_tracks_ahead_on_its_worker_and_gives_the_batch_track(
     assert np.allclose(ft.at(0.55), batch[5, 1:], atol=1e-9)   # read at its frame's time
 
 
-def test_a_worker_behind_the_frame_shown_skips_ahead(clip):
+def test_a_worker_behind_the_frame_shown_skips_ahead_then_refines(clip, monkeypatch):
     tmp, turned, _ = clip
-    live = LiveOrientation(scene_of(tmp, turned), FPS, FRAMES / FPS, lead=1)
+    scene = scene_of(tmp, turned)
+    gate = threading.Event()
+    real = TrackEstimate.add
+    refining = []
+
+    def add(self, frame, t):   # the refining estimate (not the first one made) waits for the gate
+        if refining and self is refining[0]:
+            gate.wait(30)
+        return real(self, frame, t)
+    real_init = TrackEstimate.__init__
+
+    def init(self, *a, **k):
+        real_init(self, *a, **k)
+        if made:
+            refining.append(self)
+        made.append(self)
+    made = []
+    monkeypatch.setattr(TrackEstimate, "add", add)
+    monkeypatch.setattr(TrackEstimate, "__init__", init)
+    live = LiveOrientation(scene, FPS, FRAMES / FPS, lead=1)
     try:
         live.show(0.0)
         _until(lambda: live.tracked >= 2)
         time.sleep(0.1)
-        assert live.tracked == 2                                 # it waits a lead ahead, no more
+        assert live.tracked == 2 and not refining                # it waits a lead ahead, no more
         live.show(0.9)                                           # a seek: frame 9 shown
         _until(lambda: live.tracked >= 3)
-        time.sleep(0.1)
         times = np.round(np.asarray(live.rows())[:, 0] * FPS).astype(int).tolist()
         assert times == [0, 1, 10] and live.skipped == 8         # frame 10: the one after the shown
-        # Before the frames after the seek were tracked, the newest estimate was read (counted).
         late = live.late
         assert live.at(1.25) == live.at(1.3)                     # past the last tracked: held
-        assert live.late == late + 2
+        assert live.late == late + 2                             # and counted
+        _until(lambda: bool(refining))                           # idle: the skipped frames refined
+        gate.set()
+        _until(lambda: live.skipped == 0)
+        rows = np.asarray(live.rows())
+        assert np.round(rows[:, 0] * FPS).astype(int).tolist() == list(range(11)) and live.refined == 11
     finally:
+        gate.set()
         live.close()
+    monkeypatch.undo()
+    batch = np.asarray(motion.footage_track(scene, True, progress=lambda *a: None).rows())
+    assert np.allclose(rows, batch[:11], atol=1e-9)              # the batch's track of those frames
 
 
 def test_a_level_static_clip_is_read_level_and_not_levelled(ctx, clip):

@@ -10,7 +10,10 @@ by :class:`~uwmr.render.playback.Playback` as each video frame is uploaded). Whe
 (a slow machine, a seek forward) it skips to just after the frame shown: the track is then
 sparser there (slerped between the frames tracked), never late for long. The render thread only
 reads it (:meth:`at`: a bisection and a slerp under a lock); a frame shown before its own was
-tracked is levelled with the newest estimate and counted in :attr:`late`.
+tracked is levelled with the newest estimate and counted in :attr:`late`. While no frame ahead
+is due (the worker caught up, the clip's end reached, a loop), a *refining* estimate tracks every
+frame in order from the first on a second reader, and replaces the sparse one once it reaches its
+last frame: after a loop on a slow machine the track is the batch's.
 
 It is the same estimate as the batch (:func:`uwmr.estimators.motion.footage_track`, a still's and
 an export's): the same frames tracked the same way give the same track; only the absolute up
@@ -44,7 +47,8 @@ class LiveOrientation:
     :class:`~uwmr.video.motion.orientation.OrientationTrack` does (slerp between the frames
     tracked, the ends held; before the first is tracked, ``[0, 0, 0]``); ``rows()`` the track so
     far; ``show(t)`` tells it the time of the frame shown. Counters: :attr:`tracked`,
-    :attr:`skipped` (frames jumped over to catch up), :attr:`late`, :attr:`seconds` (the
+    :attr:`skipped` (frames jumped over to catch up, until the refined track replaces them),
+    :attr:`refined` (frames the refining estimate tracked), :attr:`late`, :attr:`seconds` (the
     worker's CPU time), :attr:`error` (one line: the track then stays as it is)."""
 
     source = "footage"
@@ -66,6 +70,9 @@ class LiveOrientation:
         self._base = None          # the estimate's (R0, up, still) the angles were made under
         self._index = -1           # the last frame tracked
         self._shown = self.first
+        self._scene = scene
+        self._fill, self._fill_index, self._fill_src = None, -1, None   # the refining estimate
+        self.refined = 0
         self._cv = threading.Condition()
         self._stop = False
         self._src = open_video(scene, say=False)
@@ -126,32 +133,44 @@ class LiveOrientation:
             self._cv.notify_all()
         self._thread.join()
         self._src.close()
+        if self._fill_src is not None:
+            self._fill_src.close()
 
     # -- the worker ---------------------------------------------------------------------------
     def _next(self):
-        """The next frame to track, or None (caught up, or stopped); under the lock."""
+        """``(estimate, frame)`` to track next, or None (stopped); under the lock. The frames
+        ahead of the one shown first; while none is due, and frames were skipped, the refining
+        estimate's next frame (every frame in order from the first)."""
         while not self._stop:
             want = min(self._shown + self.lead, self.last)
             if self._index < want:
                 if self._index + 1 >= self._shown or self._index < 0:
-                    return max(self._index + 1, self.first)
+                    return self.estimate, max(self._index + 1, self.first)
                 jump = min(self._shown + 1, self.last)   # behind the frame shown: catch up
                 self.skipped += jump - self._index - 1
-                return jump
+                return self.estimate, jump
+            if self.skipped and self._index >= 0:
+                if self._fill is None:
+                    self._fill, self._fill_index = TrackEstimate(), self.first - 1
+                return self._fill, self._fill_index + 1
             self._cv.wait(0.05)
         return None
 
     def _run(self) -> None:
         while True:
             with self._cv:
-                k = self._next()
-            if k is None:
+                job = self._next()
+            if job is None:
                 return
+            est, k = job
             c0 = time.thread_time()
             try:
                 t = k / self.fps
-                self.estimate.add(self._src.frame_at(t)[..., :3], t)
-                self._publish(k, t)
+                if est is self.estimate:
+                    est.add(self._src.frame_at(t)[..., :3], t)
+                    self._publish(k, t)
+                else:
+                    self._refine(k, t)
             except Exception as exc:   # shown once by the loop; the track stays as it is
                 from ..video.prefetch import first_line
                 with self._cv:
@@ -161,9 +180,28 @@ class LiveOrientation:
             finally:
                 self.seconds += time.thread_time() - c0
 
-    def _publish(self, k: int, t: float) -> None:
+    def _refine(self, k: int, t: float) -> None:
+        """One more frame of the refining estimate (a reader of its own: the frames in order, no
+        seek); when it reaches the last frame tracked it replaces the estimate: every frame up
+        to there tracked, as the batch estimate tracks them."""
+        if self._fill_src is None:
+            from ..video.source import open_video
+            self._fill_src = open_video(self._scene, say=False)
+            self._fill_src.decode_width = WORK_WIDTH
+        self._fill.add(self._fill_src.frame_at(t)[..., :3], t)
+        self._fill_index = k
+        self.refined += 1
+        if k < self._index:
+            return
+        with self._cv:
+            self.estimate, self._fill = self._fill, None
+            self.skipped, self._base = 0, None   # the whole track again from the refined estimate
+        self._publish(k, t, replace=True)
+
+    def _publish(self, k: int, t: float, replace: bool = False) -> None:
         """The frame just tracked into the track the render thread reads (every angle again when
-        the first frame's up or the still rule changed: rarely, after a Snell's window search)."""
+        the first frame's up or the still rule changed: rarely, after a Snell's window search;
+        ``replace``: the refined estimate's, every frame)."""
         est = self.estimate
         R0, up, still, reason = est.base()
         base = (R0, up, still)
@@ -173,12 +211,12 @@ class LiveOrientation:
         new = [tuple(float(a) for a in angles_of(est.rotation(i, base + (reason,)))) for i in made]
         q = list(quaternion_of(np.asarray(new)))
         with self._cv:
-            self._times.append(float(t))
+            self._times = list(est.tracker.times) if replace else self._times + [float(t)]
             self._q = q if again else self._q + q
             self._angles = new if again else self._angles + new
             self._base, self.up, self.reason = base, up, reason
             self._index = k
-            self.tracked += 1
+            self.tracked = len(self._times)
             self._cv.notify_all()
 
 

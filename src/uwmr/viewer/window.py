@@ -127,6 +127,8 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
 
     def before_exit():
         if "state" in app:
+            pb = app["state"].playback   # its counters per thread, for --stats-json
+            app["pipeline"] = pb.stats() if pb is not None else {}
             app["debug"].release()
             app["state"].release()
 
@@ -164,5 +166,6 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
             "frame_ms": [round(v, 2) for v in t],
             "mean_render_ms": statistics.fmean(app["render"]) if app["render"] else 0.0,
             "export_frames": app["export_frames"],
+            "pipeline": app.get("pipeline", {}),
             "memory": app["memory"],
             "errors": list(app["state"].errors) if "state" in app else []}
