@@ -34,10 +34,16 @@ from ..estimators.orientation import WORK_WIDTH, TrackEstimate, angles_of
 from ..video.motion import quat
 from ..video.motion.orientation import euler_of, quaternion_of
 
-__all__ = ["LEAD", "LiveOrientation"]
+__all__ = ["LEAD", "SOFTWARE_SHARE", "LiveOrientation", "start_live"]
 
 #: Video frames the worker tracks ahead of the one shown (the decoder holds four).
 LEAD = 6
+#: The share of one core the worker may use beside a software renderer (it sleeps after each
+#: frame for the rest): llvmpipe draws on every core, so each second the worker computes is taken
+#: from the frame. Measured on the 2-core box (docs/PERFORMANCE.md, "The window with motion on"):
+#: unthrottled, the window's frames took 2.5x their median while it tracked and 1x once it was
+#: idle. With a GPU it is not held back (1.0).
+SOFTWARE_SHARE = 0.2
 
 
 class LiveOrientation:
@@ -53,9 +59,10 @@ class LiveOrientation:
 
     source = "footage"
 
-    def __init__(self, scene, fps: float, duration: float, lead: int = LEAD):
+    def __init__(self, scene, fps: float, duration: float, lead: int = LEAD, share: float = 1.0):
         from ..video.source import open_video
-        self.fps, self.lead = float(fps), int(lead)
+        self.fps, self.lead, self.share = float(fps), int(lead), min(max(float(share), 0.01), 1.0)
+        self.slept = 0.0
         self.first = max(0, int(math.floor(float(scene.video.start) * self.fps + 1e-6)))
         self.last = max(self.first, int(math.floor(float(duration) * self.fps + 1e-6)) - 1)
         self.estimate = TrackEstimate()
@@ -178,7 +185,13 @@ class LiveOrientation:
                     self._cv.notify_all()
                 return
             finally:
-                self.seconds += time.thread_time() - c0
+                used = time.thread_time() - c0
+                self.seconds += used
+            if self.share < 1.0:   # the rest of its share: the frame loop's (a stop wakes it)
+                rest = used * (1.0 / self.share - 1.0)
+                with self._cv:
+                    self._cv.wait_for(lambda: self._stop, timeout=rest)
+                self.slept += rest
 
     def _refine(self, k: int, t: float) -> None:
         """One more frame of the refining estimate (a reader of its own: the frames in order, no
@@ -230,6 +243,7 @@ def start_live(renderer, source):
     scene = renderer.scene
     if renderer.options.orientation_track is not None or source.is_still or not wants_footage(scene):
         return None
-    live = LiveOrientation(scene, source.fps, source.duration)
+    live = LiveOrientation(scene, source.fps, source.duration,
+                           share=SOFTWARE_SHARE if getattr(renderer, "software", False) else 1.0)
     renderer.options.orientation_track = FrameTrack(live, source.fps, source.duration, source.loop)
     return live

@@ -456,5 +456,5 @@ class Playback:
         o = self.orientation
         if o is None:
             return {}
-        return {"orientation_tracked": o.tracked, "orientation_skipped": o.skipped,
+        return {"orientation_tracked": o.tracked, "orientation_skipped": o.skipped, "orientation_refined": o.refined,
                 "orientation_late": o.late, "orientation_s": o.seconds, "orientation_lead_s": o.lead_s}
