@@ -201,5 +201,7 @@ def test_the_window_plots_the_live_track_as_it_grows(ctx, clip):
         rows = state.track()
         assert len(rows) == live.tracked and np.allclose(rows, live.rows())
         assert state.track() is rows                              # not read again without new rows
+        from uwmr.viewer.estimate_views import track_words
+        assert track_words(state).startswith(f"from the footage, live: {live.tracked} frames tracked")
     finally:
         state.release()

@@ -110,9 +110,10 @@ class DebugViews:
         for t in (self.ibl, self.fog):
             t.filter = (LINEAR, LINEAR)
 
-    def update(self, renderer, track=None) -> None:
+    def update(self, renderer, track=None, track_words: str = "") -> None:
         """Draw every view of ``renderer``'s last frame; ``track`` the video's orientation track
-        ((N, 4) [t, yaw, pitch, roll]; None: the scene's fixed ``video.orientation``)."""
+        ((N, 4) [t, yaw, pitch, roll]; None: the scene's fixed ``video.orientation``) and
+        ``track_words`` where it comes from (the track view's caption)."""
         frame = renderer.last_frame
         self.ibl.write(np.ascontiguousarray(frame.lighting.radiance, np.float32).tobytes())
         self.fog.write(np.ascontiguousarray(renderer.fog, np.float32).tobytes())
@@ -137,7 +138,7 @@ class DebugViews:
             pairs = downsample_area(pairs, tex.width, tex.height).astype(np.uint8)
         tex.write(np.ascontiguousarray(pairs).tobytes())
         self.textures["footage particles"].write(np.ascontiguousarray(particle_view(renderer)).tobytes())
-        self.update_estimates(frame, track)
+        self.update_estimates(frame, track, track_words)
         self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.BLEND)
         for name, (_, mode) in VIEWS.items():
             if mode is None:
@@ -150,7 +151,7 @@ class DebugViews:
             self.fbos[name].use()
             self.vao.render(vertices=3)
 
-    def update_estimates(self, frame, track=None) -> None:
+    def update_estimates(self, frame, track=None, track_words: str = "") -> None:
         """The estimate views of ``frame`` (its ``estimates``) and the orientation track at its time,
         with their captions: "no estimate" where the frame has none (manual mode, a still)."""
         estimates = getattr(frame, "estimates", None) or {}
@@ -169,7 +170,8 @@ class DebugViews:
         (t0, t1), (lo, hi) = track_range(track)
         yaw, pitch, roll = self.track_now
         self.notes["orientation track"] = (f"yaw {yaw:+.1f} pitch {pitch:+.1f} roll {roll:+.1f}; "
-                                           f"{t0:.1f}-{t1:.1f} s, {lo:.0f} to {hi:.0f} deg")
+                                           f"{t0:.1f}-{t1:.1f} s, {lo:.0f} to {hi:.0f} deg"
+                                           + (f"; {track_words}" if track_words else ""))
         # The level view shows this frame levelled with its own orientation: say which.
         self.notes["level (horizon)"] = f"camera at {frame.t:.2f} s: [{yaw:.1f}, {pitch:.1f}, {roll:.1f}]"
 

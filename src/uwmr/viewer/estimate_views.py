@@ -159,6 +159,18 @@ def shown_track(state) -> np.ndarray:
     return flat_track(state.scene.video.orientation, state.duration)
 
 
+def track_words(state) -> str:
+    """Where the window's track comes from, for the track view's caption: the live estimate's
+    progress ("from the footage, live: 40 frames tracked (26 skipped, 12 refined)"), else the
+    renderer's track's source, else ""."""
+    live = getattr(state.playback, "orientation", None)
+    if live is not None:
+        more = f" ({live.skipped} skipped, {live.refined} refined)" if live.skipped else ""
+        return f"from the footage, live: {live.tracked} frames tracked{more}"
+    track = getattr(state.renderer.options.orientation_track, "track", None)
+    return f"source {track.source}, up {track.up}" if hasattr(track, "source") and hasattr(track, "up") else ""
+
+
 def track_at(track, t: float) -> np.ndarray:
     """[yaw, pitch, roll] (degrees) of the (N, 4) ``track`` [t, yaw, pitch, roll] at time ``t``
     (linear between its rows, held beyond its ends; yaw interpolated unwrapped, so a turn through

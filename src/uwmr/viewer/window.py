@@ -54,6 +54,7 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
     from imgui_bundle import hello_imgui, imgui
 
     from .debug import DebugViews
+    from .estimate_views import track_words
     from .panel import Panel
     from .state import ViewerState
 
@@ -100,7 +101,7 @@ def run(scene: Scene, scene_path=None, screenshot=None, frames: int | None = Non
         state.step(dt)
         state.render()
         if panel.show_debug and state.renderer.last_frame is not None:
-            app["debug"].update(state.renderer, track=state.track())
+            app["debug"].update(state.renderer, track=state.track(), track_words=track_words(state))
         ctx.screen.use()  # the UI draws into the window again
         panel.frame_ms = dt * 1000.0
         panel.draw(app["debug"])
