@@ -97,7 +97,6 @@ def test_the_live_pipeline_tracks_ahead_on_its_worker_and_gives_the_batch_track(
                 if i == 0:   # the first frame waited for its own orientation, no more
                     assert live.tracked >= 1
                 _until(lambda: live.tracked >= min(i + LEAD, FRAMES - 1) + 1)
-                assert live.lead_s <= LEAD / FPS + 1e-9
             assert live.skipped == 0 and live.error is None
             # The uploaded frame was levelled with its own frame's estimate (shown before? counted).
             assert renderer.image_t == pytest.approx((FRAMES - 1) / FPS)
@@ -119,51 +118,45 @@ def test_the_live_pipeline_tracks_ahead_on_its_worker_and_gives_the_batch_track(
     assert np.allclose(ft.at(0.55), batch[5, 1:], atol=1e-9)   # read at its frame's time
 
 
-def test_a_worker_behind_the_frame_shown_skips_ahead_then_refines(clip, monkeypatch):
+def test_a_worker_behind_the_frames_shown_tracks_the_next_one_shown_then_refines(clip, monkeypatch):
+    """Paced frame by frame: a display showing every third frame gets ahead of the worker, which
+    skips to the frame to be shown next; idle, it refines the skipped ones (the batch's track)."""
     tmp, turned, _ = clip
     scene = scene_of(tmp, turned)
-    gate = threading.Event()
+    tokens, free = threading.Semaphore(0), threading.Event()
     real = TrackEstimate.add
-    refining = []
 
-    def add(self, frame, t):   # the refining estimate (not the first one made) waits for the gate
-        if refining and self is refining[0]:
-            gate.wait(30)
+    def add(self, frame, t):
+        if not free.is_set():
+            assert tokens.acquire(timeout=30)
         return real(self, frame, t)
-    real_init = TrackEstimate.__init__
-
-    def init(self, *a, **k):
-        real_init(self, *a, **k)
-        if made:
-            refining.append(self)
-        made.append(self)
-    made = []
     monkeypatch.setattr(TrackEstimate, "add", add)
-    monkeypatch.setattr(TrackEstimate, "__init__", init)
     live = LiveOrientation(scene, FPS, FRAMES / FPS, lead=1)
     try:
         live.show(0.0)
-        _until(lambda: live.tracked >= 2)
-        time.sleep(0.1)
-        assert live.tracked == 2 and not refining                # it waits a lead ahead, no more
-        live.show(0.9)                                           # a seek: frame 9 shown
-        _until(lambda: live.tracked >= 3)
+        tokens.release(2)
+        _until(lambda: live.tracked == 2)                        # frames 0, 1; frame 2 next (in order)
+        live.show(0.3)
+        live.show(0.6)                                           # every third frame shown: 3, 6
+        tokens.release(2)
+        _until(lambda: live.tracked == 4)
         times = np.round(np.asarray(live.rows())[:, 0] * FPS).astype(int).tolist()
-        assert times == [0, 1, 10] and live.skipped == 8         # frame 10: the one after the shown
+        assert times == [0, 1, 2, 9] and live.skipped == 6 and live.refined == 0   # 9: shown next
         late = live.late
         assert live.at(1.25) == live.at(1.3)                     # past the last tracked: held
         assert live.late == late + 2                             # and counted
-        _until(lambda: bool(refining))                           # idle: the skipped frames refined
-        gate.set()
-        _until(lambda: live.skipped == 0)
+        free.set()
+        tokens.release(1)
+        _until(lambda: live.tracked == FRAMES and live.skipped == 0)   # refined, then on to the end
         rows = np.asarray(live.rows())
-        assert np.round(rows[:, 0] * FPS).astype(int).tolist() == list(range(11)) and live.refined == 11
+        assert np.round(rows[:, 0] * FPS).astype(int).tolist() == list(range(FRAMES)) and live.refined == 10
     finally:
-        gate.set()
+        free.set()
+        tokens.release(100)
         live.close()
     monkeypatch.undo()
     batch = np.asarray(motion.footage_track(scene, True, progress=lambda *a: None).rows())
-    assert np.allclose(rows, batch[:11], atol=1e-9)              # the batch's track of those frames
+    assert np.allclose(rows, batch, atol=1e-9)                   # the batch's track of the clip
 
 
 def test_a_level_static_clip_is_read_level_and_not_levelled(ctx, clip):

@@ -5,10 +5,12 @@ the render thread"; ARCHITECTURE "A moving camera").
 A :class:`LiveOrientation` is a thread (``uwmr-orientation``) with a reader of its own (one eye of
 the scene's video at :data:`~uwmr.estimators.orientation.WORK_WIDTH`, as the batch estimate reads
 it) that feeds a :class:`~uwmr.estimators.orientation.TrackEstimate` the frames from
-``video.start`` on, in order, up to :data:`LEAD` frames after the one shown (:meth:`show`, called
-by :class:`~uwmr.render.playback.Playback` as each video frame is uploaded). When it falls behind
-(a slow machine, a seek forward) it skips to just after the frame shown: the track is then
-sparser there (slerped between the frames tracked), never late for long. The render thread only
+``video.start`` on, in order, at least :data:`LEAD` frames after the one shown (:meth:`show`,
+called by :class:`~uwmr.render.playback.Playback` as each video frame is uploaded), and on to the
+clip's end while it has nothing else to do. When it falls behind (a slow machine, a seek forward)
+it skips to the frame to be shown next (a slow display shows every n-th frame: the last step
+of the frames shown on): the track is then sparser there (slerped between the frames tracked),
+each frame shown still tracked where the worker keeps up with the display. The render thread only
 reads it (:meth:`at`: a bisection and a slerp under a lock); a frame shown before its own was
 tracked is levelled with the newest estimate and counted in :attr:`late`. While no frame ahead
 is due (the worker caught up, the clip's end reached, a loop), a *refining* estimate tracks every
@@ -77,6 +79,7 @@ class LiveOrientation:
         self._base = None          # the estimate's (R0, up, still) the angles were made under
         self._index = -1           # the last frame tracked
         self._shown = self.first
+        self._step = 1             # frames from one shown to the next (a slow display shows fewer)
         self._scene = scene
         self._fill, self._fill_index, self._fill_src = None, -1, None   # the refining estimate
         self.refined = 0
@@ -93,6 +96,8 @@ class LiveOrientation:
         k = int(math.floor(float(t) * self.fps + 1e-6))
         with self._cv:
             if k != self._shown:
+                if 0 < k - self._shown <= self.fps:   # how far the frames shown step (not a seek)
+                    self._step = k - self._shown
                 self._shown = k
                 self._cv.notify_all()
 
@@ -145,21 +150,24 @@ class LiveOrientation:
 
     # -- the worker ---------------------------------------------------------------------------
     def _next(self):
-        """``(estimate, frame)`` to track next, or None (stopped); under the lock. The frames
-        ahead of the one shown first; while none is due, and frames were skipped, the refining
-        estimate's next frame (every frame in order from the first)."""
+        """``(estimate, frame)`` to track next, or None (stopped); under the lock. First the
+        frames up to :attr:`lead` after the one shown, in order; behind the one shown, the frame
+        to be shown next (the last step of the frames shown on: a slow display shows every n-th);
+        then, when frames were skipped, the refining estimate's next (every frame in order from
+        the first); then the rest of the clip in order; else it waits for :meth:`show`."""
         while not self._stop:
-            want = min(self._shown + self.lead, self.last)
-            if self._index < want:
-                if self._index + 1 >= self._shown or self._index < 0:
+            if self._index < min(self._shown + self.lead, self.last):
+                if self._index >= self._shown or self._index < 0:
                     return self.estimate, max(self._index + 1, self.first)
-                jump = min(self._shown + 1, self.last)   # behind the frame shown: catch up
+                jump = max(min(self._shown + self._step, self.last), self._index + 1)   # catch up
                 self.skipped += jump - self._index - 1
                 return self.estimate, jump
             if self.skipped and self._index >= 0:
                 if self._fill is None:
                     self._fill, self._fill_index = TrackEstimate(), self.first - 1
                 return self._fill, self._fill_index + 1
+            if 0 <= self._index < self.last:
+                return self.estimate, self._index + 1
             self._cv.wait(0.05)
         return None
 
