@@ -198,3 +198,24 @@ def test_the_window_plots_the_live_track_as_it_grows(ctx, clip):
         assert track_words(state).startswith(f"from the footage, live: {live.tracked} frames tracked")
     finally:
         state.release()
+
+
+def test_a_file_faster_than_the_batch_rate_is_tracked_on_the_batch_frames(clip):
+    """A 60 fps file: the batch tracks every other frame (``MAX_RATE`` 30) and the last; the live
+    worker the same ones, so its track is the batch's."""
+    tmp, _, _ = clip
+    world = coral(PW).astype(np.float64)
+    d = equirect_directions(PW, PH).astype(np.float64)
+    frames = [np.clip(np.round(equirect_lookup(world, d @ camera_to_world(true_angles(i / 60.0)).T)), 0, 255)
+              .astype(np.uint8) for i in range(12)]
+    scene = scene_of(tmp, write_h264(tmp / "sixty.mp4", frames, 60.0))
+    batch = np.asarray(motion.footage_track(scene, True, progress=lambda *a: None).rows())
+    assert np.round(batch[:, 0] * 60).astype(int).tolist() == [0, 2, 4, 6, 8, 10, 11]
+    live = LiveOrientation(scene, 60.0, 12 / 60.0)
+    try:
+        live.show(0.0)
+        _until(lambda: live.tracked == len(batch))
+        time.sleep(0.1)
+        assert live.tracked == len(batch) and np.allclose(live.rows(), batch, atol=1e-9)
+    finally:
+        live.close()

@@ -62,8 +62,10 @@ class LiveOrientation:
     source = "footage"
 
     def __init__(self, scene, fps: float, duration: float, lead: int = LEAD, share: float = 1.0):
+        from ..estimators.motion import MAX_RATE
         from ..video.source import open_video
         self.fps, self.lead, self.share = float(fps), int(lead), min(max(float(share), 0.01), 1.0)
+        self.every = max(1, int(math.ceil(self.fps / MAX_RATE - 1e-9)))   # as the batch tracks
         self.slept = 0.0
         self.first = max(0, int(math.floor(float(scene.video.start) * self.fps + 1e-6)))
         self.last = max(self.first, int(math.floor(float(duration) * self.fps + 1e-6)) - 1)
@@ -158,18 +160,32 @@ class LiveOrientation:
         while not self._stop:
             if self._index < min(self._shown + self.lead, self.last):
                 if self._index >= self._shown or self._index < 0:
-                    return self.estimate, max(self._index + 1, self.first)
+                    return self.estimate, self._after(self._index)
                 jump = max(min(self._shown + self._step, self.last), self._index + 1)   # catch up
-                self.skipped += jump - self._index - 1
+                self.skipped += self._between(self._index, jump)
                 return self.estimate, jump
             if self.skipped and self._index >= 0:
                 if self._fill is None:
                     self._fill, self._fill_index = TrackEstimate(), self.first - 1
-                return self._fill, self._fill_index + 1
+                return self._fill, self._after(self._fill_index)
             if 0 <= self._index < self.last:
-                return self.estimate, self._index + 1
+                return self.estimate, self._after(self._index)
             self._cv.wait(0.05)
         return None
+
+    def _after(self, k: int) -> int:
+        """The frame after ``k`` the batch estimate tracks (``estimators/motion.py``: from the
+        first, every :attr:`every`-th, and the last)."""
+        if k < self.first:
+            return self.first
+        return min(self.first + ((k - self.first) // self.every + 1) * self.every, self.last)
+
+    def _between(self, k: int, j: int) -> int:
+        """How many frames the batch tracks after ``k`` and before ``j``."""
+        n, g = 0, self._after(k)
+        while g < j and g < self.last:
+            n, g = n + 1, self._after(g)
+        return n
 
     def _run(self) -> None:
         while True:
