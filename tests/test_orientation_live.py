@@ -144,7 +144,9 @@ def test_a_worker_behind_the_frames_shown_tracks_the_next_one_shown_then_refines
         assert times == [0, 1, 2, 9] and live.skipped == 6 and live.refined == 0   # 9: shown next
         late = live.late
         assert live.at(1.25) == live.at(1.3)                     # past the last tracked: held
-        assert live.late == late + 2                             # and counted
+        assert live.shown_late(1.2) and live.shown_late(0.5)     # held; slerped over a gap
+        assert not live.shown_late(0.9) and not live.shown_late(0.15)
+        assert live.late == late + 2                             # counted
         free.set()
         tokens.release(1)
         _until(lambda: live.tracked == FRAMES and live.skipped == 0)   # refined, then on to the end

@@ -11,8 +11,9 @@ clip's end while it has nothing else to do. When it falls behind (a slow machine
 it skips to the frame to be shown next (a slow display shows every n-th frame: the last step
 of the frames shown on): the track is then sparser there (slerped between the frames tracked),
 each frame shown still tracked where the worker keeps up with the display. The render thread only
-reads it (:meth:`at`: a bisection and a slerp under a lock); a frame shown before its own was
-tracked is levelled with the newest estimate and counted in :attr:`late`. While no frame ahead
+reads it (:meth:`at`: a bisection and a slerp under a lock); a frame uploaded before its own was
+tracked is levelled with the newest estimate (or slerped between the frames tracked about it) and
+counted in :attr:`late` (:meth:`shown_late`). While no frame ahead
 is due (the worker caught up, the clip's end reached, a loop), a *refining* estimate tracks every
 frame in order from the first on a second reader, and replaces the sparse one once it reaches its
 last frame: after a loop on a slow machine the track is the batch's.
@@ -108,15 +109,25 @@ class LiveOrientation:
         with self._cv:
             n = len(self._times)
             if n == 0:
-                self.late += 1
                 return (0.0, 0.0, 0.0)
-            if t > self._times[-1] + 0.5 / self.fps and self._index < self.last:
-                self.late += 1          # shown before its frame was tracked: the newest estimate
             i = bisect.bisect_right(self._times, t)
             if i == 0 or i == n or self._times[i - 1] == t:
                 return tuple(self._angles[max(0, i - 1)])
             times, q = np.asarray(self._times[i - 1:i + 1]), np.asarray(self._q[i - 1:i + 1])
         return tuple(float(a) for a in euler_of(quat.slerp_at(times, q, np.asarray([t])))[0])
+
+    def shown_late(self, t: float) -> bool:
+        """Whether the frame at ``t``, uploaded now, is levelled without its own estimate (its frame
+        not tracked yet: the newest estimate held, or slerped between the frames tracked about
+        it); counted in :attr:`late`."""
+        tk = int(math.floor(float(t) * self.fps + 1e-6)) / self.fps
+        with self._cv:
+            ts = self._times
+            i = bisect.bisect_left(ts, tk - 1e-9)
+            own = i < len(ts) and (abs(ts[i] - tk) < 1e-9            # tracked, or between two frames
+                                   or (i > 0 and (ts[i] - ts[i - 1]) * self.fps <= self.every + 1e-6))
+            self.late += not own                                    # the batch slerps between too
+        return not own
 
     def rows(self) -> list:
         """``[[t, yaw, pitch, roll], ...]`` of the frames tracked so far."""

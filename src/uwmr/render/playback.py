@@ -385,6 +385,7 @@ class Playback:
                 self.orientation.show(tv)
                 if first:   # the first frame is levelled with its own orientation
                     self.orientation.wait_first()
+                self.orientation.shown_late(tv)
             r.upload(image, view, tv)   # levelled with its own orientation (an orientation track)
             self.uploads += 1
             self.shown = n
