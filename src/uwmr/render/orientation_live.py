@@ -164,17 +164,18 @@ class LiveOrientation:
     # -- the worker ---------------------------------------------------------------------------
     def _next(self):
         """``(estimate, frame)`` to track next, or None (stopped); under the lock. First the
-        frames up to :attr:`lead` after the one shown, in order; behind the one shown, the frame
-        to be shown next (the last step of the frames shown on: a slow display shows every n-th);
-        then, when frames were skipped, the refining estimate's next (every frame in order from
-        the first); then the rest of the clip in order; else it waits for :meth:`show`."""
+        frames up to :attr:`lead` after the one shown, in order, or, behind the one shown or
+        beside a slow display (one that shows every n-th frame: the last step of the frames shown),
+        the frame to be shown next; then, when frames were skipped, the refining estimate's next
+        (every frame in order from the first); then the rest of the clip in order; else it waits
+        for :meth:`show`."""
         while not self._stop:
-            if self._index < min(self._shown + self.lead, self.last):
-                if self._index >= self._shown or self._index < 0:
-                    return self.estimate, self._after(self._index)
-                jump = max(min(self._shown + self._step, self.last), self._index + 1)   # catch up
-                self.skipped += self._between(self._index, jump)
-                return self.estimate, jump
+            if self._index < min(self._shown + max(self.lead, self._step), self.last):
+                nxt = min(self._shown + self._step, self.last)         # the frame to be shown next
+                if self._index >= 0 and nxt > self._index and (self._index < self._shown or self._step > self.every):
+                    self.skipped += self._between(self._index, nxt)    # behind, or a slow display
+                    return self.estimate, nxt
+                return self.estimate, self._after(self._index)
             if self.skipped and self._index >= 0:
                 if self._fill is None:
                     self._fill, self._fill_index = TrackEstimate(), self.first - 1
