@@ -1,6 +1,7 @@
 """The footage's orientation estimated live (issue 32: ``render/orientation_live.py``): how many
 frames the worker tracks, skips and refines while a display loop shows the video in real time,
-its CPU, and the track's error against the truth when the run ends.
+its CPU, the error of each frame shown as it was uploaded (half a display frame after its
+``show``) and the track's error over the clip when the run ends.
 
     PYTHONPATH=src python benchmarks/orientation_live.py [--seconds S] [--display-hz H]
         [--shares 1,0.2] [--run S] [--output FILE]
@@ -51,13 +52,17 @@ def main(argv=None) -> int:
         for share in (float(s) for s in args.shares.split(",")):
             live = LiveOrientation(scene, fps, args.seconds, share=share)
             t0 = time.perf_counter()
-            refined_at = None
+            refined_at, shown = None, []
             try:
                 while (w := time.perf_counter() - t0) < args.run:
                     live.show(w % args.seconds)
+                    k = min(int((w % args.seconds) * fps), len(times) - 1)
+                    time.sleep(0.5 / args.display_hz)     # the upload half a display frame later
+                    shown.append(of.rotation_errors(np.array([live.at(0.0), live.at(times[k])]),
+                                                    true[[0, k]])[1])
                     if refined_at is None and live.tracked == len(times) and not live.skipped:
                         refined_at = w
-                    time.sleep(1.0 / args.display_hz)
+                    time.sleep(0.5 / args.display_hz)
                 rows = np.asarray(live.rows())
                 est = np.array([live.at(t) for t in times])
             finally:
@@ -69,7 +74,9 @@ def main(argv=None) -> int:
                                                                                                 + live.refined), 1),
                 "every_frame_tracked_after_s": None if refined_at is None else round(refined_at, 1),
                 "rows": len(rows),
-                "error_deg": {"rms": round(float(np.sqrt(np.mean(err ** 2))), 3), "max": round(float(err.max()), 3)}}
+                "error_deg": {"rms": round(float(np.sqrt(np.mean(err ** 2))), 3), "max": round(float(err.max()), 3)},
+                "shown_error_deg": {"rms": round(float(np.sqrt(np.mean(np.square(shown)))), 3),
+                                    "max": round(float(np.max(shown)), 3)}}
     return report(result, args.output)
 
 

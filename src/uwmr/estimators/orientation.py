@@ -245,6 +245,9 @@ class TrackEstimate:
         self.up = bool(up)
         self.windows: list = []     # (frame index, SnellWindow[, its normal in the first frame's camera])
         self.turned = 0.0           # the largest angle (degrees) of a frame from the first
+        #: Search Snell's window at the due frames (a live worker that skips frames stops: its
+        #: refining estimate, which tracks every frame, searches them as the batch does).
+        self.searching = True
         self._searches = 0
         self._timer = Timer()
 
@@ -258,7 +261,7 @@ class TrackEstimate:
             raise InputError("estimate_track: the frame times must increase")
         Q = self.tracker.add(frame, t)
         self.turned = max(self.turned, _angle(Q, np.eye(3)))
-        if self.up and float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
+        if self.up and self.searching and float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
             while float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
                 self._searches += 1                 # one search however many were due (a jump)
             win = find_snell_window(frame)

@@ -174,6 +174,7 @@ class LiveOrientation:
                 nxt = min(self._shown + self._step, self.last)         # the frame to be shown next
                 if self._index >= 0 and nxt > self._index and (self._index < self._shown or self._step > self.every):
                     self.skipped += self._between(self._index, nxt)    # behind, or a slow display
+                    self.estimate.searching = False   # its up: the first frame's until refined
                     return self.estimate, nxt
                 return self.estimate, self._after(self._index)
             if self.skipped and self._index >= 0:
