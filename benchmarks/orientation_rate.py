@@ -1,6 +1,6 @@
 """What tracking the footage's orientation at fewer frames a second costs in error, and what the
-estimate costs per second of video (issue 32: ``estimators/motion.py`` ``MAX_RATE``,
-``AUTO_ESTIMATES``).
+estimate costs per second of video (issue 32: ``estimators/motion.py`` ``MAX_RATE``; what
+``video.motion = auto`` costs a file without metadata before its first frame).
 
     PYTHONPATH=src python benchmarks/orientation_rate.py [--seconds S] [--fps F] [--output FILE]
 

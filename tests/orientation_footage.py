@@ -45,25 +45,26 @@ def hdr_panorama(path, w: int = 768) -> np.ndarray:
     return downsample_area(255.0 * linear_to_srgb(tone.astype(np.float32)), w, w // 2).astype(np.float64)
 
 
-def snell_scene(w: int = 768, seed: int = 3, waves: float = 3.0) -> np.ndarray:
+def snell_scene(w: int = 768, seed: int = 3, waves: float = 3.0, phase: float = 0.0) -> np.ndarray:
     """An underwater world: Snell's window (a bright sky with clouds and the sun in a disc of
     half-angle 48.6° about +Y, its edge rippled by ``waves`` degrees round the circle as waves
     bend it, and softened over 1.5°), blue water darkening downwards outside it with sun shafts
-    round the horizon, the coral's textured lower half as the floor below the horizon."""
-    return _snell_scene(w, seed, waves).copy()
+    round the horizon, the coral's textured lower half as the floor below the horizon; ``phase``
+    (radians) moves the waves round the edge and the shafts (a static camera's moving light)."""
+    return _snell_scene(w, seed, waves, phase).copy()
 
 
 @lru_cache(maxsize=2)
-def _snell_scene(w: int, seed: int, waves: float) -> np.ndarray:
+def _snell_scene(w: int, seed: int, waves: float, phase: float = 0.0) -> np.ndarray:
     h = w // 2
     d = equirect_directions(w, h).astype(np.float64)
     elev = np.degrees(np.arcsin(np.clip(d[..., 1], -1.0, 1.0)))
     az = np.arctan2(d[..., 0], -d[..., 2])
     rng = np.random.default_rng(seed)
     water = np.array([20.0, 70.0, 120.0]) + (elev[..., None] + 90.0) / 180.0 * np.array([10.0, 40.0, 60.0])
-    shafts = 30.0 * (0.5 + 0.5 * np.sin(40.0 * az)) * np.clip((elev + 10.0) / 40.0, 0.0, 1.0)
+    shafts = 30.0 * (0.5 + 0.5 * np.sin(40.0 * az + phase)) * np.clip((elev + 10.0) / 40.0, 0.0, 1.0)
     water = water + shafts[..., None] * np.array([0.6, 0.9, 1.0])
-    edge = HALF_ANGLE + waves * (np.sin(5.0 * az + 1.0) + 0.5 * np.sin(13.0 * az))
+    edge = HALF_ANGLE + waves * (np.sin(5.0 * az + 1.0 + phase) + 0.5 * np.sin(13.0 * az - 2.0 * phase))
     inside = 1.0 / (1.0 + np.exp(((90.0 - elev) - edge) / 0.75))
     clouds = np.kron(rng.uniform(-1.0, 1.0, (h // 8, w // 8)), np.ones((8, 8)))[:h, :w, None]
     sun = np.array([0.3, 0.9, -0.2]) / np.linalg.norm([0.3, 0.9, -0.2])
@@ -93,6 +94,20 @@ def film(world: np.ndarray, angles, w: int = 384, noise: float = 2.0, seed: int 
     out = []
     for a in np.asarray(angles, np.float64).reshape(-1, 3):
         img = equirect_lookup(world, d @ camera_to_world(a).T)      # rows: (R f)^T = f^T R^T
+        img = img + noise * rng.standard_normal(img.shape)
+        out.append(np.clip(np.round(img), 0, 255).astype(np.uint8))
+    return out
+
+
+def film_each(worlds, angles, noise: float = 1.0, seed: int = 0) -> list:
+    """As :func:`film`, each frame of its own world (a changing scene: moving light, particles),
+    at the worlds' own size."""
+    rng = np.random.default_rng(seed)
+    h, w = np.asarray(worlds[0]).shape[:2]
+    d = equirect_directions(w, h).astype(np.float64)
+    out = []
+    for world, a in zip(worlds, np.asarray(angles, np.float64).reshape(-1, 3)):
+        img = equirect_lookup(np.asarray(world, np.float64), d @ camera_to_world(a).T)
         img = img + noise * rng.standard_normal(img.shape)
         out.append(np.clip(np.round(img), 0, 255).astype(np.uint8))
     return out

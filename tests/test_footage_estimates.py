@@ -51,7 +51,7 @@ def _scene(video, mode="auto", objects=(), **sets) -> Scene:
 
 
 def _still(ctx, scene, t=0.5):
-    r = make_renderer(ctx, scene)
+    r = make_renderer(ctx, scene, until=t)     # as a still: the orientation estimated up to its frame
     try:
         with api.open_video(scene) as src:
             img = r.render(src.frame_at(t), t)[..., :3]

@@ -25,10 +25,13 @@ def run(capsys, *args):
 
 def test_a_plain_video_is_static_and_level_per_frame(tmp_path, capsys):
     video = tiny_mp4(tmp_path / "v.mp4", frames=10)
-    code, out, _ = run(capsys, "orientation", video, "--json")
-    doc = json.loads(out)
-    assert code == 0 and doc["source"] == "static" and doc["up"] == "none"
-    np.testing.assert_allclose(np.array(doc["track"]), np.column_stack([np.arange(10) / 10, np.zeros((10, 3))]))
+    want = np.column_stack([np.arange(10) / 10, np.zeros((10, 3))])
+    # auto: no metadata, so the footage's estimate, which finds the camera still; file: fixed
+    for motion, source in (("auto", "footage"), ("file", "static")):
+        code, out, _ = run(capsys, "orientation", video, "--motion", motion, "--json")
+        doc = json.loads(out)
+        assert code == 0 and doc["source"] == source and doc["up"] == "none"
+        np.testing.assert_array_equal(np.array(doc["track"]), want)
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".json"])

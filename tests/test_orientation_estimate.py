@@ -16,11 +16,33 @@ from uwmr.analysis.equirect import camera_to_world, equirect_directions
 from uwmr.analysis.snell_window import HALF_ANGLE, find_snell_window
 from uwmr.analysis.sphere_align import SpherePyramid, align_rotation
 from uwmr.errors import InputError
-from uwmr.estimators.orientation import OrientationEstimator, angles_of, estimate_track, up_rotation
+from uwmr.estimators.orientation import (
+    STILL,
+    SUPPORT,
+    OrientationEstimator,
+    TrackEstimate,
+    angles_of,
+    estimate_track,
+    up_rotation,
+)
 
-from .orientation_footage import FPS, coded, coral, film, hdr_panorama, rotation_errors, snell_scene, wobble_track
+from .orientation_footage import (
+    FPS,
+    coded,
+    coral,
+    film,
+    film_each,
+    hdr_panorama,
+    rotation_errors,
+    snell_scene,
+    wobble_track,
+)
 
 UP = np.array([0.0, 1.0, 0.0])
+
+
+def _rot(Q) -> float:
+    return float(np.degrees(np.arccos(np.clip((np.trace(Q) - 1.0) * 0.5, -1.0, 1.0))))
 
 
 def _angle(a, b) -> float:
@@ -161,6 +183,55 @@ def test_a_slow_turn_is_not_taken_for_a_still_camera():
     track = estimate_track(frames, np.arange(6) / FPS, up=False)
     assert "did not turn" not in track.reason
     assert np.abs(track.angles[:, 0] - angles[:, 0]).max() < 0.05
+
+
+def _moving_light(n):
+    from .water_footage import frames
+    return frames(n=n, caustics=(0.6, 0.5, 1.0))                 # 1 Hz caustics of contrast 0.6
+
+
+def _drifting_particles(n):
+    from .particle_footage import frames
+    return frames(n=n, density=400.0, diameter=2.0, drift=(20.0, -5.0), seed=2)   # a third of the sphere
+
+
+@pytest.mark.parametrize("make", [_moving_light, _drifting_particles])
+def test_moving_light_or_particles_seen_by_a_still_camera_are_no_turn(tmp_path, make):
+    # The moving light or particles pull the alignment off (a turn over STILL read), but the
+    # frames fit the first no better with that turn than without: a still camera, exactly level.
+    frames, times = coded(tmp_path, make(12))
+    est = TrackEstimate()
+    for f, t in zip(frames, times):
+        est.add(f, t)
+    assert max(_rot(Q) for Q in est.tracker.rotations) > STILL          # what the rule has to catch
+    track = est.result()
+    assert est.fit() >= SUPPORT and "did not turn" in track.reason, track.reason
+    assert np.all(track.angles == 0.0)
+
+
+def test_a_slow_turn_under_moving_light_is_found(tmp_path):
+    from .water_footage import FPS as WFPS
+    from .water_footage import frames as water
+    n = 24
+    true = np.zeros((n, 3))
+    true[:, 0] = np.arange(n) / WFPS                              # 1°/s: 1.5° over the clip
+    worlds = water(n=n, noise=0.0, caustics=(0.3, 0.5, 1.0))
+    frames, _ = coded(tmp_path, film_each(worlds, true))
+    track = estimate_track(frames, np.arange(n) / WFPS, up=False)
+    assert "did not turn" not in track.reason, track.reason
+    assert rotation_errors(track.angles, true).max() < 0.5
+
+
+def test_a_level_static_camera_under_snells_window_is_exactly_level(tmp_path):
+    frames, times = coded(tmp_path, film(snell_scene(), np.zeros((8, 3)), noise=2.0))
+    track = estimate_track(frames, times)
+    assert track.up == "snell-window" and np.all(track.angles == 0.0), track.reason   # no 0.0x° tilt
+    tilted = (0.0, 2.0, -1.5)                                      # 2.5°: over UP_LEVEL, found
+    frames, times = coded(tmp_path, film(snell_scene(), np.tile(tilted, (8, 1)), noise=2.0), "tilt.mp4")
+    track = estimate_track(frames, times)
+    up_true = camera_to_world(tilted).T @ UP
+    assert track.up == "snell-window" and _angle(camera_to_world(track.angles[0]).T @ UP, up_true) < 0.5
+    assert np.all(track.angles == track.angles[0])                 # still: one orientation
 
 
 def test_a_turn_nothing_shows_is_held():

@@ -2,8 +2,9 @@
 ``video.motion = footage`` reads the video's frames (one eye, from ``video.start``) through
 :func:`uwmr.estimators.motion.footage_track`, cached per file version; ``uwmr orientation
 --motion footage`` prints it and ``-o`` writes it for ``video.track`` to read back without
-estimating again; ``auto`` keeps the fixed orientation of a file without metadata (the cost
-measured in docs/ARCHITECTURE.md "The orientation track").
+estimating again; ``auto`` estimates it for a file without metadata, and a static camera with
+moving light in view keeps exactly the fixed orientation (the level pass skipped); a still or an
+export estimates only up to the last frame it shows.
 
 Generated H.264 footage (``tests/orientation_footage.py``): the coral photo or an underwater
 world with Snell's window filmed along a known track (a 60° turn, pitch and roll wobbles)."""
@@ -112,13 +113,31 @@ def test_a_written_track_is_read_back_without_estimating_again(tmp_path, capsys,
 def test_the_estimate_is_cached_per_file_version(tmp_path, counted):
     video, times, _ = turning(tmp_path, seconds=1.0)
     scene = scene_with(video, motion="footage")
-    first = footage_track(scene, True)
-    assert footage_track(scene, True) is first and counted == [len(times)]
+    first = footage_track(scene)
+    assert footage_track(scene) is first and counted == [len(times)]
+    assert footage_track(scene, until=0.3) is first and len(counted) == 1     # a shorter span: read off it
     st = os.stat(video)
     os.utime(video, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))     # a new version of the file
-    assert footage_track(scene, True) is not first and len(counted) == 2
-    footage_track(scene_with(video, motion="footage", start=0.5), True)   # another start
+    assert footage_track(scene) is not first and len(counted) == 2
+    footage_track(scene_with(video, motion="footage", start=0.5))   # another start
     assert len(counted) == 3 and counted[-1] == len(times) - 5
+
+
+def test_a_still_estimates_only_up_to_its_frame(tmp_path, counted):
+    # until: the frames from video.start to the one shown then; a longer span later is estimated
+    # anew (the whole file), and a still after it reads that one.
+    video, times, true = turning(tmp_path, seconds=2.0)
+    scene = scene_with(video, start=0.3)
+    short = footage_track(scene, until=0.75)
+    assert counted == [5] and short.times[-1] == pytest.approx(0.7)     # frames 0.3 .. 0.7 s
+    check_relative(short.angles, true[3:8], moves=5.0)
+    whole = footage_track(scene)
+    assert counted == [5, len(times) - 3] and whole.times[-1] == pytest.approx(times[-1])
+    assert footage_track(scene, until=1.2) is whole and footage_track(scene, until=99.0) is whole
+    assert len(counted) == 2
+    assert motion._frame_indices(20, 10.0, 0.3, 30.0, until=0.75) == [3, 4, 5, 6, 7]
+    assert motion._frame_indices(20, 10.0, 0.3, 30.0, until=0.1) == [3]      # before start: its frame
+    assert motion._frame_indices(20, 10.0, 0.0, 30.0, until=5.0) == list(range(20))
 
 
 def test_the_track_from_video_start_is_on_the_videos_clock(tmp_path):
@@ -147,12 +166,25 @@ def test_a_long_clip_shows_progress_on_stderr(tmp_path, capsys, monkeypatch):
     assert "orientation from the footage" in err and "8/8" in err
 
 
-def test_auto_keeps_the_fixed_orientation_of_a_file_without_metadata(tmp_path, counted):
-    video, _, _ = turning(tmp_path, seconds=1.0)
-    track = scene_track(scene_with(video))
-    assert not motion.AUTO_ESTIMATES
-    assert track.source == "static" and len(track) == 1 and track.at(0.5) == (0.0, 0.0, 0.0)
-    assert counted == []
+def test_auto_estimates_a_turning_file_without_metadata_and_leaves_a_static_one_with_moving_light(
+        tmp_path, counted):
+    from uwmr.render.orientation import FrameTrack, moving_track
+
+    from . import water_footage as wf
+    video, times, true = turning(tmp_path, seconds=1.5)
+    assert motion.wants_footage(scene_with(video))
+    ft = moving_track(scene_with(video))                              # auto: no metadata in the file
+    assert isinstance(ft, FrameTrack) and ft.track.source == "footage"
+    check_relative([ft.at(t) for t in times], true, moves=35.0)
+    assert counted == [len(times)]
+    # A static camera with moving caustics (1 Hz, contrast 0.6) on the floor: the moving light pulls
+    # the alignment (a turn of 0.1-0.3° read), the frames do not show that turn: still, the first
+    # frame's orientation exactly, so no moving track and the level pass skipped (today's frames).
+    lit = write_h264(tmp_path / "caustics.mp4", wf.frames(n=24, caustics=(0.6, 0.5, 1.0)), fps=wf.FPS)
+    track = scene_track(scene_with(lit))
+    assert track.source == "footage" and len(track) == 24 and len(counted) == 2
+    assert track.is_static and all(track.at(t) == (0.0, 0.0, 0.0) for t in (0.0, 0.5, 1.5))
+    assert moving_track(scene_with(lit)) is None and len(counted) == 2     # cached: not estimated again
 
 
 def test_the_eye_of_a_stereo_file_is_the_one_tracked(tmp_path):
@@ -162,8 +194,8 @@ def test_the_eye_of_a_stereo_file_is_the_one_tracked(tmp_path):
     top = film(coral(), true, w=256)
     bottom = film(coral(), np.zeros_like(true), w=256, seed=1)
     video = write_h264(tmp_path / "tb.mp4", [np.concatenate([a, b]) for a, b in zip(top, bottom)])
-    left = footage_track(scene_with(video, motion="footage", layout="top-bottom", eye="left"), True)
-    right = footage_track(scene_with(video, motion="footage", layout="top-bottom", eye="right"), True)
+    left = footage_track(scene_with(video, motion="footage", layout="top-bottom", eye="left"))
+    right = footage_track(scene_with(video, motion="footage", layout="top-bottom", eye="right"))
     assert rotation_errors(left.angles, true).max() < 1.0 and rotation_errors(np.zeros_like(true), true).max() > 20
     assert right.is_static and right.at(0.5) == (0.0, 0.0, 0.0)
 
@@ -177,3 +209,33 @@ def test_the_renderer_reads_the_footage_track_and_skips_a_static_one(tmp_path, c
     assert isinstance(ft, FrameTrack) and ft.track.source == "footage"
     check_relative([ft.at(t) for t in times], true, moves=35.0)
     assert len(counted) == 2
+
+
+def test_a_still_camera_under_snells_window_is_levelled_only_where_it_is_tilted(tmp_path, counted):
+    # auto, no metadata: the footage finds the camera still; level, it is no moving track (the
+    # level pass skipped); tilted 2.5°, the renderer takes the window's tilt at every frame.
+    from uwmr.render.orientation import FrameTrack, moving_track
+    level = write_h264(tmp_path / "level.mp4", film(snell_scene(), np.zeros((6, 3))))
+    assert moving_track(scene_with(level)) is None
+    tilt = (0.0, 2.0, -1.5)
+    tilted = write_h264(tmp_path / "tilted.mp4", film(snell_scene(), np.tile(tilt, (6, 1))))
+    ft = moving_track(scene_with(tilted))
+    assert isinstance(ft, FrameTrack) and ft.track.up == "snell-window" and ft.track.is_static
+    up_est = camera_to_world(ft.at(0.3)).T @ UP
+    up_true = camera_to_world(tilt).T @ UP
+    assert np.degrees(np.arccos(np.clip(up_est @ up_true, -1.0, 1.0))) < 0.5
+
+
+def test_a_still_camera_with_a_file_pose_keeps_exactly_the_pose(tmp_path, counted):
+    # No window: the footage's first frame is at the file's V2 pose (what the renderer takes
+    # without a track), so a still camera's track is that pose exactly and no moving track.
+    from uwmr.render.orientation import moving_track
+
+    from .spherical_files import spherical_mp4
+    pose = (25.0, 10.0, -20.0)
+    posed = spherical_mp4(tmp_path / "posed.mp4", film(coral(), np.zeros((1, 3)), w=256)[0], stereo="mono",
+                          frames=4, pose=pose)
+    track = scene_track(scene_with(posed))
+    assert track.source == "footage" and track.up == "file-pose" and len(counted) == 1
+    assert track.is_static and track.at(0.2) == pytest.approx(pose, abs=1e-9)
+    assert moving_track(scene_with(posed)) is None

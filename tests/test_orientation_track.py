@@ -245,7 +245,9 @@ def test_a_level_static_camera_is_exactly_todays_orientation(tmp_path):
     video = tiny_mp4(tmp_path / "plain.mp4")
     for scene in (scene_with(video), scene_with(video, motion="file"), scene_with(), scene_with(video, motion="off")):
         track = scene_track(scene)
-        assert track.source == "static" and len(track) == 1
+        # auto on a file without metadata: the footage's estimate, which finds the camera still
+        assert track.source == ("footage" if scene.video.motion == "auto" and scene.video.path else "static")
+        assert track.is_static and (len(track) == 1 or track.source == "footage")
         assert all(track.at(t) == source_orientation(scene) == (0.0, 0.0, 0.0) for t in (0.0, 0.31, 7.0))
 
 
@@ -264,6 +266,7 @@ def test_a_damaged_metadata_track_goes_on_with_what_is_sound(tmp_path):
         track = scene_track(scene_with(path))
     assert track.source == "static"
     assert any("dead_only.mp4" in str(w.message) and "stays fixed" in str(w.message) for w in caught)
+    assert any("dead_only.mp4" in str(w.message) and "estimated from the footage" in str(w.message) for w in caught)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with pytest.raises(InputError, match="dead_only.mp4"):

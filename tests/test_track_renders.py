@@ -4,7 +4,8 @@
 The clip films a level panorama (``coral_top.jpg``, softened so one bilinear resample keeps its
 detail) with the camera turned along a known track: the file's pixel of camera direction f shows
 world direction R(t) f, R = Ry(-yaw) Rx(pitch) Rz(-roll). With the track and ``stabilize = full``
-every still is the level panorama's view; without the track it is not."""
+every still is the level panorama's view; without the track it is not (``video.motion = off``),
+and ``auto`` (no track, no metadata) levels it by the footage's estimate, relative to the first frame."""
 
 from __future__ import annotations
 
@@ -66,10 +67,31 @@ def test_a_track_file_makes_the_renderer_level_each_frame_with_its_own_orientati
     ref = render_still(scene_of(tmp, level), tmp / "ref.png", 0.0)[..., :3].astype(float)
     for t in (0.0, 0.5, 0.9):
         got = render_still(scene, tmp / f"full{t}.png", t)[..., :3].astype(float)
-        bare = render_still(scene_of(tmp, turned, stabilize="full"), tmp / f"bare{t}.png", t)[..., :3]
+        bare = render_still(scene_of(tmp, turned, stabilize="full", motion="off"), tmp / f"bare{t}.png", t)[..., :3]
         assert np.abs(got - ref).mean() < 3.0, t
         if t > 0:
             assert np.abs(bare.astype(float) - ref).mean() > 8.0, t
+
+
+def test_auto_levels_a_turning_file_without_metadata_by_its_footage(clip, monkeypatch):
+    """No track, no metadata: ``video.motion = auto`` estimates the turns from the footage (relative
+    to the first frame: nothing shows the up of the coral), so with ``stabilize = full`` every still
+    is the first frame's view; with ``off`` the view turns with the camera. A still estimates the
+    frames up to its own, not the whole clip."""
+    from uwmr.estimators import motion
+    monkeypatch.setattr(motion, "_FOOTAGE", {})
+    counted, real = [], motion.estimate_track
+    monkeypatch.setattr(motion, "estimate_track", lambda frames, times, **kw: counted.append(len(times))
+                        or real(frames, times, **kw))
+    tmp, turned, level, track = clip
+    first = render_still(scene_of(tmp, turned, stabilize="full", motion="off"), tmp / "first.png", 0.0)
+    first = first[..., :3].astype(float)
+    for t in (0.5, 0.9):
+        auto = render_still(scene_of(tmp, turned, stabilize="full"), tmp / f"auto{t}.png", t)[..., :3]
+        off = render_still(scene_of(tmp, turned, stabilize="full", motion="off"), tmp / f"off{t}.png", t)[..., :3]
+        assert np.abs(auto.astype(float) - first).mean() < 3.0, t
+        assert np.abs(off.astype(float) - first).mean() > 8.0, t
+    assert counted == [6, 10]          # frames 0-5 for the still at 0.5 s, 0-9 at 0.9 s (of 12)
 
 
 def test_a_static_scene_has_no_moving_track(clip):

@@ -184,8 +184,8 @@ def _render_one(scene: Scene, t: float, ctx=None, textures: bool = False):
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         check_time(scene, source, t)
         ctx = ctx or _context()
-        with gl_errors():
-            renderer = make_renderer(ctx, scene)
+        with gl_errors():   # the orientation estimated up to the frame shown, not the whole file
+            renderer = make_renderer(ctx, scene, until=scene.video.start + t)
         try:
             with gl_errors():
                 t = scene.video.start + t

@@ -119,8 +119,8 @@ def export_frames(scene: Scene, source, ctx, times: list, out, first: int = 0, l
 
     last = len(times) if last is None else last
     t0 = time.perf_counter()
-    with gl_errors():
-        renderer = make_renderer(ctx, scene)
+    with gl_errors():   # the orientation up to the render's last frame (every chunk's the same)
+        renderer = make_renderer(ctx, scene, until=times[-1] if times else None)
     try:
         if not source.is_still and renderer.options.packed_source is None:
             source.decode_width = renderer.needed_source_width(source.width)

@@ -25,9 +25,13 @@ pixel in camera direction f shows world direction R f, R = Ry(-yaw) Rx(pitch) Rz
 Where it comes from ('source'), in this order: a track given with --set video.track=FILE or a fixed
 --set video.orientation=[y,p,r] ('given'); the file's motion metadata ('camm': Google's CAMM track,
 'gpmf': a GoPro's CORI/GRAV/GYRO, 'insv': an Insta360 trailer's gyro and accelerometer), a gyro
-integrated with its tilt held by gravity; else fixed ('static': the file's pose or level).
---motion footage estimates it from the frames instead ('footage': video.eye's sphere from
-video.start on, its up from Snell's window where it is seen; a bar on stderr for a long clip). 'up' says what fixed the absolute up: 'gravity' (the
+integrated with its tilt held by gravity; else, by default (--motion auto), estimated from the
+frames ('footage': video.eye's sphere from video.start on, its up from Snell's window where it is
+seen; a bar on stderr for a long clip; a camera whose turns the frames do not show, moving light
+or drifting particles, is still: its first frame's orientation at every frame, level where the
+window shows it within 0.3°). --motion footage estimates it even where the file has metadata,
+--motion file takes the metadata or nothing ('static': the file's pose or level), --motion off
+the fixed orientation. 'up' says what fixed the absolute up: 'gravity' (the
 metadata's accelerometer or gravity vector), 'none' (the first frame taken as level), 'given',
 'file-pose', 'snell-window'. The heading of a metadata track is counted from the first frame (yaw 0 there).
 
@@ -48,8 +52,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", type=Path, metavar="TRACK",
                    help="write the track to TRACK (.csv or .json), readable back as video.track")
     p.add_argument("--motion", choices=meta("video.motion")["choices"],
-                   help="the same as --set video.motion=... (default auto: the file's metadata, else fixed; "
-                        "footage: estimated from the frames)")
+                   help="the same as --set video.motion=... (default auto: the file's metadata, else "
+                        "estimated from the frames; footage: estimated from the frames)")
     source_options(p, ORIENTATION_KEYS)
     p.set_defaults(func=cmd_orientation, parser=p)
 

@@ -9,12 +9,14 @@ Looked for in this order (``docs/ARCHITECTURE.md`` "The orientation track"):
 2. ``video.motion = off``: fixed, the file's pose (V2 ``prhd``, Matroska) or level;
 3. ``auto`` / ``file``: the file's motion metadata (CAMM, GPMF, Insta360; :mod:`uwmr.video.motion`),
    gyro integrated with its tilt held by gravity where there is no orientation;
-4. ``footage``: the estimate from the frames (:func:`footage_track`, cached per file version;
-   ``auto`` with no metadata too where :data:`AUTO_ESTIMATES`);
+4. ``footage``, and ``auto`` on a file with no motion metadata: the estimate from the frames
+   (:func:`footage_track`, cached per file version; from ``video.start`` up to the last time the
+   caller shows, ``until``);
 5. else fixed, as 2.
 
-A level static camera with no metadata is therefore exactly today's orientation: one entry,
-the file's pose or [0, 0, 0].
+A level static camera is therefore exactly today's orientation: with no metadata the footage's
+estimate finds it still (``estimators/orientation.py`` ``TrackEstimate.result``: moving light and
+drifting particles are no turn) and gives [0, 0, 0] at every time, so the level pass is skipped.
 """
 
 from __future__ import annotations
@@ -24,22 +26,18 @@ import math
 import warnings
 from pathlib import Path
 
+import numpy as np
+
+from ..analysis.equirect import camera_to_world
 from ..errors import InputError, InputWarning
 from ..scene import Scene
 from ..video.motion import read_motion
 from ..video.motion.axes import orientation_from_motion
 from ..video.motion.orientation import OrientationTrack, read_track
-from .orientation import WORK_WIDTH, estimate_track
+from .orientation import WORK_WIDTH, angles_of, estimate_track
 
-__all__ = ["AUTO_ESTIMATES", "MAX_RATE", "estimate_footage", "footage_track", "metadata_track", "scene_track",
+__all__ = ["MAX_RATE", "estimate_footage", "footage_track", "metadata_track", "scene_track",
            "static_track", "wants_footage"]
-
-#: Whether ``video.motion = auto`` estimates the orientation of a video without motion metadata
-#: from its footage: no (docs/ARCHITECTURE.md "The orientation track" has the measurements: 1.1-2.2 s
-#: of CPU per second of video before the first frame, static cameras with drifting particles or
-#: moving caustics read as 0.13-0.15° turns, the render tests 61 % slower); ``video.motion =
-#: footage`` asks for it.
-AUTO_ESTIMATES = False
 
 
 def static_track(scene: Scene) -> OrientationTrack:
@@ -99,19 +97,22 @@ def metadata_track(scene: Scene) -> OrientationTrack | None:
 MAX_RATE = 30.0
 #: A clip of more tracked frames than this shows a progress bar on stderr while it is estimated.
 PROGRESS_FRAMES = 40
-#: The footage's tracks estimated, per file version, layout, eye and start (the last few files).
+#: The footage's tracks estimated, per file version, layout, eye and start (the last few files),
+#: each with the last frame it reaches: a shorter span is read off a longer one.
 _FOOTAGE: dict = {}
 _FOOTAGE_KEPT = 8
 
 
-def _frame_indices(frames: int, fps: float, start: float, rate: float) -> list:
+def _frame_indices(frames: int, fps: float, start: float, rate: float, until: float | None = None) -> list:
     """The frames tracked: from the one shown at ``start`` on, every n-th (n the least that keeps
-    them at most ``rate`` a second), and the last one (so the slerp reaches the end)."""
+    them at most ``rate`` a second), and the last one (so the slerp reaches the end): the file's
+    last, or the one shown at ``until`` (s, the video's clock) when that comes first."""
     first = min(max(0, int(math.floor(start * fps + 1e-6))), frames - 1)
+    last = frames - 1 if until is None else min(max(first, int(math.floor(until * fps + 1e-6))), frames - 1)
     step = max(1, int(math.ceil(fps / rate - 1e-9)))
-    out = list(range(first, frames, step))
-    if out[-1] != frames - 1:
-        out.append(frames - 1)
+    out = list(range(first, last + 1, step))
+    if out[-1] != last:
+        out.append(last)
     return out
 
 
@@ -126,26 +127,40 @@ def _bar(total: int):
     return (lambda done, _total: bar.update(done - bar.n)), bar.close
 
 
-def estimate_footage(scene: Scene, rate: float = MAX_RATE, progress=None) -> OrientationTrack | None:
+def _count(src) -> int:
+    """The frames of an open video (the container's count may overstate: a looping source would
+    wrap, so its duration bounds it)."""
+    count = int(src.frame_count)
+    if src.duration > 0:
+        count = max(1, min(count, int(math.floor(src.duration * float(src.fps) + 1e-6))))
+    return count
+
+
+def estimate_footage(scene: Scene, rate: float = MAX_RATE, progress=None,
+                     until: float | None = None) -> OrientationTrack | None:
     """The orientation estimated from the scene's video frames (one eye, ``video.layout`` /
     ``video.eye``, decoded :data:`~uwmr.estimators.orientation.WORK_WIDTH` wide) from
-    ``video.start`` to the end, at most ``rate`` frames a second: an ``OrientationTrack`` of source
-    ``"footage"``, ``up`` ``"snell-window"`` or ``"none"``, its times the frames' on the video's
+    ``video.start`` to the end (or to the frame shown at ``until``, seconds on the video's clock:
+    past it the track holds that frame's), at most ``rate`` frames a second: an ``OrientationTrack``
+    of source ``"footage"``, ``up`` ``"snell-window"``, ``"file-pose"`` (no window: the first
+    frame at the file's V2 pose, as the renderer takes it) or ``"none"``, its times the frames' on the video's
     clock (seconds from the file's first frame, as the metadata's). None for a still image.
     Not cached (:func:`footage_track` is); ``progress(done, total)`` is called per frame tracked
     (None: a bar on stderr for a clip of over :data:`PROGRESS_FRAMES` frames)."""
+    return _estimate(scene, rate, progress, until)[0]
+
+
+def _estimate(scene: Scene, rate: float, progress, until) -> tuple:
+    """:func:`estimate_footage`'s track and whether it reaches the file's last frame."""
     from ..video.source import open_video
     if not _is_video(scene):
-        return None
+        return None, True
     with open_video(scene, say=False) as src:
         if src.is_still:
-            return None
+            return None, True
         src.decode_width = WORK_WIDTH
-        fps = float(src.fps)
-        count = int(src.frame_count)
-        if src.duration > 0:  # the container's count may overstate: a looping source would wrap
-            count = max(1, min(count, int(math.floor(src.duration * fps + 1e-6))))
-        index = _frame_indices(count, fps, scene.video.start, rate)
+        fps, count = float(src.fps), _count(src)
+        index = _frame_indices(count, fps, scene.video.start, rate, until)
         times = [k / fps for k in index]
         close = lambda: None  # noqa: E731
         if progress is None:
@@ -160,33 +175,51 @@ def estimate_footage(scene: Scene, rate: float = MAX_RATE, progress=None) -> Ori
             found = estimate_track(frames(), times)
         finally:
             close()
-    return OrientationTrack(found.times, found.angles, "footage", found.up, str(src.path))
+    angles, up = found.angles, found.up
+    pose = _file_pose(scene)
+    if up == "none" and pose is not None:        # the file's pose is the first frame's up, as without a track
+        P = camera_to_world(pose)
+        # A still camera's frames (the identity) get the pose exactly: the renderer's, no level pass anew.
+        angles = np.stack([pose if np.array_equal(R, np.eye(3)) else angles_of(P @ R) for R in found.rotations])
+        up = "file-pose"
+    return OrientationTrack(found.times, angles, "footage", up, str(src.path)), index[-1] == count - 1
 
 
-def footage_track(scene: Scene, required: bool, progress=None) -> OrientationTrack | None:
+def _file_pose(scene: Scene):
+    """The file's own pose (a V2 ``prhd``) when it is not level, else None."""
+    from ..video.source import source_facts
+    pose = source_facts(scene)[1]
+    return None if pose is None or not any(pose) else tuple(float(a) for a in pose)
+
+
+def footage_track(scene: Scene, progress=None, until: float | None = None) -> OrientationTrack | None:
     """The orientation estimated from the footage's frames (``source = "footage"``, see
-    :func:`estimate_footage`), cached per file version (path, size, mtime), layout, eye and start.
-
-    ``required`` (``video.motion = footage``) estimates it; with ``auto`` (``required`` False) it
-    is not estimated (:data:`AUTO_ESTIMATES`: the cost measured in docs/ARCHITECTURE.md "The
-    orientation track") and None is returned, so the fixed orientation holds."""
-    version = _file_version(scene) if required or AUTO_ESTIMATES else None
+    :func:`estimate_footage`) from ``video.start`` to the end, or to the frame shown at ``until``
+    (s, the video's clock: a still's time, an export's last frame), cached per file version (path,
+    size, mtime), layout, eye and start: a cached track that reaches that frame is given again
+    (a still after an export reads the export's), a longer span is estimated anew and kept.
+    None for a still image or a file that cannot be looked at."""
+    version = _file_version(scene)
     if version is None:
         return None
     v = scene.video
     key = (*version, v.layout, v.eye, float(v.start))
-    if key not in _FOOTAGE:
-        track = estimate_footage(scene, progress=progress)
+    need = math.inf if until is None else float(until)
+    kept = _FOOTAGE.get(key)
+    if kept is None or kept[0] < need:
+        track, whole = _estimate(scene, MAX_RATE, progress, until)
+        reach = math.inf if whole else need         # the file's end holds every later time too
+        _FOOTAGE.pop(key, None)
         while len(_FOOTAGE) >= _FOOTAGE_KEPT:
             del _FOOTAGE[next(iter(_FOOTAGE))]
-        _FOOTAGE[key] = track
-    return _FOOTAGE[key]
+        _FOOTAGE[key] = kept = (reach, track)
+    return kept[1]
 
 
 def wants_footage(scene: Scene) -> bool:
     """Whether :func:`scene_track` comes to the footage's estimate for ``scene``: a video with no
-    ``video.track`` nor given ``video.orientation``, and ``video.motion = footage`` (or ``auto``
-    where :data:`AUTO_ESTIMATES`, the file holding no motion metadata). A live view asks, so that
+    ``video.track`` nor given ``video.orientation``, and ``video.motion = footage`` (or ``auto``,
+    the file holding no motion metadata). A live view asks, so that
     its worker estimates the track frame by frame instead (``uwmr.render.orientation_live``).
     Metadata with nothing sound counts as none (``scene_track`` says so when it reads it)."""
     v = scene.video
@@ -194,7 +227,7 @@ def wants_footage(scene: Scene) -> bool:
         return False
     if v.motion == "footage":
         return True
-    if v.motion != "auto" or not AUTO_ESTIMATES:
+    if v.motion != "auto":
         return False
     try:
         return metadata_track(scene) is None
@@ -202,19 +235,21 @@ def wants_footage(scene: Scene) -> bool:
         return True
 
 
-def scene_track(scene: Scene, progress=None) -> OrientationTrack:
+def scene_track(scene: Scene, progress=None, until: float | None = None) -> OrientationTrack:
     """The scene's orientation track (see the module's order).
 
     Raises
     ------
     uwmr.errors.InputError
         A ``video.track`` file with no sound row, or ``video.motion = file`` with metadata that
-        holds nothing sound (with ``auto`` that is a warning and the fixed orientation).
+        holds nothing sound (with ``auto`` that is a warning and the footage's estimate).
     uwmr.errors.InputError
-        ``video.motion = footage`` on footage that cannot be read.
+        ``video.motion = footage`` on footage that cannot be read (with ``auto``: a warning and
+        the fixed orientation).
 
     ``progress(done, total)``: the footage's estimate's progress (None: a bar on stderr for a
-    long clip).
+    long clip). ``until``: the last time (s, the video's clock) the caller shows: the footage is
+    estimated only up to the frame shown then (None: to the end).
     """
     v = scene.video
     if v.track:
@@ -232,11 +267,17 @@ def scene_track(scene: Scene, progress=None) -> OrientationTrack:
         except InputError as exc:
             if v.motion == "file":
                 raise
-            warnings.warn(InputWarning(f"{exc}; the orientation stays fixed", path=v.path, kind="motion"),
-                          stacklevel=2)
+            warnings.warn(InputWarning(f"{exc}; the orientation is estimated from the footage", path=v.path,
+                                       kind="motion"), stacklevel=2)
             found = None
         if found is not None:
             return found
         if v.motion == "file":
             return static_track(scene)
-    return footage_track(scene, v.motion == "footage", progress) or static_track(scene)
+    try:
+        return footage_track(scene, progress, until) or static_track(scene)
+    except InputError as exc:
+        if v.motion == "footage":
+            raise
+        warnings.warn(InputWarning(f"{exc}; the orientation stays fixed", path=v.path, kind="motion"), stacklevel=2)
+        return static_track(scene)

@@ -28,8 +28,12 @@ mean fixes the first frame's pitch and roll (``up = "snell-window"``). Else ``up
 (the metadata's gravity is the file's source, ``uwmr.video.motion``). The heading is always
 relative to the first frame (yaw 0 there): nothing in the water shows north.
 
-A clip whose every frame stays within :data:`STILL` of the first is a still camera, and its track
-is the first frame's orientation exactly (a level static camera: exactly today's frames).
+**A still camera.** A clip whose every frame stays within :data:`STILL` of the first, or whose
+turns the frames do not show (moving light, drifting particles: the frames of over :data:`STILL`
+fit the first frame with their turns no better than :data:`SUPPORT` x without: :meth:`TrackEstimate.fit`), is
+a still camera, and its track is the first frame's orientation exactly; a Snell's window's up
+within :data:`UP_LEVEL` of level is level. So a level static camera gives exactly today's frames
+(the level pass skipped), with moving light or particles in view too.
 
 :class:`TrackEstimate` is the estimate one frame at a time (:meth:`~TrackEstimate.add` in order,
 :meth:`~TrackEstimate.result` the track so far): :func:`estimate_track` feeds it a clip's frames,
@@ -47,15 +51,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis.equirect import camera_to_world
+from ..analysis.equirect import camera_to_world, equirect_lookup
 from ..analysis.snell_window import find_snell_window
 from ..analysis.sphere_align import LEVELS, SpherePyramid, align_rotation, rotation_log, rotvec_matrix
 from ..errors import InputError
 from .base import Estimate, FrameRequest, Timer, is_still
 
 __all__ = ["FootageTrack", "FootageTracker", "OrientationEstimator", "TrackEstimate", "estimate_track",
-           "angles_of", "up_due", "up_rotation", "KEY_GROWTH", "MIN_INLIERS", "STILL", "UP_EVERY", "UP_FRAMES",
-           "WORK_WIDTH"]
+           "angles_of", "up_due", "up_rotation", "KEY_GROWTH", "MIN_INLIERS", "FIT_EVERY", "STILL", "SUPPORT",
+           "UP_EVERY", "UP_FRAMES", "UP_LEVEL", "WORK_WIDTH"]
 
 #: The eye width (px) the frames are read at (the alignment's finest level is ``LEVELS[-1]``).
 WORK_WIDTH = 512
@@ -75,6 +79,20 @@ MAX_KEYS, LOOP_TRIES = 16, 4
 #: track is the first frame's orientation exactly (a level one then skips the level pass and
 #: gives today's frames; the alignment's own noise is 0.01-0.03°).
 STILL = 0.1
+#: A turn the frames show: the frames turned over STILL fit the first frame with their turns
+#: (the robust spread of the finest level's difference) below this share of their fit without
+#: (:meth:`TrackEstimate.fit`); else the turns are the moving light's or particles' and the camera
+#: is still. Measured (``benchmarks/orientation_still.py``, H.264): cameras turning 0.33-60° 0.03-0.86
+#: (0.85-0.86 turning 1-2° under moving caustics), static cameras with moving caustics, god-ray
+#: shafts, drifting particles 0.98-1.63 (docs/ARCHITECTURE.md "The orientation track").
+SUPPORT = 0.93
+#: The fit is measured in a frame turned over STILL at most every this many seconds of video (each
+#: costs about 5 ms of CPU, a sixth of a tracker step: at 30 fps every third frame).
+FIT_EVERY = 0.1
+#: A still camera's up from Snell's window within this many degrees of level is level, as the
+#: issue's "a level static video: every angle under 0.3°" (measured, generated 512 px H.264: a level
+#: camera's up reads 0.01-0.03° off, rippling waves included; a tilt of 0.2° reads 0.14°, 2.5° 2.62°).
+UP_LEVEL = 0.3
 #: Snell's window is searched in the first frame and then every UP_EVERY seconds of video for
 #: UP_FRAMES searches, then at intervals doubling (:func:`up_due`): each search costs about 0.3 s
 #: of CPU at WORK_WIDTH, so a test's half-second clip searches once or twice and a 10-minute
@@ -223,6 +241,15 @@ def up_due(k: int) -> float:
     return (UP_FRAMES - 1) * UP_EVERY * 2.0 ** (k - UP_FRAMES + 1)
 
 
+def _fit_ratio(first, image, Q) -> float:
+    """How well the turn ``Q`` explains a frame (its finest level ``image``) against the first
+    frame (``first``, its reference level): the robust spread of their difference with the turn
+    over that without it (below 1: the frames show the turn)."""
+    with_turn = np.median(np.abs(equirect_lookup(image, first.dirs @ Q) - first.values))
+    without = np.median(np.abs(equirect_lookup(image, first.dirs) - first.values))
+    return float(with_turn / max(without, 1e-9))
+
+
 def _mean_up(ups: list) -> tuple[np.ndarray, int]:
     """The robust mean of unit vectors: those within :data:`UP_SPREAD` of their median's direction."""
     u = np.asarray(ups)
@@ -248,6 +275,10 @@ class TrackEstimate:
         #: Search Snell's window at the due frames (a live worker that skips frames stops: its
         #: refining estimate, which tracks every frame, searches them as the batch does).
         self.searching = True
+        self.fits = 0               # frames whose fit was measured (turned over STILL, see SUPPORT)
+        self._fit_sums = [0.0, 0.0]  # their turns and turn x fit ratio, summed (fit() stays O(1))
+        self._first = None          # the first frame's finest level, what the turns are checked against
+        self._fit_t = -np.inf       # the time of the last frame whose fit was measured
         self._searches = 0
         self._timer = Timer()
 
@@ -260,7 +291,16 @@ class TrackEstimate:
         if times and float(t) <= times[-1]:
             raise InputError("estimate_track: the frame times must increase")
         Q = self.tracker.add(frame, t)
-        self.turned = max(self.turned, _angle(Q, np.eye(3)))
+        turn = _angle(Q, np.eye(3))
+        self.turned = max(self.turned, turn)
+        if self._first is None:
+            self._first = self.tracker._prev.levels[-1]
+        elif turn >= STILL and float(t) - self._fit_t >= FIT_EVERY - 1e-9:
+            ratio = _fit_ratio(self._first, self.tracker._prev.images[-1], Q)
+            self.fits += 1
+            self._fit_sums[0] += turn
+            self._fit_sums[1] += turn * ratio
+            self._fit_t = float(t)
         if self.up and self.searching and float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
             while float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
                 self._searches += 1                 # one search however many were due (a jump)
@@ -269,10 +309,19 @@ class TrackEstimate:
             self.windows.append((i, win, Q @ win.normal) if win.found else (i, win))
         return Q
 
+    def fit(self) -> float:
+        """How well the frames turned over :data:`STILL` fit the first with their turns, over their
+        fit without (the mean of each frame's ratio weighted by its turn: a larger turn is the
+        stronger evidence); NaN when none turned that far. At :data:`SUPPORT` or over: a still
+        camera."""
+        turns, weighted = self._fit_sums
+        return weighted / turns if self.fits else float("nan")
+
     def base(self) -> tuple:
         """``(R0, up, still, reason)`` of the frames added so far: the first frame's camera to the
         world (its absolute up, ``up`` the word for what fixed it), whether the camera is still
-        (every frame's rotation then the first's exactly) and one line; cheap (no frame loop),
+        (every frame's rotation then the first's exactly: every frame within :data:`STILL` of the
+        first, or turns the frames do not show, :meth:`fit`) and one line; cheap (no frame loop),
         so a live worker asks after every frame."""
         windows = self.windows
         found = [w[2] for w in windows if len(w) == 3]
@@ -281,13 +330,21 @@ class TrackEstimate:
             u0, used = _mean_up(found)
             R0, up_word = up_rotation(u0), "snell-window"
             reason = f"up from Snell's window in {used} of {len(windows)} frames searched"
+            if _angle(R0, np.eye(3)) < UP_LEVEL:
+                R0 = np.eye(3)                           # the window's error, not a tilt
+                reason += f" (level within {UP_LEVEL}°)"
         elif windows:
             reason = f"no Snell's window ({windows[0][1].reason}): relative to the first frame"
         else:
             reason = "relative to the first frame"
-        still = len(self) > 1 and self.turned < STILL
-        if still:
+        still = False
+        if len(self) > 1 and self.turned < STILL:
+            still = True
             reason += f"; the camera did not turn (every frame within {STILL}° of the first)"
+        elif len(self) > 1 and (fit := self.fit()) >= SUPPORT:
+            still = True                                 # the light or the particles moved, not the camera
+            reason += (f"; the camera did not turn (its turns of up to {self.turned:.2f}° fit the frames "
+                       f"{fit:.2f} as well as none: the light or particles moved)")
         return R0, up_word, still, reason
 
     def rotation(self, i: int, base: tuple) -> np.ndarray:

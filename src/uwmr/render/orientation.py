@@ -169,14 +169,18 @@ class FrameTrack:
         return self.track.rows()
 
 
-def moving_track(scene, source=None, live: bool = False):
+def moving_track(scene, source=None, live: bool = False, until: float | None = None):
     """The scene's orientation track (:func:`uwmr.estimators.motion.scene_track`) as the renderer
-    reads it (:class:`FrameTrack`), or None when it is one fixed orientation: then the renderer
-    levels every frame by that one orientation as before (``video.orientation``, the file's pose).
+    reads it (:class:`FrameTrack`), or None when it is the one fixed orientation the renderer takes
+    without a track (:func:`fixed_orientation`: ``video.orientation``, the file's pose, level): then
+    it levels every frame by that as before (a level still camera: the level pass skipped).
     ``source``: the scene's video already open (its frame rate, length and loop are read from it).
     ``live`` (the window, the headset): None where the track would be the footage's estimate
     (:func:`~uwmr.estimators.motion.wants_footage`): the live pipeline's worker makes it frame by
-    frame ahead of the one shown (:mod:`uwmr.render.orientation_live`), never before the first."""
+    frame ahead of the one shown (:mod:`uwmr.render.orientation_live`), never before the first.
+    ``until``: the last time (s, the video's clock) the caller shows (a still's, an export's last
+    frame): the footage is estimated only that far, and ``level``'s smoothed yaw's half window
+    beyond (None: the whole file)."""
     import warnings
 
     from ..estimators.motion import scene_track, wants_footage
@@ -184,12 +188,15 @@ def moving_track(scene, source=None, live: bool = False):
         return None
     with warnings.catch_warnings(record=True) as said:
         warnings.simplefilter("always")
-        track = scene_track(scene)
+        if until is not None and scene.video.stabilize == "level":
+            until = float(until) + YAW_WINDOW / 2.0     # smoothed_yaw reads that far ahead
+        track = scene_track(scene, until=until)
     for w in said:   # a cut MP4's boxes: the video's own reader says so in its one line
         if "no motion track can be read" not in str(w.message):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    if track.is_static:
-        return None
+    from ..video.source import source_facts
+    if track.is_static and tuple(track.at(0.0)) == fixed_orientation(scene, source_facts(scene)[1]):
+        return None      # what the renderer does without a track (a still tilted camera is no such)
     if source is not None:   # the caller's open source (the window's): not opened again
         return FrameTrack(track, source.fps, source.duration, source.loop)
     from ..video.source import open_video

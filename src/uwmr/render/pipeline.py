@@ -404,15 +404,14 @@ class Renderer(FootageEstimates):
         self.out_tex.release()
 
 
-def make_renderer(ctx, scene: Scene, live: bool = False) -> Renderer:
+def make_renderer(ctx, scene: Scene, live: bool = False, until: float | None = None) -> Renderer:
     """A :class:`Renderer` for ``scene``, told what its source is before any frame: the file's pose
-    (``options.file_pose``) and, when its frames hold both eyes of a stereo source
-    (:func:`uwmr.video.source.needs_packed_source`), their packing (``options.packed_source``);
-    with ``live`` (a headset) the footage's orientation estimate is left to the live pipeline's
-    worker (:mod:`uwmr.render.orientation_live`), not made here before the first frame.
+    (``options.file_pose``), its orientation track up to ``until`` (the last video time rendered,
+    :func:`~uwmr.render.orientation.moving_track`; with ``live``, a headset, the footage's estimate
+    is left to the live worker, :mod:`uwmr.render.orientation_live`) and, when its frames hold both
+    eyes of a stereo source (:func:`uwmr.video.source.needs_packed_source`), their packing.
 
-    Warns (:class:`uwmr.errors.OverrideWarning`) when the software-renderer budget caps values the
-    user gave."""
+    Warns (:class:`uwmr.errors.OverrideWarning`) when the software-renderer budget caps values given."""
     import warnings
 
     from ..errors import OverrideWarning
@@ -420,7 +419,7 @@ def make_renderer(ctx, scene: Scene, live: bool = False) -> Renderer:
     from .budget import capped
     renderer = Renderer(ctx, scene)
     layout, renderer.options.file_pose = source_facts(scene)
-    renderer.options.orientation_track = moving_track(scene, live=live)   # a moving camera's, else None
+    renderer.options.orientation_track = moving_track(scene, live=live, until=until)   # a moving camera's
     if needs_packed_source(scene):
         renderer.options.packed_source = layout
     if scene.video.path:  # the estimates read the frames they need from the source themselves

@@ -98,8 +98,9 @@ class VideoParams:
                               unit="deg", lo=-180.0, hi=180.0, length=3)
     motion: str = param("auto", "the per-frame orientation when video.orientation and video.track are not "
                         "given: auto (the file's motion metadata, CAMM/GPMF/Insta360, when present, else "
-                        "fixed), file (the metadata only, else fixed), footage (estimated from the frames "
-                        "from video.start on, once per file), off (fixed: video.orientation or the file's pose)",
+                        "estimated from the frames: a camera the frames show still is fixed), file (the "
+                        "metadata only, else fixed), footage (estimated from the frames from video.start "
+                        "on, once per file), off (fixed: video.orientation or the file's pose)",
                         choices=MOTION_MODES)
     track: str = param("", "a CSV or JSON orientation track (rows of time s, yaw, pitch, roll deg, as "
                        "`uwmr orientation -o` writes), interpolated per frame; it replaces video.orientation "
