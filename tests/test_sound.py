@@ -119,10 +119,7 @@ def test_the_window_plays_sound_on_its_time_and_stops_it(ctx, shared_data):
     made = []
     from .conftest import SHARED_DATA
     bled = SHARED_DATA / "panoramas" / "bled_lake_360.webm"
-    # video.motion=off: the sound is tested, not the orientation (auto would estimate the whole clip
-    # from its footage when the window opens, 16 s here, where the live worker does not yet)
-    scene = api.build_scene(None, bled, [], ["camera_match.mode=off", "caustics.grid=32", "video.motion=off"],
-                            size="96x48")
+    scene = api.build_scene(None, bled, [], ["camera_match.mode=off", "caustics.grid=32"], size="96x48")
     state = ViewerState(ctx, scene, sound_output=outputs(made))
     clock = StepClock()
     state.sound_clock = clock
