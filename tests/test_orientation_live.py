@@ -113,7 +113,7 @@ def test_the_live_pipeline_tracks_ahead_on_its_worker_and_gives_the_batch_track(
     err = rotation_errors(rows[:, 1:], np.array([true_angles(t) for t in rows[:, 0]]))
     assert np.sqrt(np.mean(err ** 2)) < 1.0 and err.max() < 2.5, err
     monkeypatch.undo()
-    batch = np.asarray(motion.footage_track(scene, True, progress=lambda *a: None).rows())
+    batch = np.asarray(motion.footage_track(scene, progress=lambda *a: None).rows())
     assert rows.shape == batch.shape and np.allclose(rows, batch, atol=1e-9)
     assert np.allclose(ft.at(0.55), batch[5, 1:], atol=1e-9)   # read at its frame's time
 
@@ -157,7 +157,7 @@ def test_a_worker_behind_the_frames_shown_tracks_the_next_one_shown_then_refines
         tokens.release(100)
         live.close()
     monkeypatch.undo()
-    batch = np.asarray(motion.footage_track(scene, True, progress=lambda *a: None).rows())
+    batch = np.asarray(motion.footage_track(scene, progress=lambda *a: None).rows())
     assert np.allclose(rows, batch, atol=1e-9)                   # the batch's track of the clip
 
 
@@ -211,7 +211,7 @@ def test_a_file_faster_than_the_batch_rate_is_tracked_on_the_batch_frames(clip):
     frames = [np.clip(np.round(equirect_lookup(world, d @ camera_to_world(true_angles(i / 60.0)).T)), 0, 255)
               .astype(np.uint8) for i in range(12)]
     scene = scene_of(tmp, write_h264(tmp / "sixty.mp4", frames, 60.0))
-    batch = np.asarray(motion.footage_track(scene, True, progress=lambda *a: None).rows())
+    batch = np.asarray(motion.footage_track(scene, progress=lambda *a: None).rows())
     assert np.round(batch[:, 0] * 60).astype(int).tolist() == [0, 2, 4, 6, 8, 10, 11]
     live = LiveOrientation(scene, 60.0, 12 / 60.0)
     try:
