@@ -184,16 +184,18 @@ def moving_track(scene, source=None, live: bool = False, until: float | None = N
     import warnings
 
     from ..estimators.motion import scene_track, wants_footage
-    if not scene.video.path or (live and wants_footage(scene)):
+    if not scene.video.path:
         return None
-    with warnings.catch_warnings(record=True) as said:
+    with warnings.catch_warnings(record=True) as said:   # wants_footage reads the metadata too
         warnings.simplefilter("always")
         if until is not None and scene.video.stabilize == "level":
             until = float(until) + YAW_WINDOW / 2.0     # smoothed_yaw reads that far ahead
-        track = scene_track(scene, until=until)
+        track = None if live and wants_footage(scene) else scene_track(scene, until=until)
     for w in said:   # a cut MP4's boxes: the video's own reader says so in its one line
         if "no motion track can be read" not in str(w.message):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if track is None:
+        return None
     from ..video.source import source_facts
     if track.is_static and tuple(track.at(0.0)) == fixed_orientation(scene, source_facts(scene)[1]):
         return None      # what the renderer does without a track (a still tilted camera is no such)
