@@ -107,6 +107,34 @@ def test_chunks_rendered_apart_and_joined_give_the_frames_of_one_process(ctx, tm
     assert max_difference(one, joined) <= 1
 
 
+def test_a_chunk_given_the_drivers_orientation_estimate_does_not_make_it_again(ctx, tmp_path, video, monkeypatch):
+    """The footage's orientation (auto, a file without motion metadata) is estimated once by the
+    driver (``chunk_footage``) and kept by each chunk (``keep_footage``)."""
+    from uwmr.distributed.chunk import render_chunk
+    from uwmr.estimators import motion
+    from uwmr.render.orientation import chunk_footage
+    scene = scene_for(video)
+    with api.open_video(scene) as source:
+        times = api.frame_times(scene, source, 6)
+    footage = chunk_footage(scene, times[-1])
+    assert footage is not None and footage[0].source == "footage"
+    assert chunk_footage(scene_for(video, "video.motion=off"), times[-1]) is None
+    made = []
+    real = motion._estimate
+
+    def counting(*a, **k):
+        made.append(a)
+        return real(*a, **k)
+    monkeypatch.setattr(motion, "_estimate", counting)
+    motion._FOOTAGE.clear()
+    render_chunk(scene, times, 3, 6, tmp_path / "given.mp4", footage=footage)
+    assert made == []
+    motion._FOOTAGE.clear()
+    render_chunk(scene, times, 3, 6, tmp_path / "alone.mp4")
+    assert len(made) == 1                                      # without it the chunk estimates
+    assert max_difference(tmp_path / "given.mp4", tmp_path / "alone.mp4") == 0
+
+
 def test_joined_chunks_keep_the_timestamps_of_one_process(ctx, tmp_path, video):
     """Every frame of the joined file is shown when the one-process render shows it: the same
     first timestamp and start time (a chunk shifted by a frame still decodes the same pictures)."""

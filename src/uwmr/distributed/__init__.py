@@ -68,6 +68,9 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         times = frame_times(scene, source, frames, duration)
         audio = None if source.is_still or not source.has_audio else source.path
+    # The footage's orientation, estimated once here for every chunk (each would read the same frames).
+    from ..render.orientation import chunk_footage
+    footage = chunk_footage(scene, times[-1] if times else None)
     c = scene.camera
     spherical = c.stereo if c.projection == "equirect" else None
     folder = out.resolve().parent / f".{out.name}.{secrets.token_hex(4)}.chunks"
@@ -91,7 +94,7 @@ def render_chunked(scene: Scene, out, frames=None, duration=None, progress=None,
                 shipped = ray.put(bundle(scene))
             folder.mkdir()
             paths, chunk_stats = runtime.run_chunks(scene, times, ranges, folder, progress, chunk_progress,
-                                                    gpus_per_worker, shipped, scratch)
+                                                    gpus_per_worker, shipped, scratch, footage)
         t0 = time.perf_counter()
         with _disk_errors(out):
             join_chunks(paths, out, scene.output.fps, audio_from=audio, audio_start=scene.video.start,

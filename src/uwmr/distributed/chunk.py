@@ -16,7 +16,7 @@ from ..scene import Scene
 
 
 def render_chunk(scene: Scene, times: list, first: int, last: int, out, report=None,
-                 device_index: int | None = None) -> dict:
+                 device_index: int | None = None, footage=None) -> dict:
     """Render output frames ``first .. last - 1`` of a render with frame times ``times`` to ``out``.
 
     Parameters
@@ -35,6 +35,9 @@ def render_chunk(scene: Scene, times: list, first: int, last: int, out, report=N
         ``report(done)`` after each frame of the chunk.
     device_index : int, optional
         The EGL device to render on (a GPU Ray assigned); default: EGL's default device.
+    footage : tuple, optional
+        ``(track, span)``: the footage's orientation estimate the driver made for every chunk
+        (:func:`uwmr.render.orientation.chunk_footage`), kept instead of estimated again.
 
     Returns
     -------
@@ -48,6 +51,9 @@ def render_chunk(scene: Scene, times: list, first: int, last: int, out, report=N
     from ..video.source import needs_packed_source, open_video
 
     t0 = time.perf_counter()
+    if footage is not None:   # the driver's estimate of the orientation: not made again here
+        from ..estimators.motion import keep_footage
+        keep_footage(scene, *footage)
     with open_video(scene, packed=needs_packed_source(scene)) as source:
         ctx = create_context(device_index=device_index)
         try:

@@ -226,7 +226,7 @@ def _remote_functions(ray):
     # max_retries: a worker process or node that dies is retried; an exception (a user error,
     # a bug) is not (retry_exceptions=False), it ends the render at once.
     @ray.remote(max_retries=MAX_RETRIES, retry_exceptions=False)
-    def render_chunk_task(scene, times, first, last, chunk, board, shipped, scratch):
+    def render_chunk_task(scene, times, first, last, chunk, board, shipped, scratch, footage=None):
         import pathlib
 
         from .chunk import render_chunk
@@ -242,8 +242,8 @@ def _remote_functions(ray):
         folder = tempfile.mkdtemp(prefix="uwmr-chunk-", dir=scratch)
         try:
             path = pathlib.Path(folder) / f"chunk-{chunk:05d}.mp4"
-            stats = render_chunk(scene, times, first, last, path,
-                                 report=lambda done: board.set.remote(chunk, done), device_index=device)
+            stats = render_chunk(scene, times, first, last, path, report=lambda done: board.set.remote(chunk, done),
+                                 device_index=device, footage=footage)
             return path.read_bytes(), stats
         finally:
             shutil.rmtree(folder, ignore_errors=True)
@@ -266,7 +266,7 @@ def _session_dir():
 
 
 def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None, gpus_per_worker=0.0,
-               shipped=None, scratch=None) -> tuple:
+               shipped=None, scratch=None, footage=None) -> tuple:
     """Render ``ranges`` as Ray tasks on the connected runtime; write each chunk into ``folder``.
 
     Returns ``(paths in frame order, per-chunk stats)``. A user error in any chunk cancels the
@@ -282,7 +282,7 @@ def run_chunks(scene, times, ranges, folder, progress=None, chunk_progress=None,
     total = sum(b - a for a, b in ranges)
     pending = {}
     for k, (a, b) in enumerate(ranges):
-        ref = task.options(**options).remote(scene, times, a, b, k, board, shipped, scratch)
+        ref = task.options(**options).remote(scene, times, a, b, k, board, shipped, scratch, footage)
         pending[ref] = k
     paths, stats = [None] * len(ranges), [None] * len(ranges)
     shown = {}

@@ -37,7 +37,7 @@ from ..video.motion.orientation import OrientationTrack, read_track
 from .orientation import WORK_WIDTH, angles_of, estimate_track
 
 __all__ = ["MAX_RATE", "estimate_footage", "footage_track", "metadata_track", "scene_track",
-           "static_track", "wants_footage"]
+           "keep_footage", "static_track", "wants_footage"]
 
 
 def static_track(scene: Scene) -> OrientationTrack:
@@ -214,6 +214,20 @@ def footage_track(scene: Scene, progress=None, until: float | None = None) -> Or
             del _FOOTAGE[next(iter(_FOOTAGE))]
         _FOOTAGE[key] = kept = (reach, track)
     return kept[1]
+
+
+def keep_footage(scene: Scene, track: OrientationTrack, until: float | None = None) -> None:
+    """Keep ``track``, the footage's estimate of ``scene``'s video up to ``until`` (None: the whole
+    file), as :func:`footage_track` keeps what it estimates: a split render's chunk is given the
+    driver's estimate (``uwmr.distributed``) instead of estimating the same frames again."""
+    version = _file_version(scene)
+    if version is None or track is None:
+        return
+    v = scene.video
+    _FOOTAGE.pop(key := (*version, v.layout, v.eye, float(v.start)), None)
+    while len(_FOOTAGE) >= _FOOTAGE_KEPT:
+        del _FOOTAGE[next(iter(_FOOTAGE))]
+    _FOOTAGE[key] = (math.inf if until is None else float(until), track)
 
 
 def wants_footage(scene: Scene) -> bool:

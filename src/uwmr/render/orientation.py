@@ -30,7 +30,7 @@ import numpy as np
 from ..analysis.equirect import camera_to_world
 from ..gl.utils import declares, set_uniform
 
-__all__ = ["YAW_TAPS", "YAW_WINDOW", "bind_shown", "filmed_orientation",
+__all__ = ["YAW_TAPS", "YAW_WINDOW", "bind_shown", "chunk_footage", "filmed_orientation", "track_span",
            "fixed_orientation", "matrix_quat", "shown_rotation", "smoothed_yaw", "turn_camera",
            "turn_plans", "turn_pose"]
 
@@ -169,6 +169,26 @@ class FrameTrack:
         return self.track.rows()
 
 
+def track_span(scene, until: float | None) -> float | None:
+    """The last video time whose orientation a render showing up to ``until`` reads: ``level``'s
+    smoothed yaw reads half its window beyond (None: the whole file)."""
+    if until is not None and scene.video.stabilize == "level":
+        return float(until) + YAW_WINDOW / 2.0
+    return until
+
+
+def chunk_footage(scene, until: float | None):
+    """What a split render's driver estimates once for all its chunks: ``(track, span)``, the
+    footage's orientation estimate up to the render's last frame ``until`` (:func:`track_span`),
+    handed to each chunk (``estimators.motion.keep_footage``) so that none estimates it again;
+    None where the scene's track is not the footage's estimate."""
+    from ..estimators.motion import footage_track, wants_footage
+    if not scene.video.path or not wants_footage(scene):
+        return None
+    span = track_span(scene, until)
+    return footage_track(scene, until=span), span
+
+
 def moving_track(scene, source=None, live: bool = False, until: float | None = None):
     """The scene's orientation track (:func:`uwmr.estimators.motion.scene_track`) as the renderer
     reads it (:class:`FrameTrack`), or None when it is the one fixed orientation the renderer takes
@@ -188,8 +208,7 @@ def moving_track(scene, source=None, live: bool = False, until: float | None = N
         return None
     with warnings.catch_warnings(record=True) as said:   # wants_footage reads the metadata too
         warnings.simplefilter("always")
-        if until is not None and scene.video.stabilize == "level":
-            until = float(until) + YAW_WINDOW / 2.0     # smoothed_yaw reads that far ahead
+        until = track_span(scene, until)
         track = None if live and wants_footage(scene) else scene_track(scene, until=until)
     for w in said:   # a cut MP4's boxes: the video's own reader says so in its one line
         if "no motion track can be read" not in str(w.message):
