@@ -202,7 +202,14 @@ def test_bench_times_a_stereo_equirect_view():
     result = json.loads(out)
     assert result["view"] == ["camera.projection=equirect", "camera.stereo=top-bottom"]
     (run,) = result["runs"]
-    assert run["passes_ms"]["composite"] > 0 and run["passes_ms"]["background"] < run["passes_ms"]["composite"]
+    assert run["passes_ms"]["composite"] > 0
+    # The perspective background is not drawn in an equirect view (its profile entry times a
+    # no-op: comparing milliseconds failed under load, so the pass's own rule is checked).
+    from types import SimpleNamespace
+
+    from uwmr.render.passes import BackgroundPass
+    assert not BackgroundPass.enabled(None, SimpleNamespace(projection="equirect"))
+    assert BackgroundPass.enabled(None, SimpleNamespace(projection="perspective"))
     code, _, err = run_cli("bench", "--frames", "1", "--size", "160x90", "--projection", "equirect",
                            "--stereo", "top-bottom")
     assert code == 2 and "output.width/height" in err and len(err.strip().splitlines()) == 1

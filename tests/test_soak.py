@@ -57,9 +57,13 @@ def test_loops_seeks_and_reopening_leave_threads_gl_objects_and_files_as_they_we
         state.playback.worker.wait()
         state.playback.estimates_worker.wait()
         state.render()   # the estimates applied: the shader variants they ask for (a fog law) made once
+        state.playback.orientation.wait_idle()   # the footage's orientation (auto: no metadata), all tracked
         first = held(counter, clip)
-        assert first["files"] == 2, first  # the decoder's container, the estimates' own reader
-        assert first["threads"] == sorted(before + ["uwmr-decode-ahead", "uwmr-estimates", "uwmr-light"]), first
+        # The decoder's container, the estimates' own reader, the orientation worker's (its
+        # refining reader is closed once the track is whole).
+        assert first["files"] == 3 and state.playback.orientation.readers == 1, first
+        assert first["threads"] == sorted(before + ["uwmr-decode-ahead", "uwmr-estimates", "uwmr-light",
+                                                    "uwmr-orientation"]), first
         loops = 0
         for k in range(60):  # 6 s of video: 5 loops, a seek every 7 steps, a reopen of the clip
             t0 = state.t
@@ -76,6 +80,7 @@ def test_loops_seeks_and_reopening_leave_threads_gl_objects_and_files_as_they_we
             assert counts["particle_queue"] <= 8 and counts["particle_frames"] <= 6
         state.playback.worker.wait()
         state.playback.estimates_worker.wait()   # its slots' estimates take seconds (the caustics)
+        state.playback.orientation.wait_idle()   # the frames skipped at the seeks refined
         assert loops >= 4
         assert state.playback.stats()["estimates"] >= 1 and state.playback.estimates_worker.done >= 1
         assert held(counter, clip) == first
@@ -169,9 +174,10 @@ def test_a_soak_session_samples_the_pipeline_every_second(clip):
     result = xs.run_session(scene, runtime="simulated", sound=False, seconds=2.5)
     assert result.exit_code == 0 and result.frames >= 1 and 1 <= len(result.samples) <= 4
     last = result.samples[-1]
-    # The video open twice, never more: the decoder's and the estimates worker's own reader (issue 31).
-    assert last["video_fds"] == 2 and last["gl_objects"] > 0 and last["frames"] <= result.frames
-    assert {"uwmr-decode-ahead", "uwmr-light", "uwmr-estimates"} <= set(last["thread_names"])
+    # The video open three or four times, never more: the decoder's, the estimates worker's own
+    # reader (issue 31), the orientation worker's and, while it refines skipped frames, its second.
+    assert 3 <= last["video_fds"] <= 4 and last["gl_objects"] > 0 and last["frames"] <= result.frames
+    assert {"uwmr-decode-ahead", "uwmr-light", "uwmr-estimates", "uwmr-orientation"} <= set(last["thread_names"])
     assert "uwmr-estimate" not in last["thread_names"]   # the camera's own worker is retired (issue 31)
     assert last["decoded_buffer"] <= 4 and last["timings_kept"] == last["frames"]  # under TIMINGS_KEPT frames
     assert len(result.frame_s) == result.frames <= xs.TIMINGS_KEPT

@@ -152,6 +152,19 @@ class LiveOrientation:
             while not self._times and self.error is None and not self._stop and time.monotonic() < end:
                 self._cv.wait(0.02)
 
+    @property
+    def readers(self) -> int:
+        """The video readers it holds open: its own, and the refining estimate's while it refines."""
+        return 1 + (self._fill_src is not None)
+
+    def wait_idle(self, timeout: float = 60.0) -> None:
+        """Wait until every frame to the clip's end is tracked, none skipped (the soak runs)."""
+        end = time.monotonic() + timeout
+        with self._cv:
+            while ((self._index < self.last or self.skipped) and self.error is None and not self._stop
+                   and time.monotonic() < end):
+                self._cv.wait(0.02)
+
     def close(self) -> None:
         with self._cv:
             self._stop = True
@@ -246,6 +259,8 @@ class LiveOrientation:
         with self._cv:
             self.estimate, self._fill = self._fill, None
             self.skipped, self._base = 0, None   # the whole track again from the refined estimate
+        self._fill_src.close()                   # its reader too, until frames are skipped again
+        self._fill_src = None
         self._publish(k, t, replace=True)
 
     def _publish(self, k: int, t: float, replace: bool = False) -> None:
