@@ -214,6 +214,7 @@ class LiveOrientation:
         return n
 
     def _run(self) -> None:
+        _lowest_priority()
         while True:
             with self._cv:
                 job = self._next()
@@ -283,6 +284,17 @@ class LiveOrientation:
             self._index = k
             self.tracked = len(self._times)
             self._cv.notify_all()
+
+
+def _lowest_priority() -> None:
+    """The calling thread at the lowest CPU priority (nice 19, where the system has per-thread
+    priorities: Linux): its bursts (a Snell's window search is 0.1-0.3 s of CPU in one go) yield
+    the cores to the render thread and the GL's, which would otherwise lose them for that frame."""
+    import os
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+    except (AttributeError, OSError):
+        pass
 
 
 def start_live(renderer, source):
