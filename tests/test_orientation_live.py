@@ -102,6 +102,10 @@ def test_the_live_pipeline_tracks_ahead_on_its_worker_and_gives_the_batch_track(
             assert renderer.image_t == pytest.approx((FRAMES - 1) / FPS)
             stats = pb.stats()
             assert stats["orientation_tracked"] == FRAMES and stats["orientation_s"] > 0
+            from uwmr.render.live_figures import live_figures
+            figures = live_figures([0.1], [0.05], stats)      # uwmr bench's lines
+            assert figures["orientation_tracked"] == FRAMES and figures["orientation_skipped"] == 0
+            assert figures["orientation_ms_per_frame"] == pytest.approx(1e3 * stats["orientation_s"] / FRAMES)
             rows = np.asarray(live.rows())
         finally:
             pb.close()

@@ -33,7 +33,9 @@ def live_figures(frame_s, cpu_s, stats: dict) -> dict:
             "estimate_ms_each": 1e3 * stats.get("estimate_s", 0.0) / max(1, stats.get("estimates", 0)),
             **({"orientation_tracked": stats["orientation_tracked"],
                 "orientation_skipped": stats["orientation_skipped"], "orientation_late": stats["orientation_late"],
-                "orientation_ms_per_frame": 1e3 * stats["orientation_s"] / max(1, stats["orientation_tracked"])}
+                "orientation_refined": stats.get("orientation_refined", 0),
+                "orientation_ms_per_frame": 1e3 * stats["orientation_s"] / max(
+                    1, stats["orientation_tracked"] + stats.get("orientation_refined", 0))}
                if "orientation_tracked" in stats else {})}
 
 
@@ -50,5 +52,6 @@ def print_live(figures: dict, indent: str = "  ") -> None:
           f"({g['estimate_ms_each']:.0f} ms each, on the estimates worker)")
     if "orientation_tracked" in g:
         print(f"{indent}orientation from the footage (its own worker): {g['orientation_tracked']} frames "
-              f"tracked, {g['orientation_skipped']} skipped to keep up, {g['orientation_late']} shown "
-              f"before theirs was tracked, {g['orientation_ms_per_frame']:.1f} ms CPU a frame tracked")
+              f"tracked, {g['orientation_skipped']} skipped to keep up ({g['orientation_refined']} refined), "
+              f"{g['orientation_late']} uploaded before theirs was tracked, "
+              f"{g['orientation_ms_per_frame']:.1f} ms CPU a frame tracked")
