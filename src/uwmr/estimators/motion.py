@@ -199,32 +199,35 @@ def footage_track(scene: Scene, progress=None, until: float | None = None) -> Or
     size, mtime), layout, eye and start: a cached track that reaches that frame is given again
     (a still after an export reads the export's), a longer span is estimated anew and kept.
     None for a still image or a file that cannot be looked at."""
+    key = _footage_key(scene)
+    if key is None:
+        return None
+    need = math.inf if until is None else float(until)
+    if key not in _FOOTAGE or _FOOTAGE[key][0] < need:
+        track, whole = _estimate(scene, MAX_RATE, progress, until)
+        keep_footage(scene, track, None if whole else need)   # the file's end holds every later time too
+    return _FOOTAGE[key][1]
+
+
+def _footage_key(scene: Scene) -> tuple | None:
+    """What the footage's track of ``scene`` is kept by: its video's version (path, size, mtime),
+    layout, eye and start; None for a still image or a file that cannot be looked at."""
     version = _file_version(scene)
     if version is None:
         return None
     v = scene.video
-    key = (*version, v.layout, v.eye, float(v.start))
-    need = math.inf if until is None else float(until)
-    kept = _FOOTAGE.get(key)
-    if kept is None or kept[0] < need:
-        track, whole = _estimate(scene, MAX_RATE, progress, until)
-        reach = math.inf if whole else need         # the file's end holds every later time too
-        _FOOTAGE.pop(key, None)
-        while len(_FOOTAGE) >= _FOOTAGE_KEPT:
-            del _FOOTAGE[next(iter(_FOOTAGE))]
-        _FOOTAGE[key] = kept = (reach, track)
-    return kept[1]
+    return (*version, v.layout, v.eye, float(v.start))
 
 
-def keep_footage(scene: Scene, track: OrientationTrack, until: float | None = None) -> None:
+def keep_footage(scene: Scene, track: OrientationTrack | None, until: float | None = None) -> None:
     """Keep ``track``, the footage's estimate of ``scene``'s video up to ``until`` (None: the whole
-    file), as :func:`footage_track` keeps what it estimates: a split render's chunk is given the
-    driver's estimate (``uwmr.distributed``) instead of estimating the same frames again."""
-    version = _file_version(scene)
-    if version is None or track is None:
+    file), as :func:`footage_track` keeps what it estimates (the last :data:`_FOOTAGE_KEPT`): a
+    split render's chunk is given the driver's estimate (``uwmr.distributed``) instead of
+    estimating the same frames again."""
+    key = _footage_key(scene)
+    if key is None:
         return
-    v = scene.video
-    _FOOTAGE.pop(key := (*version, v.layout, v.eye, float(v.start)), None)
+    _FOOTAGE.pop(key, None)
     while len(_FOOTAGE) >= _FOOTAGE_KEPT:
         del _FOOTAGE[next(iter(_FOOTAGE))]
     _FOOTAGE[key] = (math.inf if until is None else float(until), track)

@@ -64,7 +64,6 @@ class LiveOrientation:
 
     def __init__(self, scene, fps: float, duration: float, lead: int = LEAD, share: float = 1.0):
         from ..estimators.motion import MAX_RATE
-        from ..video.source import open_video
         self.fps, self.lead, self.share = float(fps), int(lead), min(max(float(share), 0.01), 1.0)
         self.every = max(1, int(math.ceil(self.fps / MAX_RATE - 1e-9)))   # as the batch tracks
         self.slept = 0.0
@@ -88,8 +87,7 @@ class LiveOrientation:
         self.refined = 0
         self._cv = threading.Condition()
         self._stop = False
-        self._src = open_video(scene, say=False)
-        self._src.decode_width = WORK_WIDTH
+        self._src = self._reader()
         self._thread = threading.Thread(target=self._run, name="uwmr-orientation", daemon=True)
         self._thread.start()
 
@@ -199,6 +197,13 @@ class LiveOrientation:
             self._cv.wait(0.05)
         return None
 
+    def _reader(self):
+        """A reader of the scene's video of its own: one eye at ``WORK_WIDTH``, as the batch reads."""
+        from ..video.source import open_video
+        src = open_video(self._scene, say=False)
+        src.decode_width = WORK_WIDTH
+        return src
+
     def _after(self, k: int) -> int:
         """The frame after ``k`` the batch estimate tracks (``estimators/motion.py``: from the
         first, every :attr:`every`-th, and the last)."""
@@ -249,9 +254,7 @@ class LiveOrientation:
         seek); when it reaches the last frame tracked it replaces the estimate: every frame up
         to there tracked, as the batch estimate tracks them."""
         if self._fill_src is None:
-            from ..video.source import open_video
-            self._fill_src = open_video(self._scene, say=False)
-            self._fill_src.decode_width = WORK_WIDTH
+            self._fill_src = self._reader()
         self._fill.add(self._fill_src.frame_at(t)[..., :3], t)
         self._fill_index = k
         self.refined += 1

@@ -152,7 +152,7 @@ def shown_track(state) -> np.ndarray:
         return state.orientation_track
     live = getattr(state.playback, "orientation", None)
     if live is not None and live.tracked:
-        kept = state.__dict__.get("_live_rows")
+        kept = getattr(state, "_live_rows", None)
         if kept is None or kept[1] != live.tracked:
             kept = state._live_rows = (np.asarray(live.rows(), float), live.tracked)
         return kept[0]
