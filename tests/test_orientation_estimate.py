@@ -262,3 +262,19 @@ def test_the_estimator_interface():
     assert e.found and e.values["up"] == "none" and len(e.values["track"]) == 3
     assert np.allclose(e.values["track"][2][1:], [4, 2, -1], atol=0.2)
     assert est.params(e, None) == {} and est.frames_needed(None).count >= 2
+
+
+def test_a_bright_disc_in_air_fixes_no_up():
+    """Dry footage's sky can read as a bright disc; Snell's window is the surface seen from under
+    water, so a disc in a frame whose horizon light is grey (the water estimate's "air, not
+    water") fixes no up. The same world in water's colours does."""
+    world = snell_scene(512)
+    grey = np.repeat(world.mean(axis=-1, keepdims=True), 3, axis=-1)
+    angles = [[0.0, 6.0, -4.0], [3.0, 5.0, -3.0], [6.0, 4.0, -2.0]]
+    times = [0.0, 0.1, 0.2]
+    dry = film(grey, angles, w=384)
+    assert find_snell_window(dry[0]).found                       # the disc is there, in air
+    track = estimate_track(dry, times)
+    assert track.up == "none" and "in air" in track.reason and np.allclose(track.angles[0], 0.0)
+    wet = estimate_track(film(world, angles, w=384), times)
+    assert wet.up == "snell-window" and abs(wet.angles[0][1] - 6.0) < 2.0 and abs(wet.angles[0][2] + 4.0) < 2.0

@@ -55,7 +55,7 @@ from ..analysis.equirect import camera_to_world, equirect_lookup
 from ..analysis.snell_window import find_snell_window
 from ..analysis.sphere_align import LEVELS, SpherePyramid, align_rotation, rotation_log, rotvec_matrix
 from ..errors import InputError
-from .base import Estimate, FrameRequest, Timer, is_still
+from .base import Estimate, FrameRequest, Timer, is_still, linear_eye
 
 __all__ = ["FootageTrack", "FootageTracker", "OrientationEstimator", "TrackEstimate", "estimate_track",
            "angles_of", "up_due", "up_rotation", "KEY_GROWTH", "MIN_INLIERS", "FIT_EVERY", "STILL", "SUPPORT",
@@ -241,6 +241,25 @@ def up_due(k: int) -> float:
     return (UP_FRAMES - 1) * UP_EVERY * 2.0 ** (k - UP_FRAMES + 1)
 
 
+def _in_water(win, frame):
+    """``win`` (a :class:`~uwmr.analysis.snell_window.SnellWindow`) as found only under water: a
+    bright disc in a frame whose light round the horizon is grey (the water estimate's "air, not
+    water": saturation under :data:`uwmr.estimators.water.MIN_SATURATION`) is the sky of dry
+    footage, not the surface's window (measured: a garden's sky through its trees reads as a
+    44.7° disc 32° off the up; saturation there 0.32, dry panoramas 0.02-0.32, generated water
+    0.97, the coral photo 0.86), so it fixes no up."""
+    if not win.found:
+        return win
+    from dataclasses import replace
+
+    from .water import MIN_SATURATION, fit_water
+    sat = fit_water(linear_eye(frame, 512), 1.0)["saturation"]   # the saturation needs no height
+    if sat >= MIN_SATURATION:
+        return win
+    return replace(win, found=False, reason=f"a bright disc, but in air (the horizon's light is grey: "
+                                            f"saturation {sat:.2f} < {MIN_SATURATION}), not water")
+
+
 def _fit_ratio(first, image, Q) -> float:
     """How well the turn ``Q`` explains a frame (its finest level ``image``) against the first
     frame (``first``, its reference level): the robust spread of their difference with the turn
@@ -304,7 +323,7 @@ class TrackEstimate:
         if self.up and self.searching and float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
             while float(t) - self.tracker.times[0] >= up_due(self._searches) - 1e-9:
                 self._searches += 1                 # one search however many were due (a jump)
-            win = find_snell_window(frame)
+            win = _in_water(find_snell_window(frame), frame)
             i = len(self.tracker.rotations) - 1
             self.windows.append((i, win, Q @ win.normal) if win.found else (i, win))
         return Q
